@@ -1,0 +1,167 @@
+"""The build stage: compile generated C with cffi (API mode) and import it.
+
+The controller source is first compiled on its own, with strict flags
+(``-std=c99 -Wall -Wextra -Wpedantic -Werror``), into an object file; cffi's
+wrapper, which need not be pedantic-clean, is then compiled and linked against
+that object. Everything happens inside one build directory per source hash,
+so a second build of the same source compiles nothing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from .codegen import GeneratedSources
+from .errors import BuildError
+
+__all__ = ["STRICT_FLAGS", "CompiledController", "compile_controller", "compiler_command"]
+
+STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
+# Lines of compiler output quoted in a BuildError.
+_QUOTED_LINES = 8
+
+_LOADED: dict[str, ModuleType] = {}
+
+
+@dataclass(frozen=True)
+class CompiledController:
+    """A generated controller compiled into an importable cffi module."""
+
+    name: str  # model name (C prefix)
+    real: str  # "double" or "float"
+    module: ModuleType  # the cffi extension module (has .ffi and .lib)
+    directory: Path  # the build directory
+
+    @property
+    def ffi(self) -> Any:
+        return self.module.ffi
+
+    @property
+    def lib(self) -> Any:
+        return self.module.lib
+
+    def new_state(self) -> Any:
+        """A fresh ``NAME_state``, initialised to zero history."""
+        state = self.ffi.new(f"{self.name}_state *")
+        getattr(self.lib, f"{self.name}_init")(state)
+        return state
+
+    def step_function(self) -> Any:
+        """The C function ``NAME_step``."""
+        return getattr(self.lib, f"{self.name}_step")
+
+
+def compiler_command() -> list[str]:
+    """The C compiler to use: ``$CC`` (split like a shell would) or ``cc``."""
+    return shlex.split(os.environ.get("CC", "cc")) or ["cc"]
+
+
+def _first_lines(text: str) -> str:
+    lines = [line for line in text.strip().splitlines() if line.strip()]
+    return " | ".join(lines[:_QUOTED_LINES]) or "(no output)"
+
+
+def _run_compiler(command: list[str], cwd: Path) -> None:
+    try:
+        result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+    except OSError as exc:
+        raise BuildError(f"{shlex.join(command)}: cannot run the compiler ({exc.strerror or exc})") from None
+    if result.returncode != 0:
+        raise BuildError(f"{shlex.join(command)}: failed with exit code {result.returncode}: {_first_lines(result.stderr + result.stdout)}")
+
+
+def compile_controller(sources: GeneratedSources, workdir: str | Path) -> CompiledController:
+    """Compile ``sources`` inside ``workdir`` and import the cffi module.
+
+    Parameters
+    ----------
+    sources : GeneratedSources
+        Output of :func:`sdpgen.codegen.generate_sources`.
+    workdir : str or pathlib.Path
+        Directory for build products; a subdirectory per source hash is used,
+        and an existing build there is reused without compiling.
+
+    Returns
+    -------
+    CompiledController
+
+    Raises
+    ------
+    BuildError
+        If the strict compile or cffi's build fails; the message quotes the
+        command and the compiler's first error lines.
+    """
+    digest = hashlib.sha256(
+        "\0".join((sources.header, sources.source, sources.cdef, sys.version)).encode()
+    ).hexdigest()[:16]
+    module_name = f"_sdpgen_{sources.name}_{digest}"
+    real = "float" if f"typedef float {sources.name}_real;" in sources.cdef else "double"
+    directory = Path(workdir) / module_name
+    if module_name in _LOADED:
+        return CompiledController(sources.name, real, _LOADED[module_name], directory)
+
+    existing = sorted(directory.glob(f"{module_name}*.so")) + sorted(directory.glob(f"{module_name}*.pyd"))
+    if not existing:
+        existing = [_build(sources, module_name, directory)]
+    spec = importlib.util.spec_from_file_location(module_name, existing[0])
+    if spec is None or spec.loader is None:
+        raise BuildError(f"{existing[0]}: cannot import the compiled controller")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    _LOADED[module_name] = module
+    return CompiledController(sources.name, real, module, directory)
+
+
+def _build(sources: GeneratedSources, module_name: str, directory: Path) -> Path:
+    # Build in a scratch directory and move it into place, so an interrupted
+    # build never leaves a half-made directory that looks finished.
+    scratch = directory.with_name(directory.name + f".tmp{os.getpid()}")
+    shutil.rmtree(scratch, ignore_errors=True)
+    scratch.mkdir(parents=True)
+    try:
+        (scratch / sources.header_name).write_text(sources.header, encoding="utf-8")
+        (scratch / sources.source_name).write_text(sources.source, encoding="utf-8")
+        object_name = f"{sources.name}.o"
+        _run_compiler(
+            compiler_command() + list(STRICT_FLAGS) + ["-O2", "-fPIC", "-c", sources.source_name, "-o", object_name],
+            scratch,
+        )
+        library = _cffi_build(sources, module_name, scratch, scratch / object_name)
+        if directory.exists():
+            shutil.rmtree(directory)
+        scratch.rename(directory)
+        return directory / library.name
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _cffi_build(sources: GeneratedSources, module_name: str, directory: Path, object_file: Path) -> Path:
+    import cffi
+
+    ffi = cffi.FFI()
+    try:
+        ffi.cdef(sources.cdef)
+    except cffi.CDefError as exc:  # a generator bug, but report it as a build failure
+        raise BuildError(f"cffi cdef of {sources.name}: {exc}") from None
+    ffi.set_source(
+        module_name,
+        f'#include "{sources.header_name}"\n',
+        include_dirs=[str(directory)],
+        extra_objects=[str(object_file)],
+        libraries=["m"],
+    )
+    try:
+        library = ffi.compile(tmpdir=str(directory), verbose=False)
+    except (cffi.VerificationError, OSError) as exc:  # cffi wraps compiler failures
+        raise BuildError(f"cffi build of {module_name} in {directory}: {_first_lines(str(exc))}") from None
+    return Path(library)

@@ -1,0 +1,327 @@
+"""The design stage: nonlinear pole assignment, solved algebraically.
+
+For the SDP model of :mod:`sdpgen.model` and design poles p_1..p_N
+(N = n + tau), the pole assignment Sigma_k v_k = beta_k of the paper is solved
+by the recursion of ``general-pole-assignment.md`` (never by inverting
+Sigma_k, never expanded into one formula):
+
+1. gbar_i = beta_i - sum_{j<i} alpha_{i-j}(tau-j) gbar_j,  i = 1 .. tau-1
+2. b(tau) k_I = D(1)
+3. fbar_{n-1} = sum_j alpha_{N-j}(tau-j) gbar_j - beta_N,
+   fbar_{m-1} = fbar_m - (beta_{tau+m} - sum_j alpha_{tau+m-j}(tau-j) gbar_j)
+4. b(tau) g_i = b(tau-i) gbar_i
+
+Here a_m(s) is a_m{chi_{k+s}}, alpha_m = a_m - a_{m-1} (a_0 = 1) and
+beta_i = d_i - alpha_i(tau). The result is an ordered list of assignments
+with intermediate symbols, followed by the incremental control law (the
+general eq. 18) multiplied through by b(tau).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import sympy as sp
+
+from .errors import DesignError
+from .model import Model, Sdp, shift, signal_symbol
+
+__all__ = [
+    "Assignment",
+    "Solution",
+    "StoredSdp",
+    "Design",
+    "characteristic_polynomial",
+    "pole_assignment",
+    "sigma_system",
+    "design_controller",
+    "R_SYMBOL",
+]
+
+R_SYMBOL = sp.Symbol("r[k]", real=True)
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """``target = value``, one line of the per-sample computation."""
+
+    target: sp.Symbol
+    value: sp.Expr
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The algebraic solution of Sigma_k v_k = beta_k as ordered assignments."""
+
+    assignments: tuple[Assignment, ...]  # gbar_1.., then fbar_{n-1}..fbar_0, then bg_1..
+    gbar: tuple[sp.Symbol, ...]  # gbar_1 .. gbar_{tau-1}
+    fbar: tuple[sp.Symbol, ...]  # fbar_0 .. fbar_{n-1}, fbar_i = b(tau) f_i
+    bg: tuple[sp.Symbol, ...]  # b(tau-i) gbar_i = b(tau) g_i, i = 1 .. tau-1
+    divisor: sp.Expr  # b(tau): the one division of the control law
+    dc_gain: sp.Expr  # D(1) = b(tau) k_I, a constant
+
+
+def characteristic_polynomial(poles: Sequence[complex]) -> tuple[float, ...]:
+    """Coefficients d_1 .. d_N of D(z^-1) = prod (1 - p_i z^-1).
+
+    Complex poles must come in conjugate pairs; each pair is multiplied in as
+    the real quadratic 1 - 2 Re(p) z^-1 + |p|^2 z^-2, so the result is real and
+    the same on every machine.
+    """
+    coefficients = [1.0]
+
+    def multiply(factor: list[float]) -> None:
+        product = [0.0] * (len(coefficients) + len(factor) - 1)
+        for i, c in enumerate(coefficients):
+            for j, f in enumerate(factor):
+                product[i + j] += c * f
+        coefficients[:] = product
+
+    for pole in poles:
+        if pole.imag == 0.0:
+            multiply([1.0, -pole.real])
+        elif pole.imag > 0.0:
+            multiply([1.0, -2.0 * pole.real, pole.real * pole.real + pole.imag * pole.imag])
+    return tuple(coefficients[1:])
+
+
+def pole_assignment(
+    n: int,
+    delay: int,
+    a_of: Callable[[int, int], sp.Expr],
+    b_of: Callable[[int], sp.Expr],
+    d: Sequence[sp.Expr],
+    prefix: str = "",
+) -> Solution:
+    """Solve the nonlinear pole assignment by the general recursion.
+
+    Parameters
+    ----------
+    n, delay : int
+        Model order and time delay tau (both >= 1).
+    a_of : callable
+        ``a_of(m, s)`` is a_m{chi_{k+s}} for m = 1 .. n, s = 1 .. tau
+        (symbols, numbers or expressions).
+    b_of : callable
+        ``b_of(s)`` is b_tau{chi_{k+s}} for s = 1 .. tau.
+    d : sequence
+        d_1 .. d_N of the design polynomial (numbers or symbols).
+    prefix : str
+        Prefix of the intermediate symbols' names.
+
+    Returns
+    -------
+    Solution
+        Ordered assignments computing gbar, fbar and b*gbar; nothing is divided.
+    """
+    tau = delay
+    total = n + tau
+    if len(d) != total:
+        raise ValueError(f"expected {total} design coefficients, got {len(d)}")
+    alpha = _alpha(n, a_of)
+
+    def beta(i: int) -> sp.Expr:
+        return d[i - 1] - alpha(i, tau)
+
+    gbar = tuple(sp.Symbol(f"{prefix}gbar{i}", real=True) for i in range(1, tau))
+    fbar = tuple(sp.Symbol(f"{prefix}fbar{i}", real=True) for i in range(n))
+    bg = tuple(sp.Symbol(f"{prefix}bg{i}", real=True) for i in range(1, tau))
+
+    def g_terms(row: int, below: int) -> sp.Expr:
+        """sum over j = 1 .. below of alpha_{row-j}(tau-j) gbar_j (only the non-zero alphas)."""
+        low = max(1, row - (n + 1))
+        return sp.Add(*(alpha(row - j, tau - j) * gbar[j - 1] for j in range(low, below + 1)))
+
+    assignments: list[Assignment] = []
+    for i in range(1, tau):
+        assignments.append(Assignment(gbar[i - 1], beta(i) - g_terms(i, i - 1)))
+    assignments.append(Assignment(fbar[n - 1], g_terms(total, tau - 1) - beta(total)))
+    for m in range(n - 1, 0, -1):
+        row = tau + m
+        assignments.append(Assignment(fbar[m - 1], fbar[m] - (beta(row) - g_terms(row, tau - 1))))
+    for i in range(1, tau):
+        assignments.append(Assignment(bg[i - 1], b_of(tau - i) * gbar[i - 1]))
+    dc_gain = 1 + sp.Add(*d)
+    return Solution(tuple(assignments), gbar, fbar, bg, b_of(tau), dc_gain)
+
+
+def _alpha(n: int, a_of: Callable[[int, int], Any]) -> Callable[[int, int], Any]:
+    """alpha_m(s) = a_m(s) - a_{m-1}(s), with a_0 = 1 and a_m = 0 outside 0 .. n."""
+
+    def a(m: int, s: int) -> Any:
+        if m == 0:
+            return 1
+        if m < 0 or m > n:
+            return 0
+        return a_of(m, s)
+
+    return lambda m, s: a(m, s) - a(m - 1, s)
+
+
+def sigma_system(
+    n: int,
+    delay: int,
+    a_of: Callable[[int, int], Any],
+    b_of: Callable[[int], Any],
+    d: Sequence[Any],
+    zeros: Callable[[int, int], Any] = sp.zeros,
+) -> tuple[Any, Any]:
+    """Sigma_k and beta_k of the general note, for unknowns [f_0..f_{n-1}, gbar_1..gbar_{tau-1}, +k_I].
+
+    Row i = 1 .. N reads
+    sum_j alpha_{i-j}(tau-j) gbar_j + b(tau) (f_{i-tau} - f_{i-tau-1}) + [i = tau] b(tau) k_I = beta_i.
+    ``zeros(rows, columns)`` makes the matrices: SymPy's by default, or e.g.
+    ``lambda r, c: numpy.zeros((r, c))`` with numeric ``a_of``/``b_of`` for an
+    online numeric solve. The generated controller never builds it.
+    """
+    tau = delay
+    total = n + tau
+    alpha = _alpha(n, a_of)
+    sigma = zeros(total, total)
+    beta = zeros(total, 1)
+    for i in range(1, total + 1):
+        for m in range(n):
+            coefficient = (1 if i - tau == m else 0) - (1 if i - tau - 1 == m else 0)
+            sigma[i - 1, m] = b_of(tau) * coefficient
+        for j in range(1, tau):
+            sigma[i - 1, n + j - 1] = alpha(i - j, tau - j)
+        sigma[i - 1, total - 1] = b_of(tau) if i == tau else 0
+        beta[i - 1] = d[i - 1] - alpha(i, tau)
+    return sigma, beta
+
+
+@dataclass(frozen=True)
+class StoredSdp:
+    """A non-constant SDP: evaluated once per sample at shift tau, older shifts stored."""
+
+    sdp: Sdp
+    fresh: sp.Symbol  # its value at chi_{k+tau}, computed this sample
+    fresh_value: sp.Expr  # the SDP forward-shifted by tau (only measured signals)
+    history: tuple[sp.Symbol, ...]  # values at shifts tau-1, tau-2, ..., lowest: one sample older each
+    at_zero: float  # its value with all signals zero (the zero-history state)
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything the controller computes each sample, as SymPy assignments."""
+
+    model: Model
+    d: tuple[float, ...]  # d_1 .. d_N
+    solution: Solution  # gains in terms of SDP value symbols
+    sdps: tuple[StoredSdp, ...]  # non-constant SDPs, in model order (a1 .. an, b)
+    numerator: sp.Expr  # b(tau) u_k by the incremental law
+    divisor: sp.Expr  # b(tau) this sample
+    previous: tuple[tuple[sp.Symbol, sp.Expr], ...]  # (stored previous value, this sample's value)
+    y_history: int  # how many past outputs y_{k-1} .. are stored
+    u_history: int  # how many past inputs u_{k-1} .. are stored
+    initial_previous: tuple[float, ...]  # zero-history values of `previous` (same order)
+
+    @property
+    def total_order(self) -> int:
+        """N = n + tau."""
+        return self.model.n + self.model.delay
+
+
+def _sdp_value_symbol(sdp: Sdp, s: int) -> sp.Symbol:
+    return sp.Symbol(f"{sdp.label}_k{s}", real=True)
+
+
+def _zero_value(expression: sp.Expr) -> float:
+    zeros = {symbol: sp.Integer(0) for symbol in expression.free_symbols}
+    return float(sp.N(expression.xreplace(zeros), 30))
+
+
+def design_controller(model: Model, poles: Sequence[complex]) -> Design:
+    """Design the SDP/PIP controller of ``model`` for the given poles.
+
+    Parameters
+    ----------
+    model : Model
+        The SDP model (validated: causal, assignable at start).
+    poles : sequence of complex
+        The n + tau closed-loop poles.
+
+    Returns
+    -------
+    Design
+    """
+    n, tau = model.n, model.delay
+    d = characteristic_polynomial(poles)
+
+    def value(sdp: Sdp, s: int) -> sp.Expr:
+        return sdp.expression if sdp.constant else _sdp_value_symbol(sdp, s)
+
+    solution = pole_assignment(
+        n,
+        tau,
+        lambda m, s: value(model.a[m - 1], s),
+        lambda s: value(model.b, s),
+        [sp.Float(c) for c in d],
+    )
+
+    # Previous-sample values the incremental law needs.
+    previous_f = tuple(sp.Symbol(f"{f.name}_prev", real=True) for f in solution.fbar)
+    previous_bg = tuple(sp.Symbol(f"{g.name}_prev", real=True) for g in solution.bg)
+    previous_divisor = sp.Symbol("divisor_prev", real=True)
+    y = [signal_symbol("y", lag) for lag in range(n + 1)]
+    u = [signal_symbol("u", lag) for lag in range(tau + 1)]
+    numerator = (
+        previous_divisor * u[1]
+        - sp.Add(*(solution.fbar[i] * y[i] - previous_f[i] * y[i + 1] for i in range(n)))
+        - sp.Add(*(solution.bg[i - 1] * u[i] - previous_bg[i - 1] * u[i + 1] for i in range(1, tau)))
+        + solution.dc_gain * (R_SYMBOL - y[0])
+    )
+    used = set()
+    for assignment in solution.assignments:
+        used |= assignment.value.free_symbols
+    used |= solution.divisor.free_symbols
+
+    sdps = []
+    for sdp in model.parameters:
+        if sdp.constant:
+            continue
+        shifts = [s for s in range(1, tau) if _sdp_value_symbol(sdp, s) in used]
+        lowest = min(shifts, default=tau)
+        sdps.append(
+            StoredSdp(
+                sdp=sdp,
+                fresh=_sdp_value_symbol(sdp, tau),
+                fresh_value=shift(sdp.expression, tau),
+                history=tuple(_sdp_value_symbol(sdp, s) for s in range(tau - 1, lowest - 1, -1)),
+                at_zero=_zero_value(sdp.expression),
+            )
+        )
+
+    # Zero history: the gains computed with every signal zero.
+    zero: dict[sp.Symbol, sp.Expr] = {}
+    for stored in sdps:
+        for symbol in (stored.fresh,) + stored.history:
+            zero[symbol] = sp.Float(stored.at_zero)
+    for assignment in solution.assignments:
+        zero[assignment.target] = sp.Float(_zero_value(assignment.value.xreplace(zero)))
+    initial = tuple(_zero_value(f.xreplace(zero)) for f in solution.fbar)
+    initial += tuple(_zero_value(g.xreplace(zero)) for g in solution.bg)
+    initial += (_zero_value(solution.divisor.xreplace(zero)),)
+    if not math.isfinite(initial[-1]) or initial[-1] == 0.0:
+        # The spec checks this; kept as a guard for models built in code.
+        raise DesignError(f"{model.source}: model.b: not pole-assignable at start (got b = {initial[-1]!r})")
+
+    previous = tuple(zip(previous_f, solution.fbar)) + tuple(zip(previous_bg, solution.bg))
+    previous += ((previous_divisor, solution.divisor),)
+
+    return Design(
+        model=model,
+        d=d,
+        solution=solution,
+        sdps=tuple(sdps),
+        numerator=numerator,
+        divisor=solution.divisor,
+        previous=previous,
+        # The law needs y_{k-n} and u_{k-tau}; a fresh SDP needs x[k-(L-tau)].
+        y_history=max(n, model.max_lag("y") - tau),
+        u_history=max(tau, model.max_lag("u") - tau),
+        initial_previous=initial,
+    )
+

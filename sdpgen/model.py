@@ -1,0 +1,143 @@
+"""The model stage: a validated spec becomes SymPy expressions in lagged signals.
+
+A signal value ``y[k-L]`` is the SymPy symbol returned by :func:`signal_symbol`.
+Forward-shifting an SDP by ``s`` samples (its value at chi_{k+s}) replaces
+every ``x[k-L]`` by ``x[k+s-L]`` (:func:`shift`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import sympy as sp
+
+from . import expr as ex
+from .spec import Spec
+
+__all__ = ["Sdp", "Model", "signal_symbol", "signal_of", "shift", "to_sympy", "build_model"]
+
+
+@lru_cache(maxsize=None)
+def signal_symbol(name: str, lag: int) -> sp.Symbol:
+    """The SymPy symbol standing for ``name[k-lag]`` (real-valued)."""
+    if lag == 0:
+        text = f"{name}[k]"
+    elif lag > 0:
+        text = f"{name}[k-{lag}]"
+    else:
+        text = f"{name}[k+{-lag}]"
+    symbol = sp.Symbol(text, real=True)
+    _SIGNALS[symbol] = (name, lag)
+    return symbol
+
+
+# Every signal symbol ever made, back to (name, lag).
+_SIGNALS: dict[sp.Symbol, tuple[str, int]] = {}
+
+
+def signal_of(symbol: sp.Basic) -> tuple[str, int] | None:
+    """``(name, lag)`` if ``symbol`` stands for a lagged signal, else None."""
+    return _SIGNALS.get(symbol)
+
+
+def shift(expression: sp.Expr, steps: int) -> sp.Expr:
+    """Evaluate ``expression`` at chi_{k+steps}: every ``x[k-L]`` becomes ``x[k+steps-L]``."""
+    if steps == 0:
+        return expression
+    mapping = {}
+    for symbol in sorted(expression.free_symbols, key=lambda s: s.name):
+        signal = signal_of(symbol)
+        if signal is not None:
+            mapping[symbol] = signal_symbol(signal[0], signal[1] - steps)
+    return expression.xreplace(mapping)
+
+
+_FUNCTIONS = {
+    "sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "acos": sp.acos,
+    "atan": sp.atan, "atan2": sp.atan2, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh,
+    "exp": sp.exp, "log": sp.log, "sqrt": sp.sqrt, "abs": sp.Abs, "min": sp.Min, "max": sp.Max,
+}
+
+
+def to_sympy(node: ex.Expr) -> sp.Expr:
+    """Build the SymPy expression of an expression tree (no parsing of text)."""
+    if isinstance(node, ex.Number):
+        return sp.Integer(int(node.value)) if node.integer else sp.Float(node.value)
+    if isinstance(node, ex.NamedConstant):
+        return sp.pi
+    if isinstance(node, ex.Signal):
+        return signal_symbol(node.name, node.lag)
+    if isinstance(node, ex.Unary):
+        operand = to_sympy(node.operand)
+        return -operand if node.op == "-" else operand
+    if isinstance(node, ex.Binary):
+        left, right = to_sympy(node.left), to_sympy(node.right)
+        if node.op == "+":
+            return left + right
+        if node.op == "-":
+            return left - right
+        if node.op == "*":
+            return left * right
+        if node.op == "/":
+            return left / right
+        return left**right
+    if isinstance(node, ex.Call):
+        return _FUNCTIONS[node.func](*(to_sympy(arg) for arg in node.args))
+    raise TypeError(f"not an expression node: {node!r}")
+
+
+@dataclass(frozen=True)
+class Sdp:
+    """One state dependent parameter of the model."""
+
+    label: str  # "a1" .. "an" or "b": the C-safe name of the parameter
+    field: str  # where it was written, e.g. "model.a[0]"
+    tree: ex.Expr  # the validated expression tree (numeric evaluation)
+    expression: sp.Expr  # the same, in SymPy, in terms of signal_symbol(name, lag)
+
+    @property
+    def constant(self) -> bool:
+        """True when the parameter depends on no signal."""
+        return not self.expression.free_symbols
+
+
+@dataclass(frozen=True)
+class Model:
+    """The SDP model y_k = -sum_m a_m{chi_k} y_{k-m} + b{chi_k} u_{k-delay}."""
+
+    name: str  # C prefix
+    n: int  # number of a-parameters
+    delay: int  # tau
+    a: tuple[Sdp, ...]  # a_1 .. a_n
+    b: Sdp  # b_tau
+    real: str  # "double" or "float"
+    source: str  # model file, for messages
+
+    @property
+    def parameters(self) -> tuple[Sdp, ...]:
+        """a_1 .. a_n then b."""
+        return self.a + (self.b,)
+
+    def max_lag(self, signal: str) -> int:
+        """The largest lag of ``signal`` in any SDP (0 if it does not appear)."""
+        lags = [s.lag for p in self.parameters for s in ex.signals_in(p.tree) if s.name == signal]
+        return max(lags, default=0)
+
+
+def build_model(spec: Spec) -> Model:
+    """Turn a validated :class:`~sdpgen.spec.Spec` into a :class:`Model`."""
+    a = tuple(
+        Sdp(label=f"a{m + 1}", field=f"model.a[{m}]", tree=tree, expression=to_sympy(tree))
+        for m, tree in enumerate(spec.model.a)
+    )
+    b = Sdp(label="b", field="model.b", tree=spec.model.b, expression=to_sympy(spec.model.b))
+    return Model(
+        name=spec.name,
+        n=spec.model.n,
+        delay=spec.model.delay,
+        a=a,
+        b=b,
+        real=spec.codegen.real,
+        source=spec.source,
+    )

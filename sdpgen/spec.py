@@ -1,0 +1,391 @@
+"""The model file: its schema (frozen dataclasses) and the one validation pass.
+
+This is the only module that reads user files. :func:`load_spec` reads TOML
+with the standard library and hands the mapping to :func:`spec_from_mapping`,
+which validates everything before any maths, in a fixed order, stopping at
+the first failure:
+
+1. TOML syntax;
+2. keys and types (unknown keys are errors);
+3. expression syntax;
+4. plant explicit (every signal lag >= 1);
+5. controller causal (y lags >= delay, u lags >= delay + 1);
+6. poles (count n + delay, finite, inside the unit circle, conjugate pairs);
+7. assignability at start (b with all signals zero finite and non-zero).
+
+Every failure is a :class:`~sdpgen.errors.SpecError` with a one-line message
+``FILE: FIELD: what is wrong (expected ..., got ...)``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+from .errors import SpecError, located
+from .expr import Expr, compile_numeric, format_expression, number_expression, parse_expression, signals_in
+
+__all__ = [
+    "REAL_TYPES",
+    "ModelSection",
+    "DesignSection",
+    "CodegenSection",
+    "SimulationSection",
+    "Spec",
+    "load_spec",
+    "spec_from_mapping",
+    "with_real",
+]
+
+REAL_TYPES = ("double", "float")
+FORMAT_VERSIONS = (1,)
+MAX_STEPS = 10_000_000
+
+_C_KEYWORDS = frozenset(
+    """auto break case char const continue default do double else enum extern float for goto
+    if inline int long register restrict return short signed sizeof static struct switch
+    typedef union unsigned void volatile while _Bool _Complex _Imaginary _Alignas _Alignof
+    _Atomic _Generic _Noreturn _Static_assert _Thread_local""".split()
+)
+_C_HEADER_STEMS = frozenset(
+    """assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal
+    stdalign stdarg stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath
+    threads time uchar wchar wctype""".split()
+)
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+@dataclass(frozen=True)
+class ModelSection:
+    """``[model]``: the SDP model y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
+
+    n: int  # number of a-parameters (output lags), >= 1
+    delay: int  # pure time delay tau in samples, >= 1
+    a: tuple[Expr, ...]  # a_1 .. a_n as expression trees
+    b: Expr  # b_tau as an expression tree
+    a_text: tuple[str, ...] = ()  # a_1 .. a_n as written, for messages and `show`
+    b_text: str = ""  # b_tau as written
+
+
+@dataclass(frozen=True)
+class DesignSection:
+    """``[design]``: the closed-loop poles."""
+
+    poles: tuple[complex, ...]  # exactly n + delay poles, |p| < 1, complex ones in conjugate pairs
+
+
+@dataclass(frozen=True)
+class CodegenSection:
+    """``[codegen]``: options of the generated C."""
+
+    real: str = "double"  # C floating type of NAME_real: "double" or "float"
+
+
+@dataclass(frozen=True)
+class SimulationSection:
+    """``[simulation]``: the verification run."""
+
+    steps: int = 200  # number of closed-loop samples, >= 1
+    reference: tuple[tuple[int, float], ...] = ((0, 0.0), (10, 1.0))  # piecewise-constant r_k as (sample, value)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated model file."""
+
+    name: str  # C prefix and output file stem: a C identifier, not a keyword or header stem
+    model: ModelSection
+    design: DesignSection
+    codegen: CodegenSection = field(default_factory=CodegenSection)
+    simulation: SimulationSection = field(default_factory=SimulationSection)
+    format: int = 1  # model-file format version; 1 is the only one so far
+    source: str = "<memory>"  # where the spec came from, for messages
+
+
+def with_real(spec: Spec, real: str | None) -> Spec:
+    """Return ``spec`` with its C real type overridden (``None`` keeps it)."""
+    if real is None:
+        return spec
+    if real not in REAL_TYPES:
+        raise SpecError(located(spec.source, "codegen.real", f"unknown real type (expected one of {', '.join(REAL_TYPES)}, got {real!r})"))
+    return replace(spec, codegen=replace(spec.codegen, real=real))
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a model file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A TOML model file.
+
+    Returns
+    -------
+    Spec
+        The validated specification.
+
+    Raises
+    ------
+    SpecError
+        If the file cannot be read, is not valid TOML, or fails validation.
+    """
+    source = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise SpecError(located(source, "", f"cannot read the model file ({exc.strerror or exc})")) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError(located(source, "", f"not UTF-8 text (byte {exc.start})")) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(located(source, "", f"TOML syntax error: {exc}")) from None
+    return spec_from_mapping(data, source)
+
+
+# ---------------------------------------------------------------- phase 2: keys and types
+
+
+def _describe(value: Any) -> str:
+    kinds = {bool: "boolean", int: "integer", float: "float", str: "string", list: "array", dict: "table"}
+    kind = kinds.get(type(value), type(value).__name__)
+    shown = repr(value)
+    if len(shown) > 60:
+        shown = shown[:57] + "..."
+    return f"{kind} {shown}"
+
+
+class _Reader:
+    """Checks one TOML table against its allowed keys and reads typed values."""
+
+    def __init__(self, source: str, table: Any, path: str, allowed: tuple[str, ...]):
+        self.source = source
+        self.path = path
+        if not isinstance(table, dict):
+            raise self.error("", f"wrong type (expected a table, got {_describe(table)})")
+        for key in table:
+            if key not in allowed:
+                raise self.error(key, f"unknown key (expected one of {', '.join(allowed)}, got {key!r})")
+        self.table = table
+
+    def field(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def error(self, key: str, what: str) -> SpecError:
+        return SpecError(located(self.source, self.field(key) if key else self.path, what))
+
+    def get(self, key: str, expected: str, check: Callable[[Any], bool], default: Any = ...) -> Any:
+        if key not in self.table:
+            if default is ...:
+                raise self.error(key, f"missing (expected {expected})")
+            return default
+        value = self.table[key]
+        if not check(value):
+            raise self.error(key, f"wrong value (expected {expected}, got {_describe(value)})")
+        return value
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_expression(value: Any) -> bool:
+    return isinstance(value, str) or _is_number(value)
+
+
+def _check_name(source: str, name: str) -> None:
+    def bad(what: str) -> SpecError:
+        return SpecError(located(source, "name", f"{what}, got {name!r})"))
+
+    if not _IDENTIFIER.match(name):
+        raise bad("not a C identifier (expected letters, digits and _, not starting with a digit")
+    if name in _C_KEYWORDS:
+        raise bad("is a C keyword (expected a name that is not a C keyword")
+    if name in _C_HEADER_STEMS:
+        raise bad("is the stem of a standard C header (expected a name whose NAME.h cannot shadow one")
+    if name.startswith("_"):
+        raise bad("starts with an underscore, reserved in C (expected a name starting with a letter")
+
+
+def _parse_pole(source: str, field_name: str, value: Any) -> complex:
+    if _is_number(value):
+        try:
+            return complex(float(value))
+        except OverflowError:  # an integer too large for a double
+            return complex(math.inf)
+    if isinstance(value, str):
+        try:
+            return complex(value.replace(" ", ""))
+        except ValueError:
+            pass
+    raise SpecError(located(source, field_name, f"not a pole (expected a number or a complex literal like \"0.5+0.4j\", got {_describe(value)})"))
+
+
+def _read_reference(reader: _Reader, default: tuple[tuple[int, float], ...]) -> tuple[tuple[int, float], ...]:
+    if "reference" not in reader.table:
+        return default
+    raw = reader.table["reference"]
+    key = "reference"
+    if not isinstance(raw, list) or not raw:
+        raise reader.error(key, f"wrong value (expected a non-empty array of [sample, value] pairs, got {_describe(raw)})")
+    pairs: list[tuple[int, float]] = []
+    for index, pair in enumerate(raw):
+        where = f"{key}[{index}]"
+        if not (isinstance(pair, list) and len(pair) == 2 and _is_int(pair[0]) and _is_number(pair[1])):
+            raise reader.error(where, f"wrong value (expected a [sample, value] pair of an integer and a number, got {_describe(pair)})")
+        sample, value = pair
+        if not math.isfinite(float(value)):
+            raise reader.error(where, f"reference value is not finite (expected a finite number, got {value})")
+        if index == 0 and sample != 0:
+            raise reader.error(where, f"reference must start at sample 0 (expected 0, got {sample})")
+        if index > 0 and sample <= pairs[-1][0]:
+            raise reader.error(where, f"samples must be strictly increasing (expected a sample > {pairs[-1][0]}, got {sample})")
+        pairs.append((int(sample), float(value)))
+    return tuple(pairs)
+
+
+def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
+    """Validate a parsed model file (a TOML mapping) and build the :class:`Spec`.
+
+    Parameters
+    ----------
+    data : dict
+        The mapping ``tomllib`` produced.
+    source : str
+        File name used in error messages.
+
+    Returns
+    -------
+    Spec
+
+    Raises
+    ------
+    SpecError
+        On the first failure, in the order given in the module docstring.
+    """
+    # Phase 2: keys and types, for the whole file.
+    top = _Reader(source, data, "", ("format", "name", "model", "design", "codegen", "simulation"))
+    version = top.get("format", f"one of {', '.join(map(str, FORMAT_VERSIONS))}", lambda v: _is_int(v) and v in FORMAT_VERSIONS, 1)
+    name = top.get("name", "a string: the C prefix and file stem", lambda v: isinstance(v, str))
+    _check_name(source, name)
+
+    model_table = top.get("model", "a [model] table", lambda v: True)
+    model = _Reader(source, model_table, "model", ("n", "delay", "a", "b"))
+    n = model.get("n", "an integer >= 1", lambda v: _is_int(v) and v >= 1)
+    delay = model.get("delay", "an integer >= 1", lambda v: _is_int(v) and v >= 1)
+    a_raw = model.get("a", f"an array of n = {n} expressions", lambda v: isinstance(v, list))
+    if len(a_raw) != n:
+        raise model.error("a", f"wrong number of a-parameters (expected n = {n}, got {len(a_raw)})")
+    for index, entry in enumerate(a_raw):
+        if not _is_expression(entry):
+            raise model.error(f"a[{index}]", f"wrong type (expected an expression string or a number, got {_describe(entry)})")
+    b_raw = model.get("b", "an expression string or a number", _is_expression)
+
+    design_table = top.get("design", "a [design] table", lambda v: True)
+    design = _Reader(source, design_table, "design", ("poles",))
+    poles_raw = design.get("poles", f"an array of n + delay = {n + delay} poles", lambda v: isinstance(v, list))
+    poles = tuple(_parse_pole(source, f"design.poles[{i}]", p) for i, p in enumerate(poles_raw))
+
+    codegen = _Reader(source, top.get("codegen", "a [codegen] table", lambda v: True, {}), "codegen", ("real",))
+    real = codegen.get("real", f"one of {', '.join(map(repr, REAL_TYPES))}", lambda v: v in REAL_TYPES, CodegenSection.real)
+
+    simulation = _Reader(source, top.get("simulation", "a [simulation] table", lambda v: True, {}), "simulation", ("steps", "reference"))
+    steps = simulation.get("steps", f"an integer in 1..{MAX_STEPS}", lambda v: _is_int(v) and 1 <= v <= MAX_STEPS, SimulationSection.steps)
+    reference = _read_reference(simulation, SimulationSection.reference)
+
+    # Phase 3: expression syntax.
+    def expression(raw: Any, field_name: str) -> Expr:
+        if isinstance(raw, str):
+            return parse_expression(raw, source, field_name)
+        return number_expression(raw, source, field_name)
+
+    a = tuple(expression(entry, f"model.a[{i}]") for i, entry in enumerate(a_raw))
+    b = expression(b_raw, "model.b")
+    parameters = [(f"model.a[{i}]", expr) for i, expr in enumerate(a)] + [("model.b", b)]
+
+    # Phase 4: the plant must be explicit: every signal is a past value.
+    for field_name, expr in parameters:
+        for signal in signals_in(expr):
+            if signal.lag < 1:
+                raise SpecError(located(source, field_name, (
+                    f"term {format_expression(signal)} is not a past value, so the model is not explicit "
+                    f"(expected {signal.name}[k-L] with L >= 1, got L = {signal.lag})"
+                )))
+
+    # Phase 5: the controller must be causal (section 3.3).
+    for field_name, expr in parameters:
+        for signal in signals_in(expr):
+            needed = delay - signal.lag  # the term at shift tau is signal[k + needed]
+            if signal.name == "y" and signal.lag < delay:
+                raise SpecError(located(source, field_name, (
+                    f"term y[k-{signal.lag}] at shift delay = {delay} needs y[k+{needed}], "
+                    f"which is not measured yet at sample k (expected y lag >= delay = {delay}, got {signal.lag}); "
+                    f"predicted outputs are a planned option"
+                )))
+            if signal.name == "u" and signal.lag < delay + 1:
+                future = "u[k]" if needed == 0 else f"u[k+{needed}]"
+                raise SpecError(located(source, field_name, (
+                    f"term u[k-{signal.lag}] at shift delay = {delay} needs {future}, "
+                    f"which is not known before u[k] is computed "
+                    f"(expected u lag >= delay + 1 = {delay + 1}, got {signal.lag})"
+                )))
+
+    # Phase 6: poles.
+    if len(poles) != n + delay:
+        raise design.error("poles", f"wrong number of poles (expected n + delay = {n + delay}, got {len(poles)})")
+    for index, pole in enumerate(poles):
+        where = f"poles[{index}]"
+        if not (math.isfinite(pole.real) and math.isfinite(pole.imag)):
+            raise design.error(where, f"pole is not finite (expected a finite number, got {_format_pole(pole)})")
+        if abs(pole) >= 1.0:
+            raise design.error(where, f"pole not strictly inside the unit circle (expected |p| < 1, got |{_format_pole(pole)}| = {abs(pole)})")
+    unmatched = [index for index, pole in enumerate(poles) if pole.imag != 0.0]
+    while unmatched:
+        index = unmatched.pop(0)
+        partner = next((j for j in unmatched if poles[j] == poles[index].conjugate()), None)
+        if partner is None:
+            raise design.error(f"poles[{index}]", (
+                f"complex pole without its conjugate (expected {_format_pole(poles[index].conjugate())} "
+                f"among the poles, got {_format_pole(poles[index])} alone)"
+            ))
+        unmatched.remove(partner)
+
+    # Phase 7: assignable at start: b with all signals zero.
+    b_at_zero = compile_numeric(b)(lambda name, lag: 0.0)
+    if not math.isfinite(b_at_zero) or b_at_zero == 0.0:
+        raise SpecError(located(source, "model.b", (
+            f"not pole-assignable at start (expected b_tau finite and non-zero with all signals zero, got {b_at_zero!r})"
+        )))
+
+    return Spec(
+        name=name,
+        model=ModelSection(
+            n=n,
+            delay=delay,
+            a=a,
+            b=b,
+            a_text=tuple(str(entry) for entry in a_raw),
+            b_text=str(b_raw),
+        ),
+        design=DesignSection(poles=poles),
+        codegen=CodegenSection(real=real),
+        simulation=SimulationSection(steps=steps, reference=reference),
+        format=version,
+        source=source,
+    )
+
+
+def _format_pole(pole: complex) -> str:
+    if pole.imag == 0.0:
+        return f"{pole.real}"
+    return f"{pole.real}{pole.imag:+}j"

@@ -1,0 +1,53 @@
+"""The one writer: puts generated files on disk, both or neither."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from .codegen import GeneratedSources
+from .errors import OutputError
+
+__all__ = ["write_sources"]
+
+
+def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Path, Path]:
+    """Write ``NAME.h`` and ``NAME.c`` into ``directory`` (created if missing).
+
+    Both files are first written to temporary files in the same directory and
+    then renamed into place, so a failure leaves neither a half-written file
+    nor one new file beside one old one.
+
+    Returns
+    -------
+    tuple of pathlib.Path
+        The header and source paths.
+
+    Raises
+    ------
+    OutputError
+        If the directory cannot be created or the files cannot be written.
+    """
+    folder = Path(directory)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{folder}: cannot create the output directory ({exc.strerror or exc})") from None
+    targets = [(folder / sources.header_name, sources.header), (folder / sources.source_name, sources.source)]
+    temporaries: list[Path] = []
+    try:
+        for target, text in targets:
+            handle, name = tempfile.mkstemp(prefix=f".{target.name}.", dir=folder)
+            temporaries.append(Path(name))
+            with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
+                stream.write(text)
+        for (target, _), temporary in zip(targets, temporaries):
+            os.replace(temporary, target)
+    except OSError as exc:
+        raise OutputError(f"{folder}: cannot write the generated files ({exc.strerror or exc})") from None
+    finally:
+        for temporary in temporaries:
+            if temporary.exists():
+                temporary.unlink()
+    return targets[0][0], targets[1][0]
