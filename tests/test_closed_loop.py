@@ -1,0 +1,189 @@
+"""Closed loop through the generated C: Theorem 2, and the reference controller on the same history."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sdpgen.pipeline import generate, verify
+from sdpgen.simulate import ReferenceController, SdpPlant, run_closed_loop, verify_run
+from sdpgen.spec import load_spec, spec_from_mapping, with_real
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    return tmp_path_factory.mktemp("build")
+
+
+@pytest.mark.parametrize(
+    "example, real",
+    [("paper_example", "double"), ("paper_deadbeat", "double"), ("paper_example_float", "float")],
+)
+def test_paper_examples_follow_the_design(example, real, workdir):
+    spec = load_spec(EXAMPLES / f"{example}.toml")
+    assert spec.codegen.real == real
+    verification, result = verify(spec, workdir)
+    assert verification.passed, verification
+    bound = 1e-9 if real == "double" else 1e-4
+    r_scale = max(1.0, float(np.max(np.abs(result.r))))
+    assert np.max(np.abs(result.y - result.y_design)) <= bound * r_scale
+    # the run is not trivial: the output reaches every command level
+    assert result.y[-1] == pytest.approx(0.5, abs=1e-3)
+    assert np.max(result.y) == pytest.approx(2.0, abs=0.2)
+
+
+def test_deadbeat_output_is_the_command_delayed(workdir):
+    spec = load_spec(EXAMPLES / "paper_deadbeat.toml")
+    _, result = verify(spec, workdir)
+    assert np.max(np.abs(result.y[3:] - result.r[:-3])) < 1e-12
+
+
+def test_float_build_of_the_double_example_also_passes(workdir):
+    spec = with_real(load_spec(EXAMPLES / "paper_example.toml"), "float")
+    verification, _ = verify(spec, workdir)
+    assert verification.real == "float"
+    assert verification.passed, verification
+    # float really is float: its error is far above double round-off
+    assert verification.max_u_error > 1e-9
+
+
+def test_reference_controller_alone_follows_the_design():
+    spec = load_spec(EXAMPLES / "paper_example.toml")
+    twin = ReferenceController(spec)
+    result = run_closed_loop(spec, twin.step)
+    assert np.max(np.abs(result.y - result.y_design)) < 1e-9
+
+
+def test_zero_history_divisor_is_b_with_zero_signals():
+    spec = load_spec(EXAMPLES / "paper_example.toml")
+    twin = ReferenceController(spec)
+    assert twin._previous[2] == 2.5
+    assert "s->divisor = 2.5;" in generate(spec).source
+
+
+def test_mismatched_plant_leaves_the_design_but_c_and_python_still_agree(workdir):
+    # Replay: the reference controller is fed the C run's own history, so the
+    # two agree step by step even when the plant does not follow the design.
+    spec = load_spec(EXAMPLES / "paper_example.toml")
+    plant_spec = spec_from_mapping(
+        {
+            "name": "mismatch",
+            "model": {"n": 3, "delay": 3, "a": ["0.22*y[k-3] - 0.7", "0.3*y[k-4]*u[k-5]", "-1.2*y[k-5] - 0.8"], "b": "0.1*atan(u[k-4]) + 2.6"},
+            "design": {"poles": [0.2, 0.2, "0.5+0.4j", "0.5-0.4j", 0.7, 0.7]},
+        }
+    )
+    from sdpgen.build import compile_controller
+
+    controller = compile_controller(generate(spec), workdir)
+    state = controller.new_state()
+    step = controller.step_function()
+    plant = SdpPlant(plant_spec)
+    twin = ReferenceController(spec)
+    r = np.concatenate([np.zeros(10), np.ones(90)])
+    y_error = []
+    for k in range(100):
+        y = plant.measure(k)
+        u = step(state, y, r[k])
+        assert twin.compute(y, r[k]) == pytest.approx(u, rel=1e-10, abs=1e-10)
+        twin.advance(u)
+        plant.apply(k, u)
+        y_error.append(y)
+    # with mismatch the loop does not match the design to round-off
+    design_spec = run_closed_loop(spec, ReferenceController(spec).step, steps=100)
+    assert np.max(np.abs(np.array(y_error) - design_spec.y_design)) > 1e-4
+
+
+# ---------------------------------------------------------------- property test over random SDP models
+
+BOUNDED_Y = ["sin(y[k-{L}])", "tanh(y[k-{L}])", "exp(-y[k-{L}]**2)", "atan(y[k-{L}])", "y[k-{L}]/(1 + y[k-{L}]**2)"]
+BOUNDED_U = ["sin(u[k-{M}])", "tanh(u[k-{M}])", "atan(u[k-{M}])", "u[k-{M}]/(1 + u[k-{M}]**2)", "exp(-u[k-{M}]**2)"]
+
+
+@st.composite
+def sdp_term(draw, tau):
+    lag_y = draw(st.integers(tau, tau + 3))
+    lag_u = draw(st.integers(tau + 1, tau + 4))
+    kind = draw(st.sampled_from(["y", "u", "product"]))
+    if kind == "y":
+        body = draw(st.sampled_from(BOUNDED_Y)).format(L=lag_y)
+    elif kind == "u":
+        body = draw(st.sampled_from(BOUNDED_U)).format(M=lag_u)
+    else:
+        body = draw(st.sampled_from(BOUNDED_Y)).format(L=lag_y) + "*" + draw(st.sampled_from(BOUNDED_U)).format(M=lag_u)
+    coefficient = draw(st.floats(-0.3, 0.3, allow_nan=False).map(lambda c: round(c, 3)))
+    return f"{coefficient}*{body}"
+
+
+@st.composite
+def sdp_expression(draw, tau, constant_range):
+    constant = round(draw(st.floats(*constant_range, allow_nan=False)), 3)
+    terms = draw(st.lists(sdp_term(tau), min_size=0, max_size=2))
+    return " + ".join([repr(constant)] + terms)
+
+
+@st.composite
+def poles(draw, count):
+    result: list = []
+    while len(result) < count:
+        if count - len(result) >= 2 and draw(st.booleans()):
+            radius = draw(st.floats(0.0, 0.8))
+            angle = draw(st.floats(0.1, 3.0))
+            re, im = round(radius * math.cos(angle), 4), round(radius * math.sin(angle), 4)
+            if im != 0 and abs(complex(re, im)) <= 0.8:
+                result += [f"{re}{im:+}j", f"{re}{-im:+}j"]
+                continue
+        result.append(round(draw(st.floats(-0.8, 0.8)), 4))
+    return result
+
+
+@st.composite
+def random_models(draw):
+    n = draw(st.integers(1, 4))
+    tau = draw(st.integers(1, 5))
+    a = [draw(sdp_expression(tau, (-0.5, 0.5))) for _ in range(n)]
+    sign = draw(st.sampled_from([1, -1]))
+    b_constant = sign * round(draw(st.floats(1.0, 2.0)), 3)
+    b_terms = draw(st.lists(sdp_term(tau), max_size=2))
+    b = " + ".join([repr(b_constant)] + b_terms)  # |terms| <= 0.6, so |b| >= 0.4 ... checked below
+    return {
+        "name": "random_model",
+        "model": {"n": n, "delay": tau, "a": a, "b": b},
+        "design": {"poles": draw(poles(n + tau))},
+        "simulation": {"steps": 80, "reference": [[0, 0.0], [5, 1.0], [40, -0.5]]},
+    }
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(mapping=random_models())
+def test_random_sdp_models_meet_the_double_bounds_through_c(mapping, workdir):
+    spec = spec_from_mapping(mapping, "random.toml")
+    verification, result = verify(spec, workdir)
+    assert verification.min_abs_b >= 0.4
+    assert verification.max_y_error <= verification.y_bound, (mapping, verification)
+    assert verification.max_u_error <= verification.u_bound, (mapping, verification)
+    assert verification.passed
+    # the loop really moved
+    assert np.max(np.abs(result.y)) > 0.5
+
+
+def test_verification_fails_when_the_loop_breaks_down(workdir):
+    # b{chi_{k+1}} = 1 - y[k] vanishes at the set point y = 1 that a deadbeat
+    # design reaches: pole assignability (Theorem 1) fails and so does the check.
+    spec = spec_from_mapping(
+        {
+            "name": "breaks",
+            "model": {"n": 1, "delay": 1, "a": ["-0.5"], "b": "1 - y[k-1]"},
+            "design": {"poles": [0, 0]},
+            "simulation": {"steps": 60},
+        }
+    )
+    verification, _ = verify(spec, workdir)
+    assert not verification.passed
+    assert verification.min_abs_b < 1e-6
