@@ -17,6 +17,7 @@ from .errors import BuildError, SdpgenError
 from .explain import explain
 from .model import build_model
 from .pipeline import generate, verify
+from .simulate import Verification
 from .spec import REAL_TYPES, load_spec, with_real
 from .writer import write_sources
 
@@ -61,14 +62,14 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _format_report(report: dict[str, object]) -> str:
-    verdict = "PASS" if report["passed"] else "FAIL (out of tolerance)"
+def _format_report(verification: Verification) -> str:
+    verdict = "PASS" if verification.passed else "FAIL (out of tolerance)"
     return (
-        f"{report['name']} ({report['real']}, {report['steps']} samples): {verdict}\n"
-        f"  max |y - y_d|    = {report['max_abs_y_error']:.3e}   (bound {report['y_bound']:.3e})\n"
-        f"  max |u_C - u_Py| = {report['max_abs_u_error']:.3e}   (bound {report['u_bound']:.3e})\n"
-        f"  min |b_tau|      = {report['min_abs_b_tau']:.6g}\n"
-        f"  max |u|          = {report['max_abs_u']:.6g}\n"
+        f"{verification.name} ({verification.real}, {verification.steps} samples): {verdict}\n"
+        f"  max |y - y_d|    = {verification.max_y_error:.3e}   (bound {verification.y_bound:.3e})\n"
+        f"  max |u_C - u_Py| = {verification.max_u_error:.3e}   (bound {verification.u_bound:.3e})\n"
+        f"  min |b_tau|      = {verification.min_abs_b:.6g}\n"
+        f"  max |u|          = {verification.max_abs_u:.6g}\n"
     )
 
 
@@ -81,11 +82,10 @@ def _run(arguments: argparse.Namespace) -> int:
         return EXIT_OK
     if arguments.command == "verify":
         verification, _ = verify(with_real(spec, arguments.real))
-        report = verification.as_dict()
         if arguments.json:
-            print(json.dumps(report, sort_keys=True))
+            print(json.dumps(verification.as_dict(), sort_keys=True, allow_nan=False))
         else:
-            sys.stdout.write(_format_report(report))
+            sys.stdout.write(_format_report(verification))
         return EXIT_OK if verification.passed else EXIT_OUT_OF_TOLERANCE
     sys.stdout.write(explain(build_model(spec), spec.design.poles))
     return EXIT_OK

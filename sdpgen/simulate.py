@@ -99,7 +99,7 @@ class SdpPlant:
 
     def apply(self, k: int, u: float) -> None:
         """Record u_k as applied."""
-        self._history.values["u"].append(u)
+        self._history.values["u"].append(float(u))
 
 
 class ReferenceController:
@@ -135,20 +135,22 @@ class ReferenceController:
         a = {(m, s): f(at_shift(s)) for s in range(1, tau + 1) for m, f in enumerate(self._a, start=1)}
         b = {s: self._b(at_shift(s)) for s in range(1, tau + 1)}
         sigma, beta = sigma_system(n, tau, lambda m, s: a[(m, s)], lambda s: b[s], self.d, zeros=lambda r, c: np.zeros((r, c)))
+        # A diverged run gives NaN, as the C does; it must not warn or raise.
         with np.errstate(all="ignore"):
             try:
                 v = np.linalg.solve(sigma, beta[:, 0])
             except np.linalg.LinAlgError:
                 v = np.full(n + tau, np.nan)
-        f = v[:n]
-        gbar = v[n : n + tau - 1]
-        fbar = b[tau] * f
-        bg = np.array([b[tau - i] * gbar[i - 1] for i in range(1, tau)])
+            f = v[:n]
+            gbar = v[n : n + tau - 1]
+            fbar = b[tau] * f
+            bg = np.array([b[tau - i] * gbar[i - 1] for i in range(1, tau)])
         return fbar, bg, b[tau]
 
     def compute(self, y: float, r: float) -> float:
         """u_k for the measured y_k and command r_k, from the stored history."""
         n, tau, history, k = self.n, self.delay, self._history, self._k
+        y = float(y)
         history.values["y"].append(y)
         try:
             fbar, bg, divisor = self._gains(k)
@@ -175,7 +177,7 @@ class ReferenceController:
         """Record the u_k actually applied and move to the next sample."""
         y, gains = self._pending
         self._history.values["y"].append(y)
-        self._history.values["u"].append(u_applied)
+        self._history.values["u"].append(float(u_applied))
         self._previous = gains
         self._k += 1
 
@@ -243,6 +245,11 @@ def _max_abs(values: np.ndarray) -> float:
     return float(np.max(np.abs(values))) if len(values) else 0.0
 
 
+def _min_abs_finite(values: np.ndarray) -> float:
+    finite = np.abs(values[np.isfinite(values)])
+    return float(np.min(finite)) if len(finite) else math.nan
+
+
 @dataclass(frozen=True)
 class Verification:
     """The figures ``sdpgen verify`` reports."""
@@ -259,19 +266,28 @@ class Verification:
 
     @property
     def passed(self) -> bool:
+        """Both errors finite and within their bounds (a non-finite run never passes)."""
+        figures = (self.max_y_error, self.y_bound, self.max_u_error, self.u_bound)
+        if not all(math.isfinite(value) for value in figures):
+            return False
         return self.max_y_error <= self.y_bound and self.max_u_error <= self.u_bound
 
     def as_dict(self) -> dict[str, object]:
+        """The figures as plain data; non-finite numbers become None (JSON null)."""
+
+        def plain(value: float) -> float | None:
+            return value if math.isfinite(value) else None
+
         return {
             "name": self.name,
             "real": self.real,
             "steps": self.steps,
-            "max_abs_y_error": self.max_y_error,
-            "y_bound": self.y_bound,
-            "max_abs_u_error": self.max_u_error,
-            "u_bound": self.u_bound,
-            "min_abs_b_tau": self.min_abs_b,
-            "max_abs_u": self.max_abs_u,
+            "max_abs_y_error": plain(self.max_y_error),
+            "y_bound": plain(self.y_bound),
+            "max_abs_u_error": plain(self.max_u_error),
+            "u_bound": plain(self.u_bound),
+            "min_abs_b_tau": plain(self.min_abs_b),
+            "max_abs_u": plain(self.max_abs_u),
             "passed": self.passed,
         }
 
@@ -288,6 +304,6 @@ def verify_run(spec: Spec, result: LoopResult) -> Verification:
         y_bound=bound * max(1.0, _max_abs(result.r)),
         max_u_error=_max_abs(result.u - result.u_reference),
         u_bound=bound * max(1.0, max_u),
-        min_abs_b=float(np.min(np.abs(result.b_tau))) if len(result.b_tau) else math.nan,
+        min_abs_b=_min_abs_finite(result.b_tau),
         max_abs_u=max_u,
     )
