@@ -114,7 +114,10 @@ class _Refused(Exception):
 
 def number_expression(value: float, source: str, field: str) -> Number:
     """Wrap a plain TOML number as an expression, refusing non-finite values."""
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer too large for a double
+        number = math.inf
     if not math.isfinite(number):
         raise SpecError(located(source, field, f"constant is not a finite double (expected a finite number, got {value!r})"))
     return Number(number, integer=isinstance(value, int))

@@ -19,6 +19,7 @@ Every failure is a :class:`~sdpgen.errors.SpecError` with a one-line message
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import tomllib
@@ -57,6 +58,7 @@ _C_HEADER_STEMS = frozenset(
     threads time uchar wchar wctype""".split()
 )
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+(\[\d+\])*\Z")
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,9 @@ def load_spec(path: str | Path) -> Spec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(located(source, "", f"TOML syntax error: {exc}")) from None
+    except (ValueError, RecursionError) as exc:  # e.g. integers beyond Python's digit limit, absurd nesting
+        reason = "nested too deeply" if isinstance(exc, RecursionError) else str(exc).splitlines()[0]
+        raise SpecError(located(source, "", f"TOML not readable: {reason}")) from None
     return spec_from_mapping(data, source)
 
 
@@ -175,7 +180,9 @@ class _Reader:
         self.table = table
 
     def field(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else key
+        # Keys that are not bare TOML keys are shown quoted, so a message stays one line.
+        shown = key if _BARE_KEY.match(key) else json.dumps(key)
+        return f"{self.path}.{shown}" if self.path else shown
 
     def error(self, key: str, what: str) -> SpecError:
         return SpecError(located(self.source, self.field(key) if key else self.path, what))
@@ -199,6 +206,13 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _is_finite(value: int | float) -> bool:
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer too large for a double
+        return False
+
+
 def _is_expression(value: Any) -> bool:
     return isinstance(value, str) or _is_number(value)
 
@@ -211,7 +225,7 @@ def _check_name(source: str, name: str) -> None:
         raise bad("not a C identifier (expected letters, digits and _, not starting with a digit")
     if name in _C_KEYWORDS:
         raise bad("is a C keyword (expected a name that is not a C keyword")
-    if name in _C_HEADER_STEMS:
+    if name.lower() in _C_HEADER_STEMS:  # NAME.h would shadow it, on case-insensitive file systems too
         raise bad("is the stem of a standard C header (expected a name whose NAME.h cannot shadow one")
     if name.startswith("_"):
         raise bad("starts with an underscore, reserved in C (expected a name starting with a letter")
@@ -244,7 +258,7 @@ def _read_reference(reader: _Reader, default: tuple[tuple[int, float], ...]) -> 
         if not (isinstance(pair, list) and len(pair) == 2 and _is_int(pair[0]) and _is_number(pair[1])):
             raise reader.error(where, f"wrong value (expected a [sample, value] pair of an integer and a number, got {_describe(pair)})")
         sample, value = pair
-        if not math.isfinite(float(value)):
+        if not _is_finite(value):
             raise reader.error(where, f"reference value is not finite (expected a finite number, got {value})")
         if index == 0 and sample != 0:
             raise reader.error(where, f"reference must start at sample 0 (expected 0, got {sample})")

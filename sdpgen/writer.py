@@ -35,7 +35,11 @@ def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Pat
     except OSError as exc:
         raise OutputError(f"{folder}: cannot create the output directory ({exc.strerror or exc})") from None
     targets = [(folder / sources.header_name, sources.header), (folder / sources.source_name, sources.source)]
+    for target, _ in targets:
+        if target.exists() and not target.is_file():
+            raise OutputError(f"{target}: cannot write the generated file (exists and is not a regular file)")
     temporaries: list[Path] = []
+    replaced: list[tuple[Path, Path | None]] = []  # (target, backup of what it held)
     try:
         for target, text in targets:
             handle, name = tempfile.mkstemp(prefix=f".{target.name}.", dir=folder)
@@ -43,11 +47,25 @@ def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Pat
             with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
                 stream.write(text)
         for (target, _), temporary in zip(targets, temporaries):
+            backup = None
+            if target.exists():
+                backup = Path(tempfile.mkstemp(prefix=f".{target.name}.old.", dir=folder)[1])
+                os.replace(target, backup)
+            replaced.append((target, backup))
             os.replace(temporary, target)
     except OSError as exc:
+        # Roll back: the old files return, so it is both new files or neither.
+        for target, backup in reversed(replaced):
+            if backup is not None:
+                os.replace(backup, target)
+            elif target.exists():
+                target.unlink()
         raise OutputError(f"{folder}: cannot write the generated files ({exc.strerror or exc})") from None
     finally:
         for temporary in temporaries:
             if temporary.exists():
                 temporary.unlink()
+    for _, backup in replaced:
+        if backup is not None and backup.exists():
+            backup.unlink()
     return targets[0][0], targets[1][0]

@@ -578,6 +578,6 @@ def test_deeply_nested_toml_is_spec_error(model_file):
 
 def test_unknown_key_with_newline_gives_one_line_message(model_file):
     path = model_file({"simulation." + s("st\neps"): "200"})
-    with pytest.raises(SpecError, match="^" + re.escape(f"{path}: ") + r".*unknown key") as info:
+    with pytest.raises(SpecError, match=r"(?s)^" + re.escape(f"{path}: ") + r".*unknown key") as info:
         load_spec(path)
     assert "\n" not in str(info.value), str(info.value)
