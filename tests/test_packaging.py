@@ -1,0 +1,66 @@
+"""Packaging: pins, version stamp, and a non-editable install that ships the templates."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tomllib
+import zipfile
+from pathlib import Path
+
+import sdpgen
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_sympy_and_jinja2_are_pinned_to_the_installed_versions():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    pins = {line.split("==")[0]: line.split("==")[1] for line in project["project"]["dependencies"] if "==" in line}
+    assert pins == {"sympy": importlib.metadata.version("sympy"), "jinja2": importlib.metadata.version("jinja2")}
+
+
+def test_package_version_is_the_distribution_version():
+    assert importlib.metadata.version("sdpgen") == sdpgen.__version__
+
+
+def test_pip_install_into_a_fresh_venv_ships_the_templates(tmp_path):
+    # A copy of just what the wheel is built from, so the work tree stays clean.
+    source = tmp_path / "src"
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, source / name)
+    shutil.copytree(ROOT / "sdpgen", source / "sdpgen", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "templates", source / "templates")
+
+    wheels = tmp_path / "wheels"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(wheels), str(source)],
+        check=True, capture_output=True, text=True,
+    )
+    (wheel,) = wheels.glob("sdpgen-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    for template in ("controller.h.j2", "controller.c.j2", "cffi_cdef.h.j2"):
+        assert f"sdpgen/templates/{template}" in names
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", str(wheel)], check=True, capture_output=True, text=True)
+    # Dependencies come from the test environment (a path entry only: its
+    # editable sdpgen is not activated, the fresh install is found first).
+    purelib = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], check=True, capture_output=True, text=True).stdout.strip()
+    Path(purelib, "test-deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+
+    work = tmp_path / "work"
+    work.mkdir()
+    result = subprocess.run(
+        [str(venv / "bin" / "sdpgen"), "generate", str(ROOT / "examples" / "paper_example.toml"), "-o", "out"],
+        cwd=work, capture_output=True, text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    assert (work / "out" / "paper_example.c").read_text() == (ROOT / "generated" / "paper_example.c").read_text()
+    where = subprocess.run([str(python), "-c", "import sdpgen; print(sdpgen.__file__)"], cwd=work, check=True, capture_output=True, text=True).stdout
+    assert where.startswith(str(venv))
