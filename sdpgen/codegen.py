@@ -209,7 +209,6 @@ def controller_routine(design: Design) -> Routine:
             for index, symbol in enumerate(stored.history):
                 printer_names[symbol] = f"s->{label}[{index}]"
 
-    solution = design.solution
     fbar_prev = [prev for prev, _ in design.previous[:n]]
     bg_prev = [prev for prev, _ in design.previous[n : n + tau - 1]]
     add_field("fbar", n, "previous sample's fbar_i = b_tau f_i", [literal(v) for v in design.initial_previous[:n]])
@@ -221,7 +220,7 @@ def controller_routine(design: Design) -> Routine:
     for index, symbol in enumerate(bg_prev):
         printer_names[symbol] = f"s->bg[{index}]"
     printer_names[design.previous[-1][0]] = "s->divisor"
-    for assignment in solution.assignments:
+    for assignment in design.assignments:
         printer_names[assignment.target] = assignment.target.name
 
     # The per-sample program before CSE: fresh SDPs, gains, divisor, numerator.
@@ -232,7 +231,7 @@ def controller_routine(design: Design) -> Routine:
     program: list[tuple[sp.Symbol, sp.Expr, str]] = []
     for stored in design.sdps:
         program.append((stored.fresh, stored.fresh_value, f"{stored.sdp.label} at chi[k+{tau}]: {_comment_safe(format_expression(stored.sdp.tree))} shifted by {tau}"))
-    for assignment in solution.assignments:
+    for assignment in design.assignments:
         program.append((assignment.target, assignment.value, ""))
     program.append((divisor_symbol, design.divisor, ""))
     program.append((numerator_symbol, design.numerator, ""))
@@ -261,7 +260,7 @@ def controller_routine(design: Design) -> Routine:
     headings = {
         0: "SDPs at chi[k+tau], from the newest measurements; older shifts are stored",
         len(design.sdps): "pole assignment: the algebraic solution (no matrix inversion)",
-        len(design.sdps) + len(solution.assignments): "incremental control law, multiplied through by b_tau",
+        len(design.sdps) + len(design.assignments): "incremental control law, multiplied through by b_tau",
     }
     for index, ((target, _, comment), value) in enumerate(zip(program, reduced)):
         if index in headings:

@@ -209,7 +209,8 @@ class Design:
 
     model: Model
     d: tuple[float, ...]  # d_1 .. d_N
-    solution: Solution  # gains in terms of SDP value symbols
+    solution: Solution  # gains in terms of SDP value symbols, as solved
+    assignments: tuple[Assignment, ...]  # the solution's assignments after constant folding
     sdps: tuple[StoredSdp, ...]  # non-constant SDPs, in model order (a1 .. an, b)
     numerator: sp.Expr  # b(tau) u_k by the incremental law
     divisor: sp.Expr  # b(tau) this sample
@@ -308,13 +309,27 @@ def design_controller(model: Model, poles: Sequence[complex]) -> Design:
         # The spec checks this; kept as a guard for models built in code.
         raise DesignError(f"{model.source}: model.b: not pole-assignable at start (got b = {initial[-1]!r})")
 
-    previous = tuple(zip(previous_f, solution.fbar)) + tuple(zip(previous_bg, solution.bg))
+    # Fold gains that do not depend on any signal (e.g. a linear model): they
+    # become constants in the code instead of run-time arithmetic.
+    constants: dict[sp.Symbol, sp.Expr] = {}
+    kept: list[Assignment] = []
+    for assignment in solution.assignments:
+        folded = assignment.value.xreplace(constants)
+        if folded.free_symbols:
+            kept.append(Assignment(assignment.target, folded))
+        else:
+            constants[assignment.target] = folded
+    numerator = numerator.xreplace(constants)
+
+    previous = tuple(zip(previous_f, (f.xreplace(constants) for f in solution.fbar)))
+    previous += tuple(zip(previous_bg, (g.xreplace(constants) for g in solution.bg)))
     previous += ((previous_divisor, solution.divisor),)
 
     return Design(
         model=model,
         d=d,
         solution=solution,
+        assignments=tuple(kept),
         sdps=tuple(sdps),
         numerator=numerator,
         divisor=solution.divisor,

@@ -107,7 +107,7 @@ BOUNDED_U = ["sin(u[k-{M}])", "tanh(u[k-{M}])", "atan(u[k-{M}])", "u[k-{M}]/(1 +
 
 
 @st.composite
-def sdp_term(draw, tau):
+def sdp_term(draw, tau, largest=0.3):
     lag_y = draw(st.integers(tau, tau + 3))
     lag_u = draw(st.integers(tau + 1, tau + 4))
     kind = draw(st.sampled_from(["y", "u", "product"]))
@@ -117,7 +117,7 @@ def sdp_term(draw, tau):
         body = draw(st.sampled_from(BOUNDED_U)).format(M=lag_u)
     else:
         body = draw(st.sampled_from(BOUNDED_Y)).format(L=lag_y) + "*" + draw(st.sampled_from(BOUNDED_U)).format(M=lag_u)
-    coefficient = draw(st.floats(-0.3, 0.3, allow_nan=False).map(lambda c: round(c, 3)))
+    coefficient = draw(st.floats(-largest, largest, allow_nan=False).map(lambda c: round(c, 3)))
     return f"{coefficient}*{body}"
 
 
@@ -149,9 +149,11 @@ def random_models(draw):
     tau = draw(st.integers(1, 5))
     a = [draw(sdp_expression(tau, (-0.5, 0.5))) for _ in range(n)]
     sign = draw(st.sampled_from([1, -1]))
-    b_constant = sign * round(draw(st.floats(1.0, 2.0)), 3)
-    b_terms = draw(st.lists(sdp_term(tau), max_size=2))
-    b = " + ".join([repr(b_constant)] + b_terms)  # |terms| <= 0.6, so |b| >= 0.4 ... checked below
+    b_constant = sign * round(draw(st.floats(1.3, 2.5)), 3)
+    # Every bounded function above is within +-pi/2 (products within (pi/2)^2),
+    # so two terms of |coefficient| <= 0.15 keep |b| >= 1.3 - 0.75 > 0.5 everywhere.
+    b_terms = draw(st.lists(sdp_term(tau, largest=0.15), max_size=2))
+    b = " + ".join([repr(b_constant)] + b_terms)
     return {
         "name": "random_model",
         "model": {"n": n, "delay": tau, "a": a, "b": b},
@@ -165,7 +167,7 @@ def random_models(draw):
 def test_random_sdp_models_meet_the_double_bounds_through_c(mapping, workdir):
     spec = spec_from_mapping(mapping, "random.toml")
     verification, result = verify(spec, workdir)
-    assert verification.min_abs_b >= 0.4
+    assert verification.min_abs_b >= 0.5
     assert verification.max_y_error <= verification.y_bound, (mapping, verification)
     assert verification.max_u_error <= verification.u_bound, (mapping, verification)
     assert verification.passed
@@ -187,3 +189,44 @@ def test_verification_fails_when_the_loop_breaks_down(workdir):
     verification, _ = verify(spec, workdir)
     assert not verification.passed
     assert verification.min_abs_b < 1e-6
+
+
+def test_linear_model_through_c_matches_captain_pipdemo1(workdir):
+    # Constant parameters: the generated controller is the linear PIP law.
+    spec = spec_from_mapping(
+        {
+            "name": "pipdemo1",
+            "model": {"n": 1, "delay": 2, "a": [-0.8], "b": 2},
+            "design": {"poles": [0.6, 0.7, 0.7]},
+        }
+    )
+    verification, _ = verify(spec, workdir)
+    assert verification.passed, verification
+    source = generate(spec).source
+    # f0 = 0.067, g1 = -0.2, k_I = 0.018, folded into constants:
+    # fbar0 = b f0 = 0.134, bg1 = b g1 = -0.4, D(1) = b k_I = 0.036
+    assert "pole assignment" not in source  # nothing left to compute at run time
+    assert "s->fbar[0] = 0.13400000000000" in source
+    assert "s->bg[0] = -0.39999999999999" in source or "s->bg[0] = -0.40000000000000" in source
+    assert "0.036000000000000" in source
+
+
+def test_large_model_n10_tau10(workdir):
+    poles = [round(0.05 * i - 0.45, 3) for i in range(20)]
+    spec = spec_from_mapping(
+        {
+            "name": "large",
+            "model": {
+                "n": 10,
+                "delay": 10,
+                "a": ["0.1*sin(y[k-10])", "0.05*tanh(u[k-11])", "0.1*y[k-12]/(1 + y[k-12]**2)", "0.02",
+                      "-0.03*exp(-y[k-10]**2)", "0.01*atan(u[k-13])", "0.02*sin(y[k-11])*tanh(u[k-12])", "0.01",
+                      "0.01*cos(y[k-14])", "-0.02"],
+                "b": "1 + 0.2*atan(u[k-11])",
+            },
+            "design": {"poles": poles},
+            "simulation": {"steps": 150},
+        }
+    )
+    verification, _ = verify(spec, workdir)
+    assert verification.passed, verification
