@@ -26,6 +26,7 @@ from typing import Any, Callable, Sequence
 import sympy as sp
 
 from .errors import DesignError
+from .expr import compile_numeric
 from .model import Model, Sdp, shift, signal_symbol
 
 __all__ = [
@@ -230,8 +231,10 @@ def _sdp_value_symbol(sdp: Sdp, s: int) -> sp.Symbol:
 
 
 def _zero_value(expression: sp.Expr) -> float:
+    """The value with every remaining symbol zero (gains only: SDPs are already numbers)."""
     zeros = {symbol: sp.Integer(0) for symbol in expression.free_symbols}
-    return float(sp.N(expression.xreplace(zeros), 30))
+    value = sp.N(expression.xreplace(zeros), 30)
+    return float(value) if value.is_real else math.nan
 
 
 def design_controller(model: Model, poles: Sequence[complex]) -> Design:
@@ -291,7 +294,7 @@ def design_controller(model: Model, poles: Sequence[complex]) -> Design:
                 fresh=_sdp_value_symbol(sdp, tau),
                 fresh_value=shift(sdp.expression, tau),
                 history=tuple(_sdp_value_symbol(sdp, s) for s in range(tau - 1, lowest - 1, -1)),
-                at_zero=_zero_value(sdp.expression),
+                at_zero=compile_numeric(sdp.tree)(lambda name, lag: 0.0),
             )
         )
 
@@ -305,9 +308,12 @@ def design_controller(model: Model, poles: Sequence[complex]) -> Design:
     initial = tuple(_zero_value(f.xreplace(zero)) for f in solution.fbar)
     initial += tuple(_zero_value(g.xreplace(zero)) for g in solution.bg)
     initial += (_zero_value(solution.divisor.xreplace(zero)),)
-    if not math.isfinite(initial[-1]) or initial[-1] == 0.0:
-        # The spec checks this; kept as a guard for models built in code.
-        raise DesignError(f"{model.source}: model.b: not pole-assignable at start (got b = {initial[-1]!r})")
+    if not all(math.isfinite(value) for value in initial) or initial[-1] == 0.0:
+        # The spec checks b and the a_m at zero; kept as a guard for models built in code.
+        raise DesignError(
+            f"{model.source}: model: zero history is not defined "
+            f"(expected finite gains and b != 0 with all signals zero, got {initial!r})"
+        )
 
     # Fold gains that do not depend on any signal (e.g. a linear model): they
     # become constants in the code instead of run-time arithmetic.

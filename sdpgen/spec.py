@@ -11,7 +11,8 @@ the first failure:
 4. plant explicit (every signal lag >= 1);
 5. controller causal (y lags >= delay, u lags >= delay + 1);
 6. poles (count n + delay, finite, inside the unit circle, conjugate pairs);
-7. assignability at start (b with all signals zero finite and non-zero).
+7. assignability at start (b with all signals zero finite and non-zero; the
+   a_m finite there too, so that zero history is defined).
 
 Every failure is a :class:`~sdpgen.errors.SpecError` with a one-line message
 ``FILE: FIELD: what is wrong (expected ..., got ...)``.
@@ -374,12 +375,19 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
             ))
         unmatched.remove(partner)
 
-    # Phase 7: assignable at start: b with all signals zero.
-    b_at_zero = compile_numeric(b)(lambda name, lag: 0.0)
+    # Phase 7: assignable at start: b with all signals zero; and zero history
+    # itself well defined: every a_m finite with all signals zero.
+    b_at_zero = compile_numeric(b)(_zero_signals)
     if not math.isfinite(b_at_zero) or b_at_zero == 0.0:
         raise SpecError(located(source, "model.b", (
             f"not pole-assignable at start (expected b_tau finite and non-zero with all signals zero, got {b_at_zero!r})"
         )))
+    for index, tree in enumerate(a):
+        a_at_zero = compile_numeric(tree)(_zero_signals)
+        if not math.isfinite(a_at_zero):
+            raise SpecError(located(source, f"model.a[{index}]", (
+                f"zero history is not defined (expected a finite value with all signals zero, got {a_at_zero!r})"
+            )))
 
     return Spec(
         name=name,
@@ -397,6 +405,10 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
         format=version,
         source=source,
     )
+
+
+def _zero_signals(name: str, lag: int) -> float:
+    return 0.0
 
 
 def _format_pole(pole: complex) -> str:

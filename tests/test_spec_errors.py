@@ -581,3 +581,12 @@ def test_unknown_key_with_newline_gives_one_line_message(model_file):
     with pytest.raises(SpecError, match=r"(?s)^" + re.escape(f"{path}: ") + r".*unknown key") as info:
         load_spec(path)
     assert "\n" not in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("text", ["1/y[k-3]", "log(y[k-3])", "sqrt(y[k-3] - 1)"])
+def test_a_parameter_not_finite_at_zero_history(tmp_path, text):
+    path = tmp_path / "model.toml"
+    path.write_text(render({"model.a": a_with(1, s(text))}))
+    with pytest.raises(SpecError, match=re.escape(f"{path}: model.a[1]: zero history is not defined")) as info:
+        load_spec(path)
+    assert "\n" not in str(info.value)
