@@ -139,7 +139,6 @@ class Routine:
     state_fields: tuple[StateField, ...]
     init_statements: tuple[str, ...]
     step_statements: tuple[Statement, ...]
-    divisions: int  # divisions of the control law itself (always 1)
 
 
 @dataclass(frozen=True)
@@ -159,11 +158,8 @@ def _comment_safe(text: str) -> str:
 
 
 def _signal_name(name: str, lag: int) -> str:
-    if name == "y" and lag == 0:
-        return "y"
-    if name == "r" and lag == 0:
-        return "r"
-    return f"s->{name}[{lag - 1}]"
+    """C text of ``name[k-lag]``: the step's argument for y[k], else the history array."""
+    return name if lag == 0 else f"s->{name}[{lag - 1}]"
 
 
 def controller_routine(design: Design) -> Routine:
@@ -190,8 +186,7 @@ def controller_routine(design: Design) -> Routine:
 
     add_field("y", design.y_history, f"past outputs y[k-1] .. y[k-{design.y_history}]", [literal(0.0)] * design.y_history)
     add_field("u", design.u_history, f"past applied inputs u[k-1] .. u[k-{design.u_history}]", [literal(0.0)] * design.u_history)
-    printer_names[signal_symbol("y", 0)] = "y"
-    for lag in range(1, design.y_history + 1):
+    for lag in range(0, design.y_history + 1):
         printer_names[signal_symbol("y", lag)] = _signal_name("y", lag)
     for lag in range(1, design.u_history + 1):
         printer_names[signal_symbol("u", lag)] = _signal_name("u", lag)
@@ -304,7 +299,6 @@ def controller_routine(design: Design) -> Routine:
         state_fields=tuple(fields),
         init_statements=tuple(init),
         step_statements=tuple(statements),
-        divisions=1,
     )
 
 
