@@ -3,11 +3,41 @@
 The pipeline, one module per stage: :mod:`~sdpgen.spec` (model file) ->
 :mod:`~sdpgen.model` (SymPy) -> :mod:`~sdpgen.design` (algebraic pole
 assignment) -> :mod:`~sdpgen.codegen` (C text) -> :mod:`~sdpgen.build`
-(cffi) -> :mod:`~sdpgen.simulate` (closed loop, verification).
+(cffi) -> :mod:`~sdpgen.simulate` (plants, closed loops, verification).
+
+The public API for closed-loop testing in Python::
+
+    model = sdpgen.load_model("models/fan.toml")
+    controller = sdpgen.build(model)
+    trace = sdpgen.closed_loop(controller, sdpgen.Plant.from_model(model))
+    sdpgen.testing.assert_follows_design(trace, atol=1e-9)
 """
 
 __version__ = "0.1.0"
 
+from . import testing  # noqa: E402
+from .build import Controller  # noqa: E402
 from .errors import BuildError, DesignError, OutputError, SdpgenError, SpecError  # noqa: E402
+from .pipeline import build  # noqa: E402
+from .simulate import PastValues, Plant, Trace, closed_loop, reference_controller  # noqa: E402
+from .spec import Spec as Model  # noqa: E402
+from .spec import load_spec as load_model  # noqa: E402
 
-__all__ = ["__version__", "SdpgenError", "SpecError", "DesignError", "BuildError", "OutputError"]
+__all__ = [
+    "__version__",
+    "load_model",
+    "Model",
+    "build",
+    "Controller",
+    "reference_controller",
+    "Plant",
+    "PastValues",
+    "closed_loop",
+    "Trace",
+    "testing",
+    "SdpgenError",
+    "SpecError",
+    "DesignError",
+    "BuildError",
+    "OutputError",
+]

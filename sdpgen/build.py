@@ -22,9 +22,11 @@ from types import ModuleType
 from typing import Any
 
 from .codegen import GeneratedSources
+from .controller import ControllerBase
 from .errors import BuildError
+from .spec import Spec
 
-__all__ = ["STRICT_FLAGS", "CompiledController", "compile_controller", "compiler_command"]
+__all__ = ["STRICT_FLAGS", "CompiledController", "Controller", "compile_controller", "compiler_command"]
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 # Lines of compiler output quoted in a BuildError.
@@ -50,15 +52,47 @@ class CompiledController:
     def lib(self) -> Any:
         return self.module.lib
 
-    def new_state(self) -> Any:
-        """A fresh ``NAME_state``, initialised to zero history."""
-        state = self.ffi.new(f"{self.name}_state *")
-        getattr(self.lib, f"{self.name}_init")(state)
-        return state
 
-    def step_function(self) -> Any:
-        """The C function ``NAME_step``."""
-        return getattr(self.lib, f"{self.name}_step")
+class Controller(ControllerBase):
+    """The generated C controller, compiled and ready to drive from Python.
+
+    Made by :func:`sdpgen.build`. Each instance owns one ``NAME_state``; several
+    controllers of one model share the compiled code.
+
+    Parameters
+    ----------
+    model : Spec
+        The validated model file (its ``codegen.real`` is the C type used).
+    compiled : CompiledController
+        The cffi module built from the model's generated C.
+    """
+
+    def __init__(self, model: Spec, compiled: CompiledController):
+        self.model = model
+        self.compiled = compiled
+        self._state = compiled.ffi.new(f"{compiled.name}_state *")
+        self._init = getattr(compiled.lib, f"{compiled.name}_init")
+        self._c_step = getattr(compiled.lib, f"{compiled.name}_step")
+        self.reset()
+
+    @property
+    def real(self) -> str:
+        """The C real type, "double" or "float"."""
+        return self.compiled.real
+
+    def reset(self) -> None:
+        """``NAME_init``: zero history."""
+        self._init(self._state)
+
+    def _step(self, y: float, r: float) -> float:
+        return float(self._c_step(self._state, y, r))
+
+    def _overwrite_input(self, u_applied: float) -> None:
+        # The newest stored input is the only place u_k enters the state.
+        self._state.u[0] = u_applied
+
+    def __repr__(self) -> str:
+        return f"<sdpgen.Controller {self.model.name} ({self.real}) from {self.model.source}>"
 
 
 def compiler_command() -> list[str]:

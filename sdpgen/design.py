@@ -27,7 +27,7 @@ import sympy as sp
 
 from .errors import DesignError
 from .expr import compile_numeric
-from .model import Model, Sdp, shift, signal_symbol
+from .model import Sdp, SymbolicModel, shift, signal_symbol
 
 __all__ = [
     "Assignment",
@@ -208,7 +208,7 @@ class StoredSdp:
 class Design:
     """Everything the controller computes each sample, as SymPy assignments."""
 
-    model: Model
+    model: SymbolicModel
     d: tuple[float, ...]  # d_1 .. d_N
     solution: Solution  # gains in terms of SDP value symbols, as solved
     assignments: tuple[Assignment, ...]  # the solution's assignments after constant folding
@@ -237,12 +237,12 @@ def _zero_value(expression: sp.Expr) -> float:
     return float(value) if value.is_real else math.nan
 
 
-def design_controller(model: Model, poles: Sequence[complex]) -> Design:
+def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
     """Design the SDP/PIP controller of ``model`` for the given poles.
 
     Parameters
     ----------
-    model : Model
+    model : SymbolicModel
         The SDP model (validated: causal, assignable at start).
     poles : sequence of complex
         The n + tau closed-loop poles.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .design import characteristic_polynomial, pole_assignment
-from .model import Model, shift
+from .model import SymbolicModel, shift
 
 __all__ = ["explain"]
 
@@ -14,7 +14,7 @@ def _line(target: str, value: sp.Expr) -> str:
     return f"  {target} = {sp.sstr(value)}"
 
 
-def explain(model: Model, poles: tuple[complex, ...]) -> str:
+def explain(model: SymbolicModel, poles: tuple[complex, ...]) -> str:
     """The solution of the pole assignment as text: symbolic, then with the model's SDPs."""
     n, tau = model.n, model.delay
     total = n + tau

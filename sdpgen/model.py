@@ -15,7 +15,7 @@ import sympy as sp
 from . import expr as ex
 from .spec import Spec
 
-__all__ = ["Sdp", "Model", "signal_symbol", "signal_of", "shift", "to_sympy", "build_model"]
+__all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "to_sympy", "build_model"]
 
 
 @lru_cache(maxsize=None)
@@ -103,7 +103,7 @@ class Sdp:
 
 
 @dataclass(frozen=True)
-class Model:
+class SymbolicModel:
     """The SDP model y_k = -sum_m a_m{chi_k} y_{k-m} + b{chi_k} u_{k-delay}."""
 
     name: str  # C prefix
@@ -125,14 +125,14 @@ class Model:
         return max(lags, default=0)
 
 
-def build_model(spec: Spec) -> Model:
-    """Turn a validated :class:`~sdpgen.spec.Spec` into a :class:`Model`."""
+def build_model(spec: Spec) -> SymbolicModel:
+    """Turn a validated :class:`~sdpgen.spec.Spec` into a :class:`SymbolicModel`."""
     a = tuple(
         Sdp(label=f"a{m + 1}", field=f"model.a[{m}]", tree=tree, expression=to_sympy(tree))
         for m, tree in enumerate(spec.model.a)
     )
     b = Sdp(label="b", field="model.b", tree=spec.model.b, expression=to_sympy(spec.model.b))
-    return Model(
+    return SymbolicModel(
         name=spec.name,
         n=spec.model.n,
         delay=spec.model.delay,

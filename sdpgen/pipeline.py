@@ -1,22 +1,35 @@
 """The pipeline end to end: spec -> model -> design -> codegen -> build -> simulate.
 
-Each function composes the stages; none reads or writes files except
-through :func:`sdpgen.spec.load_spec` and the build stage's own directory.
+Each function composes the stages; none reads or writes files except through
+:func:`sdpgen.spec.load_spec` and the build stage's own directory.
 """
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import tempfile
 from pathlib import Path
 
-from .build import compile_controller
+from .build import Controller, compile_controller
 from .codegen import GeneratedSources, generate_sources
 from .design import Design, design_controller
 from .model import build_model
-from .simulate import LoopResult, Verification, run_closed_loop, verify_run
-from .spec import Spec
+from .simulate import Plant, Trace, Verification, closed_loop, reference_controller, verify_trace
+from .spec import Spec, with_real
 
-__all__ = ["design_spec", "generate", "verify"]
+__all__ = ["design_spec", "generate", "build", "verify"]
+
+_session_directory: Path | None = None
+
+
+def _session_cache() -> Path:
+    """One temporary build directory per process, removed at exit."""
+    global _session_directory
+    if _session_directory is None:
+        _session_directory = Path(tempfile.mkdtemp(prefix="sdpgen-build-"))
+        atexit.register(shutil.rmtree, _session_directory, True)
+    return _session_directory
 
 
 def design_spec(spec: Spec) -> Design:
@@ -29,26 +42,42 @@ def generate(spec: Spec) -> GeneratedSources:
     return generate_sources(design_spec(spec))
 
 
-def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification, LoopResult]:
-    """Generate, compile and run the controller in closed loop; judge the run.
+def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = None) -> Controller:
+    """Generate the controller's C, compile it with cffi (API mode) and import it.
 
     Parameters
     ----------
-    spec : Spec
-        Validated model file (its ``codegen.real`` selects the C type).
+    model : Model
+        A validated model file, from :func:`sdpgen.load_model`.
+    real : {"double", "float"}, optional
+        Override the model file's ``[codegen] real``.
     workdir : str or pathlib.Path, optional
-        Build directory; a temporary one (removed afterwards) by default.
+        Build directory. Builds are cached by the hash of the generated
+        source: a second build of the same model in this process, or in the
+        same ``workdir`` from any process, compiles nothing. Default: a
+        temporary directory for this process, removed at exit.
+
+    Returns
+    -------
+    Controller
+
+    Raises
+    ------
+    BuildError
+        If the C does not compile; the message quotes the compiler command
+        and its first error lines.
     """
-    sources = generate(spec)
-    if workdir is None:
-        with tempfile.TemporaryDirectory(prefix="sdpgen-build-") as scratch:
-            return _verify_built(spec, sources, Path(scratch))
-    return _verify_built(spec, sources, Path(workdir))
+    spec = with_real(model, real)
+    directory = _session_cache() if workdir is None else Path(workdir)
+    return Controller(spec, compile_controller(generate(spec), directory))
 
 
-def _verify_built(spec: Spec, sources: GeneratedSources, workdir: Path) -> tuple[Verification, LoopResult]:
-    controller = compile_controller(sources, workdir)
-    state = controller.new_state()
-    c_step = controller.step_function()
-    result = run_closed_loop(spec, lambda y, r: c_step(state, y, r))
-    return verify_run(spec, result), result
+def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification, Trace]:
+    """Build the controller, run it in closed loop against the model as plant, judge the run.
+
+    The reference controller is replayed on the C run's own history.
+    """
+    controller = build(spec, workdir=workdir)
+    trace = closed_loop(controller, Plant.from_model(spec))
+    u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u)
+    return verify_trace(trace, u_reference), trace

@@ -1,10 +1,10 @@
-"""The simulate stage: plant, design response, reference controller, verification.
+"""The simulate stage: plants, the reference controller, closed loops, verification.
 
-Nothing here uses the generated C's SymPy path: the plant and the reference
-controller evaluate the model file's expression trees directly
+Nothing here uses the generated C's SymPy path: the model plant and the
+reference controller evaluate the model file's expression trees directly
 (:func:`sdpgen.expr.compile_numeric`), and the reference controller solves
 Sigma_k v_k = beta_k numerically at every sample (the paper's "online" way),
-then applies the same incremental law. The closed loop through the C is
+then applies the same incremental law. A closed loop through the C is
 therefore checked against independent code, and against Theorem 2.
 """
 
@@ -12,24 +12,31 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from pathlib import Path
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
+from .controller import ControllerBase
 from .design import characteristic_polynomial, sigma_system
 from .expr import compile_numeric
 from .spec import Spec
+from .writer import write_csv
 
 __all__ = [
     "reference_signal",
     "design_response",
-    "SdpPlant",
+    "PlantProtocol",
+    "Plant",
+    "PastValues",
     "ReferenceController",
-    "LoopResult",
-    "run_closed_loop",
+    "reference_controller",
+    "Trace",
+    "closed_loop",
+    "sdp_series",
     "Verification",
     "tolerance",
-    "verify_run",
+    "verify_trace",
 ]
 
 
@@ -40,6 +47,23 @@ def reference_signal(pairs: Sequence[tuple[int, float]], steps: int) -> np.ndarr
         end = pairs[index + 1][0] if index + 1 < len(pairs) else steps
         r[min(sample, steps) : min(end, steps)] = value
     return r
+
+
+def _as_reference(reference: Any, steps: int | None, default_steps: int) -> np.ndarray:
+    """A model file's [sample, value] pairs, or an array of r_k, as an array of ``steps`` values."""
+    values = np.asarray(reference, dtype=float)
+    if values.ndim == 2 and values.shape[1] == 2:
+        samples = values[:, 0]
+        if samples[0] != 0 or np.any(np.diff(samples) <= 0) or np.any(samples != np.round(samples)):
+            raise ValueError("reference pairs: samples must be integers, start at 0 and strictly increase")
+        pairs = [(int(sample), float(value)) for sample, value in values]
+        return reference_signal(pairs, default_steps if steps is None else steps)
+    if values.ndim == 1:
+        count = len(values) if steps is None else steps
+        if len(values) < count:
+            raise ValueError(f"reference array has {len(values)} values, fewer than steps = {count}")
+        return values[:count].copy()
+    raise ValueError(f"reference must be [sample, value] pairs or a 1-D array, got shape {values.shape}")
 
 
 def design_response(d: Sequence[float], delay: int, r: np.ndarray) -> np.ndarray:
@@ -62,66 +86,181 @@ class _History:
         self.values: dict[str, list[float]] = {"y": [], "u": []}
 
     def at(self, name: str, index: int) -> float:
-        series = self.values[name]
         if index < 0:
             return 0.0
-        return series[index]
+        return self.values[name][index]
 
 
-class SdpPlant:
-    """The SDP model of the spec as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
+def sdp_series(model: Spec, y: Sequence[float], u: Sequence[float], shift: int = 0) -> np.ndarray:
+    """Every SDP of ``model`` along a recorded run, evaluated at chi_{k+shift}.
 
-    def __init__(self, spec: Spec):
-        self.n = spec.model.n
-        self.delay = spec.model.delay
-        self._a = [compile_numeric(tree) for tree in spec.model.a]
-        self._b = compile_numeric(spec.model.b)
-        self.reset()
+    Returns an array of shape (len(y), n + 1): a_1 .. a_n, then b. Signals
+    before sample 0 are zero; a value that would need a signal after the
+    record is NaN.
+    """
+    functions = [compile_numeric(tree) for tree in model.model.a + (model.model.b,)]
+    y_values, u_values = list(map(float, y)), list(map(float, u))
+    series = {"y": y_values, "u": u_values}
+    result = np.empty((len(y_values), len(functions)))
+    for k in range(len(y_values)):
+
+        def lookup(name: str, lag: int) -> float:
+            index = k + shift - lag
+            if index < 0:
+                return 0.0
+            return series[name][index] if index < len(series[name]) else math.nan
+
+        result[k] = [f(lookup) for f in functions]
+    return result
+
+
+# ---------------------------------------------------------------- plants
+
+
+class PlantProtocol(Protocol):
+    """What :func:`closed_loop` needs of a plant; called reset, then measure/apply each sample."""
+
+    def reset(self) -> None: ...
+
+    def measure(self, k: int) -> float: ...
+
+    def apply(self, k: int, u: float) -> None: ...
+
+
+class PastValues:
+    """Past samples of one signal, most recent first: ``past[j]`` is x_{k-1-j}.
+
+    Indexing before the start of the run gives 0.0 (zero history). ``len``
+    is the number of samples recorded so far. Slices give numpy arrays.
+    """
+
+    def __init__(self, values: list[float]):
+        self._values = values
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __getitem__(self, index: int | slice) -> Any:
+        if isinstance(index, slice):
+            stop = len(self._values) if index.stop is None else index.stop
+            return np.array([self[j] for j in range(index.start or 0, stop, index.step or 1)])
+        if index < 0:
+            raise IndexError(f"past values are indexed 0 (most recent) upwards, got {index}")
+        position = len(self._values) - 1 - index
+        return self._values[position] if position >= 0 else 0.0
+
+    def __repr__(self) -> str:
+        return f"PastValues({list(reversed(self._values))!r})"
+
+
+class Plant:
+    """Ready-made plants for :func:`closed_loop`.
+
+    Any object with ``reset()``, ``measure(k) -> y_k`` and ``apply(k, u_k)``
+    is a plant; these are two common ones.
+    """
 
     def reset(self) -> None:
         """Zero history."""
-        self._history = _History()
-        self.sdp_values: list[tuple[float, ...]] = []
+        raise NotImplementedError
 
     def measure(self, k: int) -> float:
-        """y_k from the stored history (call once per sample, before :meth:`apply`)."""
+        """y_k (called once per sample, before :meth:`apply`)."""
+        raise NotImplementedError
+
+    def apply(self, k: int, u: float) -> None:
+        """Record u_k as applied."""
+        raise NotImplementedError
+
+    @staticmethod
+    def from_model(model: Spec) -> "ModelPlant":
+        """The SDP model of a model file, simulated exactly (zero mismatch)."""
+        return ModelPlant(model)
+
+    @staticmethod
+    def from_function(function: Callable[[int, PastValues, PastValues], float]) -> "FunctionPlant":
+        """A plant from ``f(k, y_past, u_past) -> y_k``.
+
+        ``y_past[j]`` is y_{k-1-j} and ``u_past[j]`` is u_{k-1-j} (most recent
+        first, 0.0 before the start); see :class:`PastValues`.
+        """
+        return FunctionPlant(function)
+
+
+class ModelPlant(Plant):
+    """The spec's SDP model as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
+
+    def __init__(self, model: Spec):
+        self.model = model
+        self._a = [compile_numeric(tree) for tree in model.model.a]
+        self._b = compile_numeric(model.model.b)
+        self.reset()
+
+    def reset(self) -> None:
+        self._history = _History()
+
+    def measure(self, k: int) -> float:
         history = self._history
+        if k != len(history.values["y"]):
+            raise ValueError(f"measure({k}) out of order: expected sample {len(history.values['y'])}")
 
         def lookup(name: str, lag: int) -> float:
             return history.at(name, k - lag)
 
-        a = [f(lookup) for f in self._a]
-        b = self._b(lookup)
-        y = -sum(a_m * history.at("y", k - m) for m, a_m in enumerate(a, start=1)) + b * history.at("u", k - self.delay)
-        self.sdp_values.append(tuple(a) + (b,))
+        y = -sum(f(lookup) * history.at("y", k - m) for m, f in enumerate(self._a, start=1))
+        y += self._b(lookup) * history.at("u", k - self.model.model.delay)
         history.values["y"].append(y)
         return y
 
     def apply(self, k: int, u: float) -> None:
-        """Record u_k as applied."""
         self._history.values["u"].append(float(u))
 
 
-class ReferenceController:
+class FunctionPlant(Plant):
+    """A plant given by ``f(k, y_past, u_past) -> y_k``."""
+
+    def __init__(self, function: Callable[[int, PastValues, PastValues], float]):
+        self.function = function
+        self.reset()
+
+    def reset(self) -> None:
+        self._y: list[float] = []
+        self._u: list[float] = []
+
+    def measure(self, k: int) -> float:
+        y = float(self.function(k, PastValues(self._y), PastValues(self._u)))
+        self._y.append(y)
+        return y
+
+    def apply(self, k: int, u: float) -> None:
+        self._u.append(float(u))
+
+
+# ---------------------------------------------------------------- the reference controller
+
+
+class ReferenceController(ControllerBase):
     """Pure-Python twin of the generated controller, from independent code.
 
     Each sample it evaluates the SDPs at shifts 1 .. tau from the history,
     solves Sigma_k v_k = beta_k with :func:`numpy.linalg.solve`, and applies
     the incremental law with the previous sample's fbar, b*gbar and divisor.
+    Same interface as :class:`sdpgen.Controller`.
     """
 
-    def __init__(self, spec: Spec):
-        self.n = spec.model.n
-        self.delay = spec.model.delay
-        self.d = characteristic_polynomial(spec.design.poles)
-        self._a = [compile_numeric(tree) for tree in spec.model.a]
-        self._b = compile_numeric(spec.model.b)
+    def __init__(self, model: Spec):
+        self.model = model
+        self.n = model.model.n
+        self.delay = model.model.delay
+        self.d = characteristic_polynomial(model.design.poles)
+        self._a = [compile_numeric(tree) for tree in model.model.a]
+        self._b = compile_numeric(model.model.b)
         self.reset()
 
     def reset(self) -> None:
-        """Zero history: previous gains are those computed with every signal zero."""
         self._history = _History()
         self._k = 0
+        # Zero history: the previous gains are those computed with every signal zero.
         self._previous = self._gains(-1)
         self.last_divisor = math.nan
 
@@ -141,97 +280,134 @@ class ReferenceController:
                 v = np.linalg.solve(sigma, beta[:, 0])
             except np.linalg.LinAlgError:
                 v = np.full(n + tau, np.nan)
-            f = v[:n]
+            fbar = b[tau] * v[:n]
             gbar = v[n : n + tau - 1]
-            fbar = b[tau] * f
             bg = np.array([b[tau - i] * gbar[i - 1] for i in range(1, tau)])
         return fbar, bg, b[tau]
 
-    def compute(self, y: float, r: float) -> float:
-        """u_k for the measured y_k and command r_k, from the stored history."""
+    def _step(self, y: float, r: float) -> float:
         n, tau, history, k = self.n, self.delay, self._history, self._k
-        y = float(y)
-        history.values["y"].append(y)
-        try:
-            fbar, bg, divisor = self._gains(k)
-        finally:
-            history.values["y"].pop()
+        history.values["y"].append(y)  # y_k is known now; u_k is not
+        fbar, bg, divisor = self._gains(k)
         previous_fbar, previous_bg, previous_divisor = self._previous
 
         def y_at(lag: int) -> float:
-            return y if lag == 0 else history.at("y", k - lag)
+            return history.at("y", k - lag)
 
         def u_at(lag: int) -> float:
             return history.at("u", k - lag)
 
-        numerator = previous_divisor * u_at(1)
-        numerator -= sum(fbar[i] * y_at(i) - previous_fbar[i] * y_at(i + 1) for i in range(n))
-        numerator -= sum(bg[i - 1] * u_at(i) - previous_bg[i - 1] * u_at(i + 1) for i in range(1, tau))
-        numerator += (1.0 + sum(self.d)) * (r - y)
-        self._pending = (y, (fbar, bg, divisor))
-        self.last_divisor = divisor
         with np.errstate(all="ignore"):
-            return float(np.float64(numerator) / np.float64(divisor))
-
-    def advance(self, u_applied: float) -> None:
-        """Record the u_k actually applied and move to the next sample."""
-        y, gains = self._pending
-        self._history.values["y"].append(y)
-        self._history.values["u"].append(float(u_applied))
-        self._previous = gains
+            numerator = previous_divisor * u_at(1)
+            numerator -= sum(fbar[i] * y_at(i) - previous_fbar[i] * y_at(i + 1) for i in range(n))
+            numerator -= sum(bg[i - 1] * u_at(i) - previous_bg[i - 1] * u_at(i + 1) for i in range(1, tau))
+            numerator += (1.0 + sum(self.d)) * (r - y)
+            u = float(np.float64(numerator) / np.float64(divisor))
+        history.values["u"].append(u)
+        self._previous = (fbar, bg, divisor)
+        self.last_divisor = divisor
         self._k += 1
-
-    def step(self, y: float, r: float) -> float:
-        """:meth:`compute` then :meth:`advance` with the computed u_k."""
-        u = self.compute(y, r)
-        self.advance(u)
         return u
+
+    def _overwrite_input(self, u_applied: float) -> None:
+        self._history.values["u"][-1] = u_applied
+
+    def __repr__(self) -> str:
+        return f"<sdpgen reference controller {self.model.name} from {self.model.source}>"
+
+
+def reference_controller(model: Spec) -> ReferenceController:
+    """The pure-Python twin of ``sdpgen.build(model)``, with the same interface."""
+    return ReferenceController(model)
+
+
+# ---------------------------------------------------------------- closed loops
 
 
 @dataclass(frozen=True)
-class LoopResult:
-    """One closed-loop run: arrays indexed by sample k."""
+class Trace:
+    """A closed-loop run; arrays indexed by sample k."""
 
-    r: np.ndarray
-    y: np.ndarray
-    u: np.ndarray  # applied u_k (from the controller under test)
-    y_design: np.ndarray  # D(1)/D r_{k-tau}
-    u_reference: np.ndarray  # the reference controller's u_k from the same history
-    b_tau: np.ndarray  # b_tau{chi_{k+tau}}, the divisor used at sample k
-    sdp_values: np.ndarray  # plant SDPs a_1{chi_k} .. a_n{chi_k}, b{chi_k} per sample
+    model: Spec  # the controller's model file
+    k: np.ndarray  # 0 .. steps-1
+    r: np.ndarray  # command r_k
+    y: np.ndarray  # measured output y_k
+    u: np.ndarray  # applied input u_k
+    y_design: np.ndarray  # D(1)/D(z^-1) r_{k-tau}: what Theorem 2 says y should be
+    sdp_names: tuple[str, ...]  # "a1" .. "an", "b"
+    sdp_values: np.ndarray  # (steps, n + 1): each SDP at chi_k, from the controller's model
+
+    def sdp(self, name: str) -> np.ndarray:
+        """The values of one SDP (``"a1"`` .. ``"b"``) over the run."""
+        return self.sdp_values[:, self.sdp_names.index(name)]
+
+    def columns(self) -> tuple[list[str], np.ndarray]:
+        """Column names and a (steps, columns) array: k, r, y, y_design, u and every SDP."""
+        names = ["k", "r", "y", "y_design", "u", *self.sdp_names]
+        data = np.column_stack([self.k, self.r, self.y, self.y_design, self.u, self.sdp_values])
+        return names, data
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the trace as CSV: a header row, then one row per sample."""
+        names, data = self.columns()
+        return write_csv(path, names, data)
 
 
-def run_closed_loop(spec: Spec, step: Callable[[float, float], float], steps: int | None = None) -> LoopResult:
-    """Run the controller ``step(y, r) -> u`` against the spec's plant.
+def closed_loop(
+    controller: ControllerBase,
+    plant: PlantProtocol,
+    reference: Any = None,
+    steps: int | None = None,
+) -> Trace:
+    """Run ``controller`` against ``plant`` in closed loop.
 
-    The reference controller is replayed on the same history (the same y_k
-    and the same applied u), never on its own outputs.
+    Each sample k: ``y = plant.measure(k)``, ``u = controller.step(y, r_k)``,
+    ``plant.apply(k, u)``. Both are reset first.
+
+    Parameters
+    ----------
+    controller : Controller or ReferenceController
+        Anything with ``step``, ``reset`` and ``model``.
+    plant : object
+        Anything with ``reset()``, ``measure(k)`` and ``apply(k, u)``; see :class:`Plant`.
+    reference : sequence, optional
+        The model file's [sample, value] pairs, or an array of r_k. Default:
+        the model file's ``[simulation] reference``.
+    steps : int, optional
+        Number of samples. Default: the model file's ``[simulation] steps``
+        (or the length of a reference array).
+
+    Returns
+    -------
+    Trace
     """
-    steps = spec.simulation.steps if steps is None else steps
-    r = reference_signal(spec.simulation.reference, steps)
-    plant = SdpPlant(spec)
-    twin = ReferenceController(spec)
-    y = np.zeros(steps)
-    u = np.zeros(steps)
-    u_reference = np.zeros(steps)
-    b_tau = np.zeros(steps)
-    for k in range(steps):
+    model = controller.model
+    if reference is None:
+        reference = model.simulation.reference
+    r = _as_reference(reference, steps, model.simulation.steps)
+    count = len(r)
+    controller.reset()
+    plant.reset()
+    y = np.zeros(count)
+    u = np.zeros(count)
+    for k in range(count):
         y[k] = plant.measure(k)
-        u[k] = step(y[k], r[k])
-        u_reference[k] = twin.compute(y[k], r[k])
-        b_tau[k] = twin.last_divisor
-        twin.advance(u[k])
+        u[k] = controller.step(y[k], r[k])
         plant.apply(k, u[k])
-    d = characteristic_polynomial(spec.design.poles)
-    return LoopResult(
+    d = characteristic_polynomial(model.design.poles)
+    return Trace(
+        model=model,
+        k=np.arange(count),
         r=r,
         y=y,
         u=u,
-        y_design=design_response(d, spec.model.delay, r),
-        u_reference=u_reference,
-        b_tau=b_tau,
-        sdp_values=np.array(plant.sdp_values),
+        y_design=design_response(d, model.model.delay, r),
+        sdp_names=tuple(f"a{m}" for m in range(1, model.model.n + 1)) + ("b",),
+        sdp_values=sdp_series(model, y, u),
     )
+
+
+# ---------------------------------------------------------------- verification
 
 
 def tolerance(real: str) -> float:
@@ -261,7 +437,7 @@ class Verification:
     y_bound: float  # tolerance * max(1, max|r|)
     max_u_error: float  # max |u_C - u_Py|
     u_bound: float  # tolerance * max(1, max|u|)
-    min_abs_b: float  # min |b_tau| seen by the controller
+    min_abs_b: float  # min |b_tau{chi_{k+tau}}| the controller divided by
     max_abs_u: float
 
     @property
@@ -292,18 +468,20 @@ class Verification:
         }
 
 
-def verify_run(spec: Spec, result: LoopResult) -> Verification:
-    """Judge a closed-loop run by Theorem 2 and by the reference controller."""
-    bound = tolerance(spec.codegen.real)
-    max_u = _max_abs(result.u)
+def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
+    """Judge a closed-loop run by Theorem 2 and by the reference controller's u on the same history."""
+    model = trace.model
+    bound = tolerance(model.codegen.real)
+    max_u = _max_abs(trace.u)
+    b_tau = sdp_series(model, trace.y, trace.u, shift=model.model.delay)[:, -1]
     return Verification(
-        name=spec.name,
-        real=spec.codegen.real,
-        steps=len(result.y),
-        max_y_error=_max_abs(result.y - result.y_design),
-        y_bound=bound * max(1.0, _max_abs(result.r)),
-        max_u_error=_max_abs(result.u - result.u_reference),
+        name=model.name,
+        real=model.codegen.real,
+        steps=len(trace.y),
+        max_y_error=_max_abs(trace.y - trace.y_design),
+        y_bound=bound * max(1.0, _max_abs(trace.r)),
+        max_u_error=_max_abs(trace.u - u_reference),
         u_bound=bound * max(1.0, max_u),
-        min_abs_b=_min_abs_finite(result.b_tau),
+        min_abs_b=_min_abs_finite(b_tau),
         max_abs_u=max_u,
     )

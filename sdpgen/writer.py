@@ -1,15 +1,18 @@
-"""The one writer: puts generated files on disk, both or neither."""
+"""The one writer: generated C (both files or neither) and CSV traces."""
 
 from __future__ import annotations
 
 import os
 import tempfile
 from pathlib import Path
+from typing import Sequence
+
+import numpy as np
 
 from .codegen import GeneratedSources
 from .errors import OutputError
 
-__all__ = ["write_sources"]
+__all__ = ["write_sources", "write_csv"]
 
 
 def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Path, Path]:
@@ -69,3 +72,29 @@ def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Pat
         if backup is not None and backup.exists():
             backup.unlink()
     return targets[0][0], targets[1][0]
+
+
+def write_csv(path: str | Path, names: Sequence[str], rows: np.ndarray) -> Path:
+    """Write a header row and ``rows`` as CSV (17 significant digits), atomically.
+
+    Raises
+    ------
+    OutputError
+        If the file cannot be written.
+    """
+    target = Path(path)
+    lines = [",".join(names)]
+    lines += [",".join(f"{value:.17g}" for value in row) for row in np.asarray(rows, dtype=float)]
+    temporary = None
+    try:
+        handle, name = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent if str(target.parent) else ".")
+        temporary = Path(name)
+        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
+            stream.write("\n".join(lines) + "\n")
+        os.replace(temporary, target)
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot write the CSV file ({exc.strerror or exc})") from None
+    finally:
+        if temporary is not None and temporary.exists():
+            temporary.unlink()
+    return target

@@ -10,9 +10,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import sdpgen
 from sdpgen.pipeline import generate, verify
-from sdpgen.simulate import ReferenceController, SdpPlant, run_closed_loop, verify_run
 from sdpgen.spec import load_spec, spec_from_mapping, with_real
+from sdpgen.testing import assert_follows_design
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -27,22 +28,21 @@ def workdir(tmp_path_factory):
     [("paper_example", "double"), ("paper_deadbeat", "double"), ("paper_example_float", "float")],
 )
 def test_paper_examples_follow_the_design(example, real, workdir):
-    spec = load_spec(EXAMPLES / f"{example}.toml")
-    assert spec.codegen.real == real
-    verification, result = verify(spec, workdir)
+    model = sdpgen.load_model(EXAMPLES / f"{example}.toml")
+    assert model.codegen.real == real
+    verification, trace = verify(model, workdir)
     assert verification.passed, verification
     bound = 1e-9 if real == "double" else 1e-4
-    r_scale = max(1.0, float(np.max(np.abs(result.r))))
-    assert np.max(np.abs(result.y - result.y_design)) <= bound * r_scale
+    assert_follows_design(trace, atol=bound * max(1.0, float(np.max(np.abs(trace.r)))))
     # the run is not trivial: the output reaches every command level
-    assert result.y[-1] == pytest.approx(0.5, abs=1e-3)
-    assert np.max(result.y) == pytest.approx(2.0, abs=0.2)
+    assert trace.y[-1] == pytest.approx(0.5, abs=1e-3)
+    assert np.max(trace.y) == pytest.approx(2.0, abs=0.2)
 
 
 def test_deadbeat_output_is_the_command_delayed(workdir):
-    spec = load_spec(EXAMPLES / "paper_deadbeat.toml")
-    _, result = verify(spec, workdir)
-    assert np.max(np.abs(result.y[3:] - result.r[:-3])) < 1e-12
+    model = sdpgen.load_model(EXAMPLES / "paper_deadbeat.toml")
+    trace = sdpgen.closed_loop(sdpgen.build(model, workdir=workdir), sdpgen.Plant.from_model(model))
+    assert np.max(np.abs(trace.y[3:] - trace.r[:-3])) < 1e-12
 
 
 def test_float_build_of_the_double_example_also_passes(workdir):
@@ -55,49 +55,38 @@ def test_float_build_of_the_double_example_also_passes(workdir):
 
 
 def test_reference_controller_alone_follows_the_design():
-    spec = load_spec(EXAMPLES / "paper_example.toml")
-    twin = ReferenceController(spec)
-    result = run_closed_loop(spec, twin.step)
-    assert np.max(np.abs(result.y - result.y_design)) < 1e-9
+    model = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+    trace = sdpgen.closed_loop(sdpgen.reference_controller(model), sdpgen.Plant.from_model(model))
+    assert_follows_design(trace, atol=1e-9)
 
 
 def test_zero_history_divisor_is_b_with_zero_signals():
-    spec = load_spec(EXAMPLES / "paper_example.toml")
-    twin = ReferenceController(spec)
+    model = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+    twin = sdpgen.reference_controller(model)
     assert twin._previous[2] == 2.5
-    assert "s->divisor = 2.5;" in generate(spec).source
+    assert "s->divisor = 2.5;" in generate(model).source
 
 
-def test_mismatched_plant_leaves_the_design_but_c_and_python_still_agree(workdir):
+def test_mismatched_plant_leaves_the_design_but_c_and_python_agree_on_replay(workdir):
     # Replay: the reference controller is fed the C run's own history, so the
     # two agree step by step even when the plant does not follow the design.
-    spec = load_spec(EXAMPLES / "paper_example.toml")
-    plant_spec = spec_from_mapping(
+    model = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+    plant_model = spec_from_mapping(
         {
             "name": "mismatch",
             "model": {"n": 3, "delay": 3, "a": ["0.22*y[k-3] - 0.7", "0.3*y[k-4]*u[k-5]", "-1.2*y[k-5] - 0.8"], "b": "0.1*atan(u[k-4]) + 2.6"},
             "design": {"poles": [0.2, 0.2, "0.5+0.4j", "0.5-0.4j", 0.7, 0.7]},
         }
     )
-    from sdpgen.build import compile_controller
-
-    controller = compile_controller(generate(spec), workdir)
-    state = controller.new_state()
-    step = controller.step_function()
-    plant = SdpPlant(plant_spec)
-    twin = ReferenceController(spec)
-    r = np.concatenate([np.zeros(10), np.ones(90)])
-    y_error = []
-    for k in range(100):
-        y = plant.measure(k)
-        u = step(state, y, r[k])
-        assert twin.compute(y, r[k]) == pytest.approx(u, rel=1e-10, abs=1e-10)
-        twin.advance(u)
-        plant.apply(k, u)
-        y_error.append(y)
+    controller = sdpgen.build(model, workdir=workdir)
+    trace = sdpgen.closed_loop(controller, sdpgen.Plant.from_model(plant_model), reference=[(0, 0.0), (10, 1.0)], steps=100)
+    u_python = sdpgen.reference_controller(model).replay(trace.y, trace.r, trace.u)
+    assert np.max(np.abs(u_python - trace.u)) < 1e-10
+    # and the C replays its own run exactly
+    assert np.array_equal(controller.replay(trace.y, trace.r, trace.u), trace.u)
     # with mismatch the loop does not match the design to round-off
-    design_spec = run_closed_loop(spec, ReferenceController(spec).step, steps=100)
-    assert np.max(np.abs(np.array(y_error) - design_spec.y_design)) > 1e-4
+    with pytest.raises(AssertionError, match="left the design response"):
+        assert_follows_design(trace, atol=1e-4)
 
 
 # ---------------------------------------------------------------- property test over random SDP models
@@ -166,13 +155,13 @@ def random_models(draw):
 @given(mapping=random_models())
 def test_random_sdp_models_meet_the_double_bounds_through_c(mapping, workdir):
     spec = spec_from_mapping(mapping, "random.toml")
-    verification, result = verify(spec, workdir)
+    verification, trace = verify(spec, workdir)
     assert verification.min_abs_b >= 0.5
     assert verification.max_y_error <= verification.y_bound, (mapping, verification)
     assert verification.max_u_error <= verification.u_bound, (mapping, verification)
     assert verification.passed
     # the loop really moved
-    assert np.max(np.abs(result.y)) > 0.5
+    assert np.max(np.abs(trace.y)) > 0.5
 
 
 def test_verification_fails_when_the_loop_breaks_down(workdir):

@@ -1,0 +1,102 @@
+"""The interface every sdpgen controller offers: the generated C and its Python twin."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Sequence
+
+import numpy as np
+
+from .spec import Spec
+
+__all__ = ["ControllerBase"]
+
+
+class ControllerBase(ABC):
+    """Common interface of :class:`sdpgen.Controller` and the reference controller.
+
+    Subclasses implement :meth:`reset`, :meth:`_step` (compute u_k and record
+    it as applied) and :meth:`_overwrite_input` (replace the newest recorded
+    input by the one actually applied).
+    """
+
+    #: The validated model file the controller was designed from.
+    model: Spec
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """Names of the measured signals ``step`` takes after r (none for now)."""
+        return ()
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Return to zero history (the state after an infinite run at y = u = r = 0)."""
+
+    @abstractmethod
+    def _step(self, y: float, r: float) -> float:
+        """Compute u_k and record it as the applied input."""
+
+    @abstractmethod
+    def _overwrite_input(self, u_applied: float) -> None:
+        """Record ``u_applied`` instead of the u_k the last step computed."""
+
+    def _check_signals(self, signals: Sequence[float]) -> None:
+        if len(signals) != len(self.signals):
+            expected = ", ".join(("y", "r") + self.signals)
+            declared = f"signals {', '.join(self.signals)}" if self.signals else "no measured signals declared"
+            raise TypeError(
+                f"{self.model.name}.step() takes {expected} ({declared}), got {2 + len(signals)} values"
+            )
+
+    def step(self, y: float, r: float, *signals: float) -> float:
+        """One sample: ``y`` is y_k just measured, ``r`` is r_k; returns u_k.
+
+        Parameters
+        ----------
+        y, r : float
+            The measured output and the command at sample k.
+        *signals : float
+            Values of the model's declared measured signals, in order.
+
+        Returns
+        -------
+        float
+            u_k, to be applied before y_{k+1} is measured.
+
+        Raises
+        ------
+        TypeError
+            If the number of signals does not match the model.
+        """
+        self._check_signals(signals)
+        return self._step(float(y), float(r))
+
+    def replay(self, y_seq: Sequence[float], r_seq: Sequence[float], u_applied_seq: Sequence[float]) -> np.ndarray:
+        """Controller outputs on recorded data, from zero history.
+
+        Each u_k is computed from the recorded history (y_0..y_k, r_k and the
+        applied u_0..u_{k-1}), never from the controller's own earlier outputs:
+        the incremental law is not stable on its own, so this is the way to
+        compare a controller with a recorded run step by step.
+
+        Parameters
+        ----------
+        y_seq, r_seq, u_applied_seq : sequence of float
+            Recorded outputs, commands and applied inputs, all the same length.
+
+        Returns
+        -------
+        numpy.ndarray
+            u_k as the controller computes it at each sample.
+        """
+        y = np.asarray(y_seq, dtype=float)
+        r = np.asarray(r_seq, dtype=float)
+        u_applied = np.asarray(u_applied_seq, dtype=float)
+        if not (y.shape == r.shape == u_applied.shape and y.ndim == 1):
+            raise ValueError(f"replay: y, r and u must be 1-D and of one length, got shapes {y.shape}, {r.shape}, {u_applied.shape}")
+        self.reset()
+        computed = np.empty(len(y))
+        for k in range(len(y)):
+            computed[k] = self._step(float(y[k]), float(r[k]))
+            self._overwrite_input(float(u_applied[k]))
+        return computed
