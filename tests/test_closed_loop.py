@@ -219,3 +219,28 @@ def test_large_model_n10_tau10(workdir):
     )
     verification, _ = verify(spec, workdir)
     assert verification.passed, verification
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_every_function_of_the_expression_language_through_c(real, workdir):
+    spec = spec_from_mapping(
+        {
+            "name": "all_functions",
+            "model": {
+                "n": 2,
+                "delay": 2,
+                "a": [
+                    "0.1*sin(y[k-2])*tanh(u[k-3]) - 0.4 + pi/10 + 0.05*cos(u[k-4]) + 0.01*tan(0.3*tanh(y[k-3]))",
+                    "exp(-y[k-3]**2)*0.2 + abs(u[k-4])/(1 + u[k-4]**2) + 0.02*sinh(tanh(y[k-2])) + 0.01*asin(tanh(u[k-3]))",
+                ],
+                "b": (
+                    "1.5 + 0.2*atan2(y[k-2], 1 + y[k-3]**2) + 0.1*min(u[k-3], 1) - 0.1*max(sqrt(1 + y[k-2]**2), cosh(0.1*u[k-3]), 1)"
+                    " + 0.05*(1 + y[k-2]**2)**0.25 + 0.01*log(2 + y[k-4]**2) + 0.01*acos(tanh(y[k-3])) + 0.01*atan(u[k-3])"
+                ),
+            },
+            "design": {"poles": [0.5, "0.3+0.3j", "0.3-0.3j", 0.1]},
+            "codegen": {"real": real},
+        }
+    )
+    verification, _ = verify(spec, workdir)
+    assert verification.passed, verification
