@@ -9,6 +9,7 @@
  *   b = 0.1*atan(u[k-4]) + 2.5
  * Design polynomial D(z^-1) = 1 + (-2.7999999999999998) z^-1 + (3.2999999999999998) z^-2 + (-2.0800000000000001) z^-3 + (0.71850000000000003) z^-4 + (-0.12292) z^-5 + (0.0080360000000000015) z^-6
  * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-3], D(1) = 0.02361599999999997
+ * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  *
  * Usage (one state per controller instance; the functions are reentrant):
  *     paper_example_state s;
@@ -24,26 +25,47 @@ extern "C" {
 
 #define paper_example_SDPGEN_VERSION "0.1.0"
 
+/* Flags of paper_example_status(): what the last step did (not sticky). */
+#define PAPER_EXAMPLE_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */
+#define PAPER_EXAMPLE_STATUS_RATE_LIMIT 2u /* the change of u was limited to du_max */
+#define PAPER_EXAMPLE_STATUS_GAINS_HELD 4u /* |b_tau| < b_min: the previous sample's gains were applied */
+#define PAPER_EXAMPLE_STATUS_INPUT_FAULT 8u /* a non-finite y, r (or applied u) was replaced */
+#define PAPER_EXAMPLE_STATUS_NUMERIC_FAULT 16u /* a non-finite intermediate: the last u was returned or a value kept */
+
 typedef double paper_example_real;
 
 /* All controller memory; owned by the caller. */
 typedef struct paper_example_state {
-    paper_example_real y[3]; /* past outputs y[k-1] .. y[k-3] */
-    paper_example_real u[3]; /* past applied inputs u[k-1] .. u[k-3] */
-    paper_example_real a1[2]; /* a1 at chi[k+3] of the last 2 samples, newest first (shift reuse) */
-    paper_example_real a2[2]; /* a2 at chi[k+3] of the last 2 samples, newest first (shift reuse) */
-    paper_example_real a3[2]; /* a3 at chi[k+3] of the last 2 samples, newest first (shift reuse) */
-    paper_example_real b[2]; /* b at chi[k+3] of the last 2 samples, newest first (shift reuse) */
+    paper_example_real y[3]; /* past outputs y[k-1] .. y[k-3] (finite) */
+    paper_example_real u[3]; /* past applied inputs u[k-1] .. u[k-3] (finite) */
+    paper_example_real a1[3]; /* a1 at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
+    paper_example_real a2[3]; /* a2 at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
+    paper_example_real a3[3]; /* a3 at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
+    paper_example_real b[3]; /* b at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
     paper_example_real fbar[3]; /* previous sample's fbar_i = b_tau f_i */
     paper_example_real bg[2]; /* previous sample's b(tau-i) gbar_i = b_tau g_i */
-    paper_example_real divisor; /* previous sample's b_tau{chi[k+tau]} */
+    paper_example_real divisor; /* previous sample's divisor b_tau{chi[k+tau]} (or the held one) */
+    paper_example_real r; /* last valid command */
+    unsigned status; /* PAPER_EXAMPLE_STATUS_* flags of the last step */
 } paper_example_state;
 
-/* Zero history: the state after an infinite run at y = u = r = 0. */
+/* Zero history: the state after an infinite run at y = u = r = 0. Clears the status. */
 void paper_example_init(paper_example_state *s);
 
-/* One sample: y is y_k just measured, r is r_k; returns u_k. */
+/* Bumpless start: the state after an infinite run at y = y0, u = u0, r = y0.
+ * Non-finite arguments, or an operating point where the SDPs are not finite,
+ * give zero history with INPUT_FAULT or NUMERIC_FAULT set. */
+void paper_example_init_at(paper_example_state *s, paper_example_real y0, paper_example_real u0);
+
+/* One sample: y is y_k just measured, r is r_k; returns u_k (always finite, within the limits). */
 paper_example_real paper_example_step(paper_example_state *s, paper_example_real y, paper_example_real r);
+
+/* One sample in manual mode: record u_applied, the input actually applied, instead of computing one.
+ * Switching back to paper_example_step is bumpless. */
+void paper_example_track(paper_example_state *s, paper_example_real y, paper_example_real r, paper_example_real u_applied);
+
+/* PAPER_EXAMPLE_STATUS_* flags of the last step, init_at or track. */
+unsigned paper_example_status(const paper_example_state *s);
 
 #ifdef __cplusplus
 }

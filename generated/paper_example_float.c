@@ -6,32 +6,39 @@
 
 #include <math.h>
 
-void paper_example_float_init(paper_example_float_state *s)
+/* What one sample computes, before anything is stored. */
+typedef struct paper_example_float_sample {
+    paper_example_float_real a1; /* a1 at chi[k+3] */
+    paper_example_float_real a2; /* a2 at chi[k+3] */
+    paper_example_float_real a3; /* a3 at chi[k+3] */
+    paper_example_float_real b; /* b at chi[k+3] */
+    paper_example_float_real fbar[3]; /* fbar_i = b_tau f_i */
+    paper_example_float_real bg[2]; /* b(tau-i) gbar_i = b_tau g_i */
+    paper_example_float_real divisor; /* b_tau{chi[k+tau]}: the one division */
+} paper_example_float_sample;
+
+/* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
+ * stored history (the last y if that is not finite either), r the last valid r. */
+static unsigned paper_example_float_condition(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r)
 {
-    s->y[0] = 0.0f;
-    s->y[1] = 0.0f;
-    s->y[2] = 0.0f;
-    s->u[0] = 0.0f;
-    s->u[1] = 0.0f;
-    s->u[2] = 0.0f;
-    s->a1[0] = -0.69999999999999996f;
-    s->a1[1] = -0.69999999999999996f;
-    s->a2[0] = 0.0f;
-    s->a2[1] = 0.0f;
-    s->a3[0] = -0.80000000000000004f;
-    s->a3[1] = -0.80000000000000004f;
-    s->b[0] = 2.5f;
-    s->b[1] = 2.5f;
-    s->fbar[0] = 0.7073839999999999f;
-    s->fbar[1] = -0.76511599999999991f;
-    s->fbar[2] = 0.57596399999999992f;
-    s->bg[0] = -2.7499999999999996f;
-    s->bg[1] = 1.825f;
-    s->divisor = 2.5f;
+    unsigned status = 0u;
+    if (!isfinite(*y)) {
+        const paper_example_float_real predicted = -s->a1[2]*s->y[0] - s->a2[2]*s->y[1] - s->a3[2]*s->y[2] + s->b[2]*s->u[2];
+        *y = isfinite(predicted) ? predicted : s->y[0];
+        status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
+    }
+    if (!isfinite(*r)) {
+        *r = s->r;
+        status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
+    }
+    return status;
 }
 
-paper_example_float_real paper_example_float_step(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r)
+/* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
+static void paper_example_float_gains(const paper_example_float_state *s, paper_example_float_real y, paper_example_float_sample *w)
 {
+    (void)s;
+    (void)y;
     /* SDPs at chi[k+tau], from the newest measurements; older shifts are stored */
     /* a1 at chi[k+3]: 0.2*y[k-3] - 0.7 shifted by 3 */
     const paper_example_float_real a1_k3 = 0.20000000000000001f*y - 0.69999999999999996f;
@@ -49,31 +56,172 @@ paper_example_float_real paper_example_float_step(paper_example_float_state *s, 
     const paper_example_float_real fbar0 = -a3_k3 + fbar1 + gbar1*(-s->a2[0] + s->a3[0]) + gbar2*(-s->a1[1] + s->a2[1]) - 0.71850000000000003f;
     const paper_example_float_real bg1 = s->b[0]*gbar1;
     const paper_example_float_real bg2 = s->b[1]*gbar2;
-    /* incremental control law, multiplied through by b_tau */
-    const paper_example_float_real divisor = b_k3;
-    const paper_example_float_real numerator = -bg1*s->u[0] + s->bg[0]*s->u[1] - bg2*s->u[1] + s->bg[1]*s->u[2] + s->divisor*s->u[0] - fbar0*y + s->fbar[0]*s->y[0] - fbar1*s->y[0] + s->fbar[1]*s->y[1] - fbar2*s->y[1] + s->fbar[2]*s->y[2] + 0.02361599999999997f*r - 0.02361599999999997f*y;
-    /* the one division per sample */
-    const paper_example_float_real u = numerator / divisor;
-    /* remember this sample (shift histories after every use) */
+    /* results */
+    w->a1 = a1_k3;
+    w->a2 = a2_k3;
+    w->a3 = a3_k3;
+    w->b = b_k3;
+    w->fbar[0] = fbar0;
+    w->fbar[1] = fbar1;
+    w->fbar[2] = fbar2;
+    w->bg[0] = bg1;
+    w->bg[1] = bg2;
+    w->divisor = b_k3;
+}
+
+/* Pole assignability (section 3.1): where |b_tau| < b_min, apply the previous sample's gains. */
+static unsigned paper_example_float_hold(const paper_example_float_state *s, paper_example_float_sample *w)
+{
+    if (fabsf(w->divisor) >= 9.9999999999999995e-07f) {
+        return 0u;
+    }
+    w->fbar[0] = s->fbar[0];
+    w->fbar[1] = s->fbar[1];
+    w->fbar[2] = s->fbar[2];
+    w->bg[0] = s->bg[0];
+    w->bg[1] = s->bg[1];
+    w->divisor = s->divisor;
+    return PAPER_EXAMPLE_FLOAT_STATUS_GAINS_HELD;
+}
+
+/* Store the sample: histories shift and this sample's gains become the previous ones.
+ * A non-finite value never enters the state. */
+static unsigned paper_example_float_commit(paper_example_float_state *s, const paper_example_float_sample *w, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u)
+{
+    unsigned status = 0u;
+    /* a1: after the shift, [0] still holds the newest stored value */
+    s->a1[2] = s->a1[1];
     s->a1[1] = s->a1[0];
-    s->a1[0] = a1_k3;
+    if (isfinite(w->a1)) { s->a1[0] = w->a1; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
+    /* a2: after the shift, [0] still holds the newest stored value */
+    s->a2[2] = s->a2[1];
     s->a2[1] = s->a2[0];
-    s->a2[0] = a2_k3;
+    if (isfinite(w->a2)) { s->a2[0] = w->a2; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
+    /* a3: after the shift, [0] still holds the newest stored value */
+    s->a3[2] = s->a3[1];
     s->a3[1] = s->a3[0];
-    s->a3[0] = a3_k3;
+    if (isfinite(w->a3)) { s->a3[0] = w->a3; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
+    /* b: after the shift, [0] still holds the newest stored value */
+    s->b[2] = s->b[1];
     s->b[1] = s->b[0];
-    s->b[0] = b_k3;
-    s->fbar[0] = fbar0;
-    s->fbar[1] = fbar1;
-    s->fbar[2] = fbar2;
-    s->bg[0] = bg1;
-    s->bg[1] = bg2;
-    s->divisor = divisor;
+    if (isfinite(w->b)) { s->b[0] = w->b; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
+    /* this sample's gains become the previous ones */
+    if (isfinite(w->fbar[0]) && isfinite(w->fbar[1]) && isfinite(w->fbar[2]) && isfinite(w->bg[0]) && isfinite(w->bg[1]) && isfinite(w->divisor)) {
+        s->fbar[0] = w->fbar[0];
+        s->fbar[1] = w->fbar[1];
+        s->fbar[2] = w->fbar[2];
+        s->bg[0] = w->bg[0];
+        s->bg[1] = w->bg[1];
+        s->divisor = w->divisor;
+    } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
     s->y[2] = s->y[1];
     s->y[1] = s->y[0];
     s->y[0] = y;
     s->u[2] = s->u[1];
     s->u[1] = s->u[0];
     s->u[0] = u;
+    s->r = r;
+    return status;
+}
+
+/* The state after an infinite run at y = y0, u = u0, r = y0; 0 if it is not finite. */
+static int paper_example_float_settle(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0)
+{
+    paper_example_float_sample w;
+    s->y[0] = y0;
+    s->y[1] = y0;
+    s->y[2] = y0;
+    s->u[0] = u0;
+    s->u[1] = u0;
+    s->u[2] = u0;
+    s->a1[0] = 0.0f;
+    s->a1[1] = 0.0f;
+    s->a1[2] = 0.0f;
+    s->a2[0] = 0.0f;
+    s->a2[1] = 0.0f;
+    s->a2[2] = 0.0f;
+    s->a3[0] = 0.0f;
+    s->a3[1] = 0.0f;
+    s->a3[2] = 0.0f;
+    s->b[0] = 0.0f;
+    s->b[1] = 0.0f;
+    s->b[2] = 0.0f;
+    /* first pass: the SDPs at the constant state */
+    paper_example_float_gains(s, y0, &w);
+    s->a1[0] = w.a1;
+    s->a1[1] = w.a1;
+    s->a1[2] = w.a1;
+    s->a2[0] = w.a2;
+    s->a2[1] = w.a2;
+    s->a2[2] = w.a2;
+    s->a3[0] = w.a3;
+    s->a3[1] = w.a3;
+    s->a3[2] = w.a3;
+    s->b[0] = w.b;
+    s->b[1] = w.b;
+    s->b[2] = w.b;
+    /* second pass: the gains with every shift at the constant state */
+    paper_example_float_gains(s, y0, &w);
+    s->fbar[0] = w.fbar[0];
+    s->fbar[1] = w.fbar[1];
+    s->fbar[2] = w.fbar[2];
+    s->bg[0] = w.bg[0];
+    s->bg[1] = w.bg[1];
+    s->divisor = w.divisor;
+    s->r = y0;
+    s->status = 0u;
+    return isfinite(w.a1) && isfinite(w.a2) && isfinite(w.a3) && isfinite(w.b) && isfinite(w.fbar[0]) && isfinite(w.fbar[1]) && isfinite(w.fbar[2]) && isfinite(w.bg[0]) && isfinite(w.bg[1]) && isfinite(w.divisor);
+}
+
+void paper_example_float_init(paper_example_float_state *s)
+{
+    (void)paper_example_float_settle(s, 0.0f, 0.0f);
+}
+
+void paper_example_float_init_at(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0)
+{
+    if (!isfinite(y0) || !isfinite(u0)) {
+        (void)paper_example_float_settle(s, 0.0f, 0.0f);
+        s->status = PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
+    } else if (!paper_example_float_settle(s, y0, u0)) {
+        (void)paper_example_float_settle(s, 0.0f, 0.0f);
+        s->status = PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
+    }
+}
+
+paper_example_float_real paper_example_float_step(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r)
+{
+    paper_example_float_sample w;
+    paper_example_float_real u;
+    unsigned status = paper_example_float_condition(s, &y, &r);
+    paper_example_float_gains(s, y, &w);
+    status |= paper_example_float_hold(s, &w);
+    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
+    u = (-w.bg[0]*s->u[0] + s->bg[0]*s->u[1] - w.bg[1]*s->u[1] + s->bg[1]*s->u[2] + s->divisor*s->u[0] - w.fbar[0]*y + s->fbar[0]*s->y[0] - w.fbar[1]*s->y[0] + s->fbar[1]*s->y[1] - w.fbar[2]*s->y[1] + s->fbar[2]*s->y[2] + 0.02361599999999997f*r - 0.02361599999999997f*y) / w.divisor;
+    if (!isfinite(u)) {
+        u = s->u[0];
+        status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
+    }
+    status |= paper_example_float_commit(s, &w, y, r, u);
+    s->status = status;
     return u;
+}
+
+void paper_example_float_track(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u_applied)
+{
+    paper_example_float_sample w;
+    unsigned status = paper_example_float_condition(s, &y, &r);
+    paper_example_float_gains(s, y, &w);
+    status |= paper_example_float_hold(s, &w);
+    if (!isfinite(u_applied)) {
+        u_applied = s->u[0];
+        status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
+    }
+    status |= paper_example_float_commit(s, &w, y, r, u_applied);
+    s->status = status;
+}
+
+unsigned paper_example_float_status(const paper_example_float_state *s)
+{
+    return s->status;
 }

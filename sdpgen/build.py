@@ -72,7 +72,10 @@ class Controller(ControllerBase):
         self.compiled = compiled
         self._state = compiled.ffi.new(f"{compiled.name}_state *")
         self._init = getattr(compiled.lib, f"{compiled.name}_init")
+        self._init_at = getattr(compiled.lib, f"{compiled.name}_init_at")
         self._c_step = getattr(compiled.lib, f"{compiled.name}_step")
+        self._track = getattr(compiled.lib, f"{compiled.name}_track")
+        self._status = getattr(compiled.lib, f"{compiled.name}_status")
         self.reset()
 
     @property
@@ -83,6 +86,19 @@ class Controller(ControllerBase):
     def reset(self) -> None:
         """``NAME_init``: zero history."""
         self._init(self._state)
+
+    def init_at(self, y0: float, u0: float) -> None:
+        """``NAME_init_at``: the state after an infinite run at y = y0, u = u0, r = y0."""
+        self._init_at(self._state, y0, u0)
+
+    def track(self, y: float, r: float, u_applied: float) -> None:
+        """``NAME_track``: one sample recording the input actually applied."""
+        self._track(self._state, y, r, u_applied)
+
+    @property
+    def status(self) -> int:
+        """``NAME_status``: the flags of the last step."""
+        return int(self._status(self._state))
 
     def _step(self, y: float, r: float) -> float:
         return float(self._c_step(self._state, y, r))

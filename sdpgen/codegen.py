@@ -30,7 +30,7 @@ from .design import R_SYMBOL, Design
 from .expr import format_expression
 from .model import signal_symbol
 
-__all__ = ["CPrinter", "StateField", "Statement", "Routine", "GeneratedSources", "controller_routine", "generate_sources"]
+__all__ = ["CPrinter", "Field", "Statement", "StatusFlag", "Routine", "GeneratedSources", "STATUS_FLAGS", "controller_routine", "generate_sources"]
 
 # Integer constants up to this magnitude print as integers; larger ones as reals
 # (a C integer literal could overflow, and a float cannot hold them exactly).
@@ -112,33 +112,55 @@ class CPrinter(C99CodePrinter):
 
 
 @dataclass(frozen=True)
-class StateField:
-    """One member of ``NAME_state``."""
+class Field:
+    """One struct member, pre-formatted."""
 
     declaration: str  # e.g. "paper_example_real y[3]"
-    comment: str  # why it is stored
+    comment: str  # what it holds
 
 
 @dataclass(frozen=True)
 class Statement:
-    """One C statement of ``NAME_step`` and an optional comment line before it."""
+    """One C statement and an optional comment line before it."""
 
     code: str
     comment: str = ""
 
 
 @dataclass(frozen=True)
+class StatusFlag:
+    """One ``NAME_STATUS_*`` macro."""
+
+    macro: str
+    value: str
+    comment: str
+
+
+@dataclass(frozen=True)
 class Routine:
     """Everything the templates lay out, as pre-formatted strings."""
 
-    name: str
-    guard: str
-    version: str
-    real_type: str
+    name: str  # C prefix
+    macro_prefix: str  # the prefix in upper case, for macros
+    guard: str  # include guard
+    version: str  # sdpgen version
+    real_type: str  # "double" or "float"
     summary: tuple[str, ...]  # header comment lines describing the model and design
-    state_fields: tuple[StateField, ...]
-    init_statements: tuple[str, ...]
-    step_statements: tuple[Statement, ...]
+    status_flags: tuple[StatusFlag, ...]
+    state_fields: tuple[Field, ...]  # members of NAME_state
+    sample_fields: tuple[Field, ...]  # members of NAME_sample, one sample's results
+    prediction: str  # C expression: the model's one-step prediction of y_k
+    gains_statements: tuple[Statement, ...]  # body of NAME_gains
+    assignable: str  # C condition: the pole assignment is usable this sample
+    hold_statements: tuple[str, ...]  # replace this sample's gains by the previous ones
+    numerator: str  # C expression: b_tau u_k by the incremental law
+    limit_statements: tuple[Statement, ...]  # rate, then magnitude limit of u (may be empty)
+    commit_statements: tuple[Statement, ...]  # body of NAME_commit
+    settle_fill: tuple[str, ...]  # NAME_settle: constant signal histories
+    settle_sdps: tuple[str, ...]  # NAME_settle: SDP histories from the first pass
+    settle_gains: tuple[str, ...]  # NAME_settle: gains from the second pass
+    settle_finite: str  # C condition: the sample results are all finite
+    zero: str  # the literal 0 of the real type
 
 
 @dataclass(frozen=True)
@@ -153,6 +175,16 @@ class GeneratedSources:
     cdef: str  # declarations for cffi's cdef (no preprocessor lines)
 
 
+# Status bits of NAME_status(), in the order of the firmware contract.
+STATUS_FLAGS = (
+    ("U_LIMIT", 1, "u was clamped to [u_min, u_max]"),
+    ("RATE_LIMIT", 2, "the change of u was limited to du_max"),
+    ("GAINS_HELD", 4, "|b_tau| < b_min: the previous sample's gains were applied"),
+    ("INPUT_FAULT", 8, "a non-finite y, r (or applied u) was replaced"),
+    ("NUMERIC_FAULT", 16, "a non-finite intermediate: the last u was returned or a value kept"),
+)
+
+
 def _comment_safe(text: str) -> str:
     return text.replace("*/", "* /")
 
@@ -162,86 +194,44 @@ def _signal_name(name: str, lag: int) -> str:
     return name if lag == 0 else f"s->{name}[{lag - 1}]"
 
 
-def controller_routine(design: Design) -> Routine:
-    """Lay out the C program of ``design``: state, statements, initial values."""
-    model = design.model
-    n, tau = model.n, model.delay
-    printer_names: dict[sp.Symbol, str] = {R_SYMBOL: "r"}
+def _shift_down(member: str, size: int) -> list[Statement]:
+    """Make room at index 0 of a history array (oldest value dropped)."""
+    return [Statement(f"s->{member}[{index}] = s->{member}[{index - 1}];") for index in range(size - 1, 0, -1)]
 
-    fields: list[StateField] = []
-    init: list[str] = []
-    real_name = f"{model.name}_real"
 
-    def add_field(member: str, size: int, comment: str, initial: list[str]) -> None:
-        suffix = f"[{size}]" if size else ""
-        fields.append(StateField(f"{real_name} {member}{suffix}", comment))
-        if size:
-            for index, value in enumerate(initial):
-                init.append(f"s->{member}[{index}] = {value};")
-        else:
-            init.append(f"s->{member} = {initial[0]};")
-
-    # Placeholder printer for the literals of the initial values.
-    literal = CPrinter(model.real, {}).literal
-
-    add_field("y", design.y_history, f"past outputs y[k-1] .. y[k-{design.y_history}]", [literal(0.0)] * design.y_history)
-    add_field("u", design.u_history, f"past applied inputs u[k-1] .. u[k-{design.u_history}]", [literal(0.0)] * design.u_history)
+def _signal_names(design: Design) -> dict[sp.Symbol, str]:
+    names: dict[sp.Symbol, str] = {R_SYMBOL: "r"}
     for lag in range(0, design.y_history + 1):
-        printer_names[signal_symbol("y", lag)] = _signal_name("y", lag)
+        names[signal_symbol("y", lag)] = _signal_name("y", lag)
     for lag in range(1, design.u_history + 1):
-        printer_names[signal_symbol("u", lag)] = _signal_name("u", lag)
-
+        names[signal_symbol("u", lag)] = _signal_name("u", lag)
     for stored in design.sdps:
-        printer_names[stored.fresh] = stored.fresh.name
-        if stored.history:
-            label = stored.sdp.label
-            add_field(
-                label,
-                len(stored.history),
-                f"{label} at chi[k+{tau}] of the last {len(stored.history)} samples, newest first (shift reuse)",
-                [literal(stored.at_zero)] * len(stored.history),
-            )
-            for index, symbol in enumerate(stored.history):
-                printer_names[symbol] = f"s->{label}[{index}]"
+        for index, symbol in enumerate(stored.history):
+            names[symbol] = f"s->{stored.sdp.label}[{index}]"
+    return names
 
-    fbar_prev = [prev for prev, _ in design.previous[:n]]
-    bg_prev = [prev for prev, _ in design.previous[n : n + tau - 1]]
-    add_field("fbar", n, "previous sample's fbar_i = b_tau f_i", [literal(v) for v in design.initial_previous[:n]])
-    if tau > 1:
-        add_field("bg", tau - 1, "previous sample's b(tau-i) gbar_i = b_tau g_i", [literal(v) for v in design.initial_previous[n : n + tau - 1]])
-    add_field("divisor", 0, "previous sample's b_tau{chi[k+tau]}", [literal(design.initial_previous[-1])])
-    for index, symbol in enumerate(fbar_prev):
-        printer_names[symbol] = f"s->fbar[{index}]"
-    for index, symbol in enumerate(bg_prev):
-        printer_names[symbol] = f"s->bg[{index}]"
-    printer_names[design.previous[-1][0]] = "s->divisor"
-    for assignment in design.assignments:
-        printer_names[assignment.target] = assignment.target.name
 
-    # The per-sample program before CSE: fresh SDPs, gains, divisor, numerator.
-    divisor_symbol = sp.Symbol("divisor", real=True)
-    numerator_symbol = sp.Symbol("numerator", real=True)
-    printer_names[divisor_symbol] = "divisor"
-    printer_names[numerator_symbol] = "numerator"
+def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: str) -> list[Statement]:
+    """Fresh SDPs and the algebraic solution, after CSE, then the results into ``w``."""
+    model = design.model
+    tau = model.delay
+    names = dict(printer_names)
     program: list[tuple[sp.Symbol, sp.Expr, str]] = []
     for stored in design.sdps:
-        program.append((stored.fresh, stored.fresh_value, f"{stored.sdp.label} at chi[k+{tau}]: {_comment_safe(format_expression(stored.sdp.tree))} shifted by {tau}"))
+        names[stored.fresh] = stored.fresh.name
+        comment = f"{stored.sdp.label} at chi[k+{tau}]: {_comment_safe(format_expression(stored.sdp.tree))} shifted by {tau}"
+        program.append((stored.fresh, stored.fresh_value, comment))
     for assignment in design.assignments:
+        names[assignment.target] = assignment.target.name
         program.append((assignment.target, assignment.value, ""))
-    program.append((divisor_symbol, design.divisor, ""))
-    program.append((numerator_symbol, design.numerator, ""))
 
-    temporaries, reduced = sp.cse(
-        [value for _, value, _ in program],
-        symbols=sp.numbered_symbols("t"),
-        order="canonical",
-    )
+    temporaries, reduced = sp.cse([value for _, value, _ in program], symbols=sp.numbered_symbols("t"), order="canonical")
     temporary_values = dict(temporaries)
     for symbol, _ in temporaries:
-        printer_names[symbol] = symbol.name
-
-    printer = CPrinter(model.real, printer_names)
-    statements: list[Statement] = []
+        names[symbol] = symbol.name
+    printer = CPrinter(model.real, names)
+    # Not every model reads both the state and y_k here.
+    statements: list[Statement] = [Statement("(void)s;"), Statement("(void)y;")]
     emitted: set[sp.Symbol] = set()
 
     def emit_temporaries(expression: sp.Expr) -> None:
@@ -252,53 +242,148 @@ def controller_routine(design: Design) -> Routine:
                 emitted.add(symbol)
                 statements.append(Statement(f"const {real_name} {symbol.name} = {printer.doprint(temporary_values[symbol])};"))
 
-    headings = {
-        0: "SDPs at chi[k+tau], from the newest measurements; older shifts are stored",
-        len(design.sdps): "pole assignment: the algebraic solution (no matrix inversion)",
-        len(design.sdps) + len(design.assignments): "incremental control law, multiplied through by b_tau",
-    }
     for index, ((target, _, comment), value) in enumerate(zip(program, reduced)):
-        if index in headings:
-            statements.append(Statement("", headings[index]))
+        if index == 0 and design.sdps:
+            statements.append(Statement("", "SDPs at chi[k+tau], from the newest measurements; older shifts are stored"))
+        if index == len(design.sdps):
+            statements.append(Statement("", "pole assignment: the algebraic solution (no matrix inversion)"))
         emit_temporaries(value)
-        statements.append(Statement(f"const {real_name} {printer.doprint(target)} = {printer.doprint(value)};", comment))
+        statements.append(Statement(f"const {real_name} {target.name} = {printer.doprint(value)};", comment))
 
-    statements.append(Statement(f"const {real_name} u = numerator / divisor;", "the one division per sample"))
-    statements.append(Statement("", "remember this sample (shift histories after every use)"))
+    statements.append(Statement("", "results"))
+    for stored in design.sdps:
+        statements.append(Statement(f"w->{stored.sdp.label} = {stored.fresh.name};"))
+    n = model.n
+    for index, (_, current) in enumerate(design.previous[:n]):
+        statements.append(Statement(f"w->fbar[{index}] = {printer.doprint(current)};"))
+    for index, (_, current) in enumerate(design.previous[n : n + tau - 1]):
+        statements.append(Statement(f"w->bg[{index}] = {printer.doprint(current)};"))
+    statements.append(Statement(f"w->divisor = {printer.doprint(design.divisor)};"))
+    return statements
+
+
+def controller_routine(design: Design) -> Routine:
+    """Lay out the C program of ``design``: state, functions' statements, constants."""
+    model = design.model
+    options = model.codegen
+    n, tau = model.n, model.delay
+    real_name = f"{model.name}_real"
+    macro = model.name.upper()
+    literal = CPrinter(model.real, {}).literal
+    signal_names = _signal_names(design)
+
+    # ---- state and one sample's results
+    state = [
+        Field(f"{real_name} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}] (finite)"),
+        Field(f"{real_name} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}] (finite)"),
+    ]
+    sample = []
     for stored in design.sdps:
         label = stored.sdp.label
-        for index in range(len(stored.history) - 1, 0, -1):
-            statements.append(Statement(f"s->{label}[{index}] = s->{label}[{index - 1}];"))
-        if stored.history:
-            statements.append(Statement(f"s->{label}[0] = {stored.fresh.name};"))
-    for index, (_, current) in enumerate(design.previous[:n]):
-        statements.append(Statement(f"s->fbar[{index}] = {printer.doprint(current)};"))
-    for index, (_, current) in enumerate(design.previous[n : n + tau - 1]):
-        statements.append(Statement(f"s->bg[{index}] = {printer.doprint(current)};"))
-    statements.append(Statement("s->divisor = divisor;"))
-    for member, size, newest in (("y", design.y_history, "y"), ("u", design.u_history, "u")):
-        for index in range(size - 1, 0, -1):
-            statements.append(Statement(f"s->{member}[{index}] = s->{member}[{index - 1}];"))
-        statements.append(Statement(f"s->{member}[0] = {newest};"))
-    statements.append(Statement("return u;"))
+        state.append(Field(f"{real_name} {label}[{tau}]", f"{label} at chi[k+{tau}] of the last {tau} samples, newest first: shifts {tau - 1} .. 0 now"))
+        sample.append(Field(f"{real_name} {label}", f"{label} at chi[k+{tau}]"))
+    state.append(Field(f"{real_name} fbar[{n}]", "previous sample's fbar_i = b_tau f_i"))
+    sample.append(Field(f"{real_name} fbar[{n}]", "fbar_i = b_tau f_i"))
+    if tau > 1:
+        state.append(Field(f"{real_name} bg[{tau - 1}]", "previous sample's b(tau-i) gbar_i = b_tau g_i"))
+        sample.append(Field(f"{real_name} bg[{tau - 1}]", "b(tau-i) gbar_i = b_tau g_i"))
+    state.append(Field(f"{real_name} divisor", "previous sample's divisor b_tau{chi[k+tau]} (or the held one)"))
+    sample.append(Field(f"{real_name} divisor", "b_tau{chi[k+tau]}: the one division"))
+    state.append(Field(f"{real_name} r", "last valid command"))
+    state.append(Field("unsigned status", f"{macro}_STATUS_* flags of the last step"))
 
-    summary = [
-        f"Model (n = {n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with",
-    ]
+    # ---- the law: current gains come from the sample w, previous ones from the state
+    law_names = dict(signal_names)
+    for index, ((previous, _), current) in enumerate(zip(design.previous[:n], design.solution.fbar)):
+        law_names[previous] = f"s->fbar[{index}]"
+        law_names[current] = f"w.fbar[{index}]"
+    for index, ((previous, _), current) in enumerate(zip(design.previous[n : n + tau - 1], design.solution.bg)):
+        law_names[previous] = f"s->bg[{index}]"
+        law_names[current] = f"w.bg[{index}]"
+    law_names[design.previous[-1][0]] = "s->divisor"
+    law_printer = CPrinter(model.real, law_names)
+    numerator = law_printer.doprint(design.numerator)
+    prediction = CPrinter(model.real, signal_names).doprint(design.prediction)
+    abs_divisor = CPrinter(model.real, {sp.Symbol("divisor", real=True): "w->divisor"}).doprint(sp.Abs(sp.Symbol("divisor", real=True)))
+
+    hold = [f"w->fbar[{i}] = s->fbar[{i}];" for i in range(n)]
+    hold += [f"w->bg[{i}] = s->bg[{i}];" for i in range(tau - 1)]
+    hold.append("w->divisor = s->divisor;")
+
+    limits: list[Statement] = []
+    if options.du_max is not None:
+        step = literal(options.du_max)
+        limits += [
+            Statement(f"if (u > s->u[0] + {step}) {{ u = s->u[0] + {step}; status |= {macro}_STATUS_RATE_LIMIT; }}",
+                      "rate limit from the last applied u, then the magnitude limit (which wins)"),
+            Statement(f"if (u < s->u[0] - {step}) {{ u = s->u[0] - {step}; status |= {macro}_STATUS_RATE_LIMIT; }}"),
+        ]
+    if options.u_max is not None:
+        limits.append(Statement(f"if (u > {literal(options.u_max)}) {{ u = {literal(options.u_max)}; status |= {macro}_STATUS_U_LIMIT; }}"))
+    if options.u_min is not None:
+        limits.append(Statement(f"if (u < {literal(options.u_min)}) {{ u = {literal(options.u_min)}; status |= {macro}_STATUS_U_LIMIT; }}"))
+
+    # ---- commit: histories shift; a non-finite value never enters the state
+    commit: list[Statement] = []
+    for stored in design.sdps:
+        label = stored.sdp.label
+        shifted = _shift_down(label, tau)
+        if shifted:
+            shifted[0] = Statement(shifted[0].code, f"{label}: after the shift, [0] still holds the newest stored value")
+        commit += shifted
+        commit.append(Statement(f"if (isfinite(w->{label})) {{ s->{label}[0] = w->{label}; }} else {{ status |= {macro}_STATUS_NUMERIC_FAULT; }}"))
+    gain_members = [f"fbar[{i}]" for i in range(n)] + [f"bg[{i}]" for i in range(tau - 1)] + ["divisor"]
+    finite_gains = " && ".join(f"isfinite(w->{member})" for member in gain_members)
+    commit.append(Statement(f"if ({finite_gains}) {{", "this sample's gains become the previous ones"))
+    commit += [Statement(f"    s->{member} = w->{member};") for member in gain_members]
+    commit.append(Statement(f"}} else {{ status |= {macro}_STATUS_NUMERIC_FAULT; }}"))
+    for member, size in (("y", design.y_history), ("u", design.u_history)):
+        commit += _shift_down(member, size)
+        commit.append(Statement(f"s->{member}[0] = {member};"))
+    commit.append(Statement("s->r = r;"))
+
+    # ---- settle: the state after an infinite run at y = y0, u = u0, r = y0
+    fill = [f"s->y[{i}] = y0;" for i in range(design.y_history)]
+    fill += [f"s->u[{i}] = u0;" for i in range(design.u_history)]
+    fill += [f"s->{stored.sdp.label}[{i}] = {literal(0.0)};" for stored in design.sdps for i in range(tau)]
+    settle_sdps = [f"s->{stored.sdp.label}[{i}] = w.{stored.sdp.label};" for stored in design.sdps for i in range(tau)]
+    settle_gains = [f"s->{member} = w.{member};" for member in gain_members]
+    settle_finite = " && ".join(
+        [f"isfinite(w.{stored.sdp.label})" for stored in design.sdps] + [f"isfinite(w.{member})" for member in gain_members]
+    )
+
+    summary = [f"Model (n = {n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
     for sdp in model.parameters:
         summary.append(f"  {sdp.label} = {_comment_safe(format_expression(sdp.tree))}")
     summary.append("Design polynomial D(z^-1) = 1 + " + " + ".join(f"({literal(c)}) z^-{i + 1}" for i, c in enumerate(design.d)))
     summary.append(f"Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-{tau}], D(1) = {literal(1.0 + sum(design.d))}")
+    limits_text = ", ".join(
+        f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None
+    )
+    summary.append(f"Input limits: {limits_text or 'none'}; gains held when |b_tau| < b_min = {options.b_min!r}")
 
     return Routine(
         name=model.name,
-        guard=f"{model.name.upper()}_H",
+        macro_prefix=macro,
+        guard=f"{macro}_H",
         version=__version__,
         real_type=model.real,
         summary=tuple(summary),
-        state_fields=tuple(fields),
-        init_statements=tuple(init),
-        step_statements=tuple(statements),
+        status_flags=tuple(StatusFlag(f"{macro}_STATUS_{flag}", f"{value}u", comment) for flag, value, comment in STATUS_FLAGS),
+        state_fields=tuple(state),
+        sample_fields=tuple(sample),
+        prediction=prediction,
+        gains_statements=tuple(_gains_body(design, signal_names, real_name)),
+        assignable=f"{abs_divisor} >= {literal(options.b_min)}",
+        hold_statements=tuple(hold),
+        numerator=numerator,
+        limit_statements=tuple(limits),
+        commit_statements=tuple(commit),
+        settle_fill=tuple(fill),
+        settle_sdps=tuple(settle_sdps),
+        settle_gains=tuple(settle_gains),
+        settle_finite=settle_finite,
+        zero=literal(0.0),
     )
 
 

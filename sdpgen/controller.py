@@ -33,6 +33,20 @@ class ControllerBase(ABC):
         """Return to zero history (the state after an infinite run at y = u = r = 0)."""
 
     @abstractmethod
+    def init_at(self, y0: float, u0: float) -> None:
+        """Bumpless start: the state after an infinite run at y = y0, u = u0, r = y0."""
+
+    @abstractmethod
+    def track(self, y: float, r: float, u_applied: float) -> None:
+        """One sample in manual mode: record ``u_applied``, the input actually applied."""
+
+    @property
+    @abstractmethod
+    def status(self) -> int:
+        """``NAME_STATUS_*`` flags of the last step (U_LIMIT 1, RATE_LIMIT 2, GAINS_HELD 4,
+        INPUT_FAULT 8, NUMERIC_FAULT 16); not sticky."""
+
+    @abstractmethod
     def _step(self, y: float, r: float) -> float:
         """Compute u_k and record it as the applied input."""
 

@@ -25,8 +25,6 @@ from typing import Any, Callable, Sequence
 
 import sympy as sp
 
-from .errors import DesignError
-from .expr import compile_numeric
 from .model import Sdp, SymbolicModel, shift, signal_symbol
 
 __all__ = [
@@ -200,8 +198,7 @@ class StoredSdp:
     sdp: Sdp
     fresh: sp.Symbol  # its value at chi_{k+tau}, computed this sample
     fresh_value: sp.Expr  # the SDP forward-shifted by tau (only measured signals)
-    history: tuple[sp.Symbol, ...]  # values at shifts tau-1, tau-2, ..., lowest: one sample older each
-    at_zero: float  # its value with all signals zero (the zero-history state)
+    history: tuple[sp.Symbol, ...]  # values at shifts tau-1, ..., 1, 0: one sample older each
 
 
 @dataclass(frozen=True)
@@ -216,9 +213,9 @@ class Design:
     numerator: sp.Expr  # b(tau) u_k by the incremental law
     divisor: sp.Expr  # b(tau) this sample
     previous: tuple[tuple[sp.Symbol, sp.Expr], ...]  # (stored previous value, this sample's value)
+    prediction: sp.Expr  # the model's one-step prediction of y_k from the stored history
     y_history: int  # how many past outputs y_{k-1} .. are stored
     u_history: int  # how many past inputs u_{k-1} .. are stored
-    initial_previous: tuple[float, ...]  # zero-history values of `previous` (same order)
 
     @property
     def total_order(self) -> int:
@@ -228,13 +225,6 @@ class Design:
 
 def _sdp_value_symbol(sdp: Sdp, s: int) -> sp.Symbol:
     return sp.Symbol(f"{sdp.label}_k{s}", real=True)
-
-
-def _zero_value(expression: sp.Expr) -> float:
-    """The value with every remaining symbol zero (gains only: SDPs are already numbers)."""
-    zeros = {symbol: sp.Integer(0) for symbol in expression.free_symbols}
-    value = sp.N(expression.xreplace(zeros), 30)
-    return float(value) if value.is_real else math.nan
 
 
 def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
@@ -277,43 +267,21 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         - sp.Add(*(solution.bg[i - 1] * u[i] - previous_bg[i - 1] * u[i + 1] for i in range(1, tau)))
         + solution.dc_gain * (R_SYMBOL - y[0])
     )
-    used = set()
-    for assignment in solution.assignments:
-        used |= assignment.value.free_symbols
-    used |= solution.divisor.free_symbols
-
-    sdps = []
-    for sdp in model.parameters:
-        if sdp.constant:
-            continue
-        shifts = [s for s in range(1, tau) if _sdp_value_symbol(sdp, s) in used]
-        lowest = min(shifts, default=tau)
-        sdps.append(
-            StoredSdp(
-                sdp=sdp,
-                fresh=_sdp_value_symbol(sdp, tau),
-                fresh_value=shift(sdp.expression, tau),
-                history=tuple(_sdp_value_symbol(sdp, s) for s in range(tau - 1, lowest - 1, -1)),
-                at_zero=compile_numeric(sdp.tree)(lambda name, lag: 0.0),
-            )
+    # Each non-constant SDP is evaluated at shift tau only; its values at
+    # shifts tau-1 .. 0 are those of the last tau samples (shift 0 serves the
+    # one-step prediction of y_k when a measurement is missing).
+    sdps = tuple(
+        StoredSdp(
+            sdp=sdp,
+            fresh=_sdp_value_symbol(sdp, tau),
+            fresh_value=shift(sdp.expression, tau),
+            history=tuple(_sdp_value_symbol(sdp, s) for s in range(tau - 1, -1, -1)),
         )
-
-    # Zero history: the gains computed with every signal zero.
-    zero: dict[sp.Symbol, sp.Expr] = {}
-    for stored in sdps:
-        for symbol in (stored.fresh,) + stored.history:
-            zero[symbol] = sp.Float(stored.at_zero)
-    for assignment in solution.assignments:
-        zero[assignment.target] = sp.Float(_zero_value(assignment.value.xreplace(zero)))
-    initial = tuple(_zero_value(f.xreplace(zero)) for f in solution.fbar)
-    initial += tuple(_zero_value(g.xreplace(zero)) for g in solution.bg)
-    initial += (_zero_value(solution.divisor.xreplace(zero)),)
-    if not all(math.isfinite(value) for value in initial) or initial[-1] == 0.0:
-        # The spec checks b and the a_m at zero; kept as a guard for models built in code.
-        raise DesignError(
-            f"{model.source}: model: zero history is not defined "
-            f"(expected finite gains and b != 0 with all signals zero, got {initial!r})"
-        )
+        for sdp in model.parameters
+        if not sdp.constant
+    )
+    prediction = -sp.Add(*(value(model.a[m - 1], 0) * y[m] for m in range(1, n + 1)))
+    prediction += value(model.b, 0) * u[tau]
 
     # Fold gains that do not depend on any signal (e.g. a linear model): they
     # become constants in the code instead of run-time arithmetic.
@@ -336,13 +304,13 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         d=d,
         solution=solution,
         assignments=tuple(kept),
-        sdps=tuple(sdps),
+        sdps=sdps,
         numerator=numerator,
         divisor=solution.divisor,
         previous=previous,
+        prediction=prediction,
         # The law needs y_{k-n} and u_{k-tau}; a fresh SDP needs x[k-(L-tau)].
         y_history=max(n, model.max_lag("y") - tau),
         u_history=max(tau, model.max_lag("u") - tau),
-        initial_previous=initial,
     )
 

@@ -13,7 +13,8 @@ from functools import lru_cache
 import sympy as sp
 
 from . import expr as ex
-from .spec import Spec
+from .errors import DesignError
+from .spec import CodegenSection, Spec
 
 __all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "to_sympy", "build_model"]
 
@@ -111,8 +112,13 @@ class SymbolicModel:
     delay: int  # tau
     a: tuple[Sdp, ...]  # a_1 .. a_n
     b: Sdp  # b_tau
-    real: str  # "double" or "float"
+    codegen: CodegenSection  # C options: real type, input limits, b_min
     source: str  # model file, for messages
+
+    @property
+    def real(self) -> str:
+        """The C real type, "double" or "float"."""
+        return self.codegen.real
 
     @property
     def parameters(self) -> tuple[Sdp, ...]:
@@ -125,19 +131,35 @@ class SymbolicModel:
         return max(lags, default=0)
 
 
+def _sdp(spec: Spec, label: str, field: str, tree: ex.Expr) -> Sdp:
+    expression = to_sympy(tree)
+    # SymPy may prove a user expression complex or infinite for every real
+    # input (sqrt(-1 - y**2) becomes I*sqrt(...)): no real controller exists.
+    for bad, what in ((sp.I, "not real-valued"), (sp.zoo, "infinite"), (sp.oo, "infinite"), (sp.nan, "undefined")):
+        if expression.has(bad):
+            raise DesignError(
+                f"{spec.source}: {field}: the SDP is {what} for real signals "
+                f"(expected a real expression, got {sp.sstr(expression)!r})"
+            )
+    return Sdp(label=label, field=field, tree=tree, expression=expression)
+
+
 def build_model(spec: Spec) -> SymbolicModel:
-    """Turn a validated :class:`~sdpgen.spec.Spec` into a :class:`SymbolicModel`."""
-    a = tuple(
-        Sdp(label=f"a{m + 1}", field=f"model.a[{m}]", tree=tree, expression=to_sympy(tree))
-        for m, tree in enumerate(spec.model.a)
-    )
-    b = Sdp(label="b", field="model.b", tree=spec.model.b, expression=to_sympy(spec.model.b))
+    """Turn a validated :class:`~sdpgen.spec.Spec` into a :class:`SymbolicModel`.
+
+    Raises
+    ------
+    DesignError
+        If SymPy shows an SDP to be complex, infinite or undefined for real signals.
+    """
+    a = tuple(_sdp(spec, f"a{m + 1}", f"model.a[{m}]", tree) for m, tree in enumerate(spec.model.a))
+    b = _sdp(spec, "b", "model.b", spec.model.b)
     return SymbolicModel(
         name=spec.name,
         n=spec.model.n,
         delay=spec.model.delay,
         a=a,
         b=b,
-        real=spec.codegen.real,
+        codegen=spec.codegen,
         source=spec.source,
     )

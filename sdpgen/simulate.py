@@ -239,78 +239,208 @@ class FunctionPlant(Plant):
 # ---------------------------------------------------------------- the reference controller
 
 
+# Status bits, as in the generated C (NAME_STATUS_*).
+STATUS_U_LIMIT = 1
+STATUS_RATE_LIMIT = 2
+STATUS_GAINS_HELD = 4
+STATUS_INPUT_FAULT = 8
+STATUS_NUMERIC_FAULT = 16
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(value) for value in values)
+
+
 class ReferenceController(ControllerBase):
     """Pure-Python twin of the generated controller, from independent code.
 
-    Each sample it evaluates the SDPs at shifts 1 .. tau from the history,
-    solves Sigma_k v_k = beta_k with :func:`numpy.linalg.solve`, and applies
-    the incremental law with the previous sample's fbar, b*gbar and divisor.
-    Same interface as :class:`sdpgen.Controller`.
+    Each sample it evaluates the SDPs at shift tau from the model file's
+    expression trees (older shifts are the values of earlier samples, as in
+    the C), solves Sigma_k v_k = beta_k with :func:`numpy.linalg.solve`, and
+    applies the incremental law with the previous sample's fbar, b*gbar and
+    divisor. Input limits, held gains, fault handling and status flags follow
+    the generated C. Same interface as :class:`sdpgen.Controller`.
     """
 
     def __init__(self, model: Spec):
         self.model = model
         self.n = model.model.n
         self.delay = model.model.delay
+        self.options = model.codegen
         self.d = characteristic_polynomial(model.design.poles)
-        self._a = [compile_numeric(tree) for tree in model.model.a]
-        self._b = compile_numeric(model.model.b)
+        self._sdps = [compile_numeric(tree) for tree in model.model.a + (model.model.b,)]
         self.reset()
 
+    # ---- state
+
     def reset(self) -> None:
-        self._history = _History()
-        self._k = 0
-        # Zero history: the previous gains are those computed with every signal zero.
-        self._previous = self._gains(-1)
-        self.last_divisor = math.nan
+        self._settle(0.0, 0.0)
 
-    def _gains(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
-        """fbar_0..fbar_{n-1}, b(tau-i) gbar_i for i = 1..tau-1, and b(tau), at sample k."""
-        n, tau, history = self.n, self.delay, self._history
+    def init_at(self, y0: float, u0: float) -> None:
+        """The state after an infinite run at y = y0, u = u0, r = y0 (bumpless start)."""
+        y0, u0 = float(y0), float(u0)
+        if not _finite(y0, u0):
+            self._settle(0.0, 0.0)
+            self._status = STATUS_INPUT_FAULT
+        elif not self._settle(y0, u0):
+            self._settle(0.0, 0.0)
+            self._status = STATUS_NUMERIC_FAULT
 
-        def at_shift(s: int) -> Callable[[str, int], float]:
-            return lambda name, lag: history.at(name, k + s - lag)
+    @property
+    def status(self) -> int:
+        """Status flags of the last step, as ``NAME_status`` returns them."""
+        return self._status
 
-        a = {(m, s): f(at_shift(s)) for s in range(1, tau + 1) for m, f in enumerate(self._a, start=1)}
-        b = {s: self._b(at_shift(s)) for s in range(1, tau + 1)}
-        sigma, beta = sigma_system(n, tau, lambda m, s: a[(m, s)], lambda s: b[s], self.d, zeros=lambda r, c: np.zeros((r, c)))
+    def _settle(self, y0: float, u0: float) -> bool:
+        self._y: list[float] = []
+        self._u: list[float] = []
+        self._before = {"y": y0, "u": u0}
+        fresh = [f(lambda name, lag: self._before[name]) for f in self._sdps]
+        self._sdp_history: list[list[float]] = [[] for _ in self._sdps]
+        self._sdp_before = fresh
+        gains = self._solve(lambda index, s: fresh[index])
+        self._previous = gains
+        self._r = y0
+        self._status = 0
+        return _finite(*fresh, *gains[0], *gains[1], gains[2])
+
+    def _signal(self, name: str, lag: int) -> float:
+        """x[k-lag] relative to the sample being computed (y_k is already appended)."""
+        series = self._y if name == "y" else self._u
+        now = len(self._y) - 1
+        index = now - lag
+        return series[index] if index >= 0 else self._before[name]
+
+    def _stored_sdp(self, index: int, samples_ago: int) -> float:
+        history = self._sdp_history[index]
+        return history[-samples_ago] if samples_ago <= len(history) else self._sdp_before[index]
+
+    # ---- one sample
+
+    def _solve(self, sdp_at: Callable[[int, int], float]) -> tuple[np.ndarray, np.ndarray, float]:
+        """fbar, b(tau-i) gbar_i and b(tau) from SDP values ``sdp_at(index, shift)``."""
+        n, tau = self.n, self.delay
+        sigma, beta = sigma_system(
+            n, tau, lambda m, s: sdp_at(m - 1, s), lambda s: sdp_at(n, s), self.d, zeros=lambda r, c: np.zeros((r, c))
+        )
         # A diverged run gives NaN, as the C does; it must not warn or raise.
         with np.errstate(all="ignore"):
             try:
                 v = np.linalg.solve(sigma, beta[:, 0])
-            except np.linalg.LinAlgError:
+            except (np.linalg.LinAlgError, ValueError):
                 v = np.full(n + tau, np.nan)
-            fbar = b[tau] * v[:n]
-            gbar = v[n : n + tau - 1]
-            bg = np.array([b[tau - i] * gbar[i - 1] for i in range(1, tau)])
-        return fbar, bg, b[tau]
+            b_tau = sdp_at(n, tau)
+            fbar = b_tau * v[:n]
+            bg = np.array([sdp_at(n, tau - i) * v[n + i - 1] for i in range(1, tau)])
+        return fbar, bg, b_tau
+
+    def _condition(self, y: float, r: float) -> tuple[float, float, int]:
+        status = 0
+        if not math.isfinite(y):
+            # one-step prediction from the stored history: SDPs at shift 0 are tau samples old
+            with np.errstate(all="ignore"):
+                predicted = -sum(self._stored_sdp(m - 1, self.delay) * self._past("y", m) for m in range(1, self.n + 1))
+                predicted += self._stored_sdp(self.n, self.delay) * self._past("u", self.delay)
+            y = predicted if math.isfinite(predicted) else self._past("y", 1)
+            status |= STATUS_INPUT_FAULT
+        if not math.isfinite(r):
+            r = self._r
+            status |= STATUS_INPUT_FAULT
+        return y, r, status
+
+    def _past(self, name: str, lag: int) -> float:
+        """x[k-lag] before y_k is appended."""
+        series = self._y if name == "y" else self._u
+        index = len(series) - lag
+        return series[index] if index >= 0 else self._before[name]
+
+    def _sample(self, y: float) -> tuple[list[float], tuple[np.ndarray, np.ndarray, float]]:
+        """Fresh SDPs at shift tau and this sample's gains (y_k appended meanwhile)."""
+        tau = self.delay
+        self._y.append(y)
+        try:
+            fresh = [f(lambda name, lag: self._signal(name, lag - tau)) for f in self._sdps]
+        finally:
+            self._y.pop()
+
+        def sdp_at(index: int, s: int) -> float:
+            return fresh[index] if s == tau else self._stored_sdp(index, tau - s)
+
+        return fresh, self._solve(sdp_at)
+
+    def _hold(self, gains: tuple[np.ndarray, np.ndarray, float]) -> tuple[tuple[np.ndarray, np.ndarray, float], int]:
+        if abs(gains[2]) >= self.options.b_min:
+            return gains, 0
+        return self._previous, STATUS_GAINS_HELD
+
+    def _commit(self, fresh: list[float], gains: tuple[np.ndarray, np.ndarray, float], y: float, r: float, u: float) -> int:
+        status = 0
+        for index, value in enumerate(fresh):
+            if math.isfinite(value):
+                self._sdp_history[index].append(value)
+            else:
+                self._sdp_history[index].append(self._stored_sdp(index, 1))
+                status |= STATUS_NUMERIC_FAULT
+        if _finite(*gains[0], *gains[1], gains[2]):
+            self._previous = gains
+        else:
+            status |= STATUS_NUMERIC_FAULT
+        self._y.append(y)
+        self._u.append(u)
+        self._r = r
+        return status
 
     def _step(self, y: float, r: float) -> float:
-        n, tau, history, k = self.n, self.delay, self._history, self._k
-        history.values["y"].append(y)  # y_k is known now; u_k is not
-        fbar, bg, divisor = self._gains(k)
+        n, tau = self.n, self.delay
+        y, r, status = self._condition(y, r)
+        fresh, gains = self._sample(y)
+        gains, held = self._hold(gains)
+        status |= held
+        fbar, bg, divisor = gains
         previous_fbar, previous_bg, previous_divisor = self._previous
 
         def y_at(lag: int) -> float:
-            return history.at("y", k - lag)
+            return y if lag == 0 else self._past("y", lag)
 
-        def u_at(lag: int) -> float:
-            return history.at("u", k - lag)
-
+        u_at = lambda lag: self._past("u", lag)  # noqa: E731
         with np.errstate(all="ignore"):
             numerator = previous_divisor * u_at(1)
             numerator -= sum(fbar[i] * y_at(i) - previous_fbar[i] * y_at(i + 1) for i in range(n))
             numerator -= sum(bg[i - 1] * u_at(i) - previous_bg[i - 1] * u_at(i + 1) for i in range(1, tau))
             numerator += (1.0 + sum(self.d)) * (r - y)
             u = float(np.float64(numerator) / np.float64(divisor))
-        history.values["u"].append(u)
-        self._previous = (fbar, bg, divisor)
-        self.last_divisor = divisor
-        self._k += 1
+        if not math.isfinite(u):
+            u = u_at(1)
+            status |= STATUS_NUMERIC_FAULT
+        options = self.options
+        if options.du_max is not None:
+            if u > u_at(1) + options.du_max:
+                u, status = u_at(1) + options.du_max, status | STATUS_RATE_LIMIT
+            if u < u_at(1) - options.du_max:
+                u, status = u_at(1) - options.du_max, status | STATUS_RATE_LIMIT
+        if options.u_max is not None and u > options.u_max:
+            u, status = options.u_max, status | STATUS_U_LIMIT
+        if options.u_min is not None and u < options.u_min:
+            u, status = options.u_min, status | STATUS_U_LIMIT
+        status |= self._commit(fresh, gains, y, r, u)
+        self._status = status
         return u
 
+    def track(self, y: float, r: float, u_applied: float) -> None:
+        """One sample in manual mode: record ``u_applied`` instead of computing an input."""
+        y, r, status = self._condition(float(y), float(r))
+        fresh, gains = self._sample(y)
+        gains, held = self._hold(gains)
+        status |= held
+        u_applied = float(u_applied)
+        if not math.isfinite(u_applied):
+            u_applied = self._past("u", 1)
+            status |= STATUS_INPUT_FAULT
+        status |= self._commit(fresh, gains, y, r, u_applied)
+        self._status = status
+
     def _overwrite_input(self, u_applied: float) -> None:
-        self._history.values["u"][-1] = u_applied
+        self._u[-1] = u_applied
 
     def __repr__(self) -> str:
         return f"<sdpgen reference controller {self.model.name} from {self.model.source}>"

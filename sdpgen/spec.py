@@ -86,6 +86,10 @@ class CodegenSection:
     """``[codegen]``: options of the generated C."""
 
     real: str = "double"  # C floating type of NAME_real: "double" or "float"
+    u_min: float | None = None  # lower limit of the applied input (None: no limit)
+    u_max: float | None = None  # upper limit of the applied input (None: no limit)
+    du_max: float | None = None  # largest change of u per sample, > 0 (None: no rate limit)
+    b_min: float = 1e-6  # hold the previous gains when |b_tau{chi_{k+tau}}| < b_min (section 3.1)
 
 
 @dataclass(frozen=True)
@@ -311,8 +315,15 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
     poles_raw = design.get("poles", f"an array of n + delay = {n + delay} poles", lambda v: isinstance(v, list))
     poles = tuple(_parse_pole(source, f"design.poles[{i}]", p) for i, p in enumerate(poles_raw))
 
-    codegen = _Reader(source, top.get("codegen", "a [codegen] table", lambda v: True, {}), "codegen", ("real",))
+    codegen = _Reader(source, top.get("codegen", "a [codegen] table", lambda v: True, {}), "codegen", ("real", "u_min", "u_max", "du_max", "b_min"))
     real = codegen.get("real", f"one of {', '.join(map(repr, REAL_TYPES))}", lambda v: v in REAL_TYPES, CodegenSection.real)
+    finite = lambda v: _is_number(v) and _is_finite(v)  # noqa: E731
+    u_min = codegen.get("u_min", "a finite number", finite, None)
+    u_max = codegen.get("u_max", "a finite number", finite, None)
+    du_max = codegen.get("du_max", "a finite number > 0", lambda v: finite(v) and v > 0, None)
+    b_min = codegen.get("b_min", "a finite number >= 0", lambda v: finite(v) and v >= 0, CodegenSection.b_min)
+    if u_min is not None and u_max is not None and not u_min < u_max:
+        raise codegen.error("u_max", f"limits out of order (expected u_max > u_min = {u_min}, got {u_max})")
 
     simulation = _Reader(source, top.get("simulation", "a [simulation] table", lambda v: True, {}), "simulation", ("steps", "reference"))
     steps = simulation.get("steps", f"an integer in 1..{MAX_STEPS}", lambda v: _is_int(v) and 1 <= v <= MAX_STEPS, SimulationSection.steps)
@@ -400,7 +411,13 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
             b_text=str(b_raw),
         ),
         design=DesignSection(poles=poles),
-        codegen=CodegenSection(real=real),
+        codegen=CodegenSection(
+            real=real,
+            u_min=None if u_min is None else float(u_min),
+            u_max=None if u_max is None else float(u_max),
+            du_max=None if du_max is None else float(du_max),
+            b_min=float(b_min),
+        ),
         simulation=SimulationSection(steps=steps, reference=reference),
         format=version,
         source=source,

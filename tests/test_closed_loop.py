@@ -64,7 +64,9 @@ def test_zero_history_divisor_is_b_with_zero_signals():
     model = sdpgen.load_model(EXAMPLES / "paper_example.toml")
     twin = sdpgen.reference_controller(model)
     assert twin._previous[2] == 2.5
-    assert "s->divisor = 2.5;" in generate(model).source
+    controller = sdpgen.build(model)
+    assert controller._state.divisor == 2.5
+    assert list(controller._state.b) == [2.5, 2.5, 2.5] and list(controller._state.a1) == [-0.7, -0.7, -0.7]
 
 
 def test_mismatched_plant_leaves_the_design_but_c_and_python_agree_on_replay(workdir):
@@ -194,9 +196,10 @@ def test_linear_model_through_c_matches_captain_pipdemo1(workdir):
     source = generate(spec).source
     # f0 = 0.067, g1 = -0.2, k_I = 0.018, folded into constants:
     # fbar0 = b f0 = 0.134, bg1 = b g1 = -0.4, D(1) = b k_I = 0.036
-    assert "pole assignment" not in source  # nothing left to compute at run time
-    assert "s->fbar[0] = 0.13400000000000" in source
-    assert "s->bg[0] = -0.39999999999999" in source or "s->bg[0] = -0.40000000000000" in source
+    gains = source.split("static void pipdemo1_gains(", 1)[1].split("\n}\n", 1)[0]
+    assert "const pipdemo1_real" not in gains  # nothing left to compute at run time
+    assert "w->fbar[0] = 0.13400000000000" in gains
+    assert "w->bg[0] = -0.39999999999999" in gains or "w->bg[0] = -0.40000000000000" in gains
     assert "0.036000000000000" in source
 
 

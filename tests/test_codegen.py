@@ -85,10 +85,15 @@ def test_strict_compile_warning_free(mapping_or_example, real, tmp_path):
         (tmp_path / "use.cpp").write_text(f'#include "{sources.header_name}"\nint main() {{ {sources.name}_state s; {sources.name}_init(&s); return 0; }}\n')
         result = subprocess.run(["g++", "-Wall", "-Werror", "-c", "use.cpp", "-o", "use.o"], cwd=tmp_path, capture_output=True, text=True)
         assert result.returncode == 0, result.stderr
-    # no globals: the object defines exactly NAME_init and NAME_step, and nothing else
+    # no globals: the object exports exactly the five API functions, holds no
+    # data or bss, and its internal functions carry the model prefix too
     symbols = subprocess.run(["nm", "--defined-only", "out.o"], cwd=tmp_path, capture_output=True, text=True, check=True).stdout
-    defined = sorted(line.split()[-1] for line in symbols.splitlines() if line.strip() and line.split()[1] not in ("a", "N", "r", "n"))
-    assert defined == sorted([f"{sources.name}_init", f"{sources.name}_step"]), symbols
+    entries = [line.split() for line in symbols.splitlines() if line.strip()]
+    exported = sorted(name for _, kind, name in entries if kind.isupper())
+    api = [f"{sources.name}_{suffix}" for suffix in ("init", "init_at", "step", "track", "status")]
+    assert exported == sorted(api), symbols
+    assert not [name for _, kind, name in entries if kind in "bBdDcC"], symbols
+    assert all(name.startswith(sources.name + "_") for _, kind, name in entries if kind == "t"), symbols
 
 
 def test_float_build_is_float_throughout():
@@ -109,18 +114,22 @@ def test_c_api_and_header_structure():
     assert "typedef double paper_example_real;" in header
     assert "void paper_example_init(paper_example_state *s);" in header
     assert "paper_example_real paper_example_step(paper_example_state *s, paper_example_real y, paper_example_real r);" in header
+    assert "void paper_example_init_at(paper_example_state *s, paper_example_real y0, paper_example_real u0);" in header
+    assert "void paper_example_track(paper_example_state *s, paper_example_real y, paper_example_real r, paper_example_real u_applied);" in header
+    assert "unsigned paper_example_status(const paper_example_state *s);" in header
+    for flag, value in (("U_LIMIT", 1), ("RATE_LIMIT", 2), ("GAINS_HELD", 4), ("INPUT_FAULT", 8), ("NUMERIC_FAULT", 16)):
+        assert f"#define PAPER_EXAMPLE_STATUS_{flag} {value}u" in header
     includes = re.findall(r"#include\s+(\S+)", header + sources.source)
     assert includes == ['"paper_example.h"', "<math.h>"]
-    for forbidden in ("malloc", "calloc", "free(", "static ", "M_PI", "M_E"):
+    for forbidden in ("malloc", "calloc", "free(", "M_PI", "M_E"):
         assert forbidden not in sources.source
 
 
 def test_one_division_per_sample_and_no_matrix_inversion():
     sources = generate(load_spec(EXAMPLES / "paper_example.toml"))
-    body = sources.source.split("paper_example_step(paper_example_state *s", 1)[1]
-    code = re.sub(r"/\*.*?\*/", "", body, flags=re.S)
+    code = re.sub(r"/\*.*?\*/", "", sources.source, flags=re.S)
     assert code.count("/") == 1
-    assert "numerator / divisor" in code
+    assert ") / w.divisor;" in code.split("paper_example_real paper_example_step(", 1)[1]
 
 
 def test_shift_reuse_evaluates_each_sdp_once():
