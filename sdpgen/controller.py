@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -85,7 +85,14 @@ class ControllerBase(ABC):
         self._check_signals(signals)
         return self._step(float(y), float(r))
 
-    def replay(self, y_seq: Sequence[float], r_seq: Sequence[float], u_applied_seq: Sequence[float]) -> np.ndarray:
+    def replay(
+        self,
+        y_seq: Sequence[float],
+        r_seq: Sequence[float],
+        u_applied_seq: Sequence[float],
+        *,
+        with_status: bool = False,
+    ) -> Any:
         """Controller outputs on recorded data, from zero history.
 
         Each u_k is computed from the recorded history (y_0..y_k, r_k and the
@@ -98,10 +105,13 @@ class ControllerBase(ABC):
         y_seq, r_seq, u_applied_seq : sequence of float
             Recorded outputs, commands and applied inputs, all the same length.
 
+        with_status : bool
+            Also return the status flags of every sample.
+
         Returns
         -------
-        numpy.ndarray
-            u_k as the controller computes it at each sample.
+        numpy.ndarray, or (numpy.ndarray, numpy.ndarray) with ``with_status``
+            u_k as the controller computes it at each sample (and its flags).
         """
         y = np.asarray(y_seq, dtype=float)
         r = np.asarray(r_seq, dtype=float)
@@ -110,7 +120,9 @@ class ControllerBase(ABC):
             raise ValueError(f"replay: y, r and u must be 1-D and of one length, got shapes {y.shape}, {r.shape}, {u_applied.shape}")
         self.reset()
         computed = np.empty(len(y))
+        flags = np.zeros(len(y), dtype=np.int64)
         for k in range(len(y)):
             computed[k] = self._step(float(y[k]), float(r[k]))
+            flags[k] = self.status
             self._overwrite_input(float(u_applied[k]))
-        return computed
+        return (computed, flags) if with_status else computed
