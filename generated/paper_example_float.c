@@ -8,13 +8,8 @@
 
 /* What one sample computes, before anything is stored. */
 typedef struct paper_example_float_sample {
-    paper_example_float_real a1; /* a1 at chi[k+3] */
-    paper_example_float_real a2; /* a2 at chi[k+3] */
-    paper_example_float_real a3; /* a3 at chi[k+3] */
-    paper_example_float_real b; /* b at chi[k+3] */
-    paper_example_float_real fbar[3]; /* fbar_i = b_tau f_i */
-    paper_example_float_real bg[2]; /* b(tau-i) gbar_i = b_tau g_i */
-    paper_example_float_real divisor; /* b_tau{chi[k+tau]}: the one division */
+    paper_example_float_real sdp[4]; /* a1, a2, a3, b at chi[k+3] */
+    paper_example_float_gain_set gains; /* this sample's gains */
 } paper_example_float_sample;
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
@@ -23,7 +18,7 @@ static unsigned paper_example_float_condition(const paper_example_float_state *s
 {
     unsigned status = 0u;
     if (!isfinite(*y)) {
-        const paper_example_float_real predicted = -s->a1[2]*s->y[0] - s->a2[2]*s->y[1] - s->a3[2]*s->y[2] + s->b[2]*s->u[2];
+        const paper_example_float_real predicted = -s->sdp[0][2]*s->y[0] - s->sdp[1][2]*s->y[1] - s->sdp[2][2]*s->y[2] + s->sdp[3][2]*s->u[2];
         *y = isfinite(predicted) ? predicted : s->y[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
     }
@@ -50,38 +45,53 @@ static void paper_example_float_gains(const paper_example_float_state *s, paper_
     const paper_example_float_real b_k3 = 0.10000000000000001f*atanf(s->u[0]) + 2.5f;
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const paper_example_float_real gbar1 = -a1_k3 - 1.7999999999999998f;
-    const paper_example_float_real gbar2 = a1_k3 - a2_k3 - gbar1*(s->a1[0] - 1) + 3.2999999999999998f;
-    const paper_example_float_real fbar2 = -s->a3[1]*gbar2 - 0.0080360000000000015f;
-    const paper_example_float_real fbar1 = -s->a3[0]*gbar1 + fbar2 + gbar2*(-s->a2[1] + s->a3[1]) + 0.12292f;
-    const paper_example_float_real fbar0 = -a3_k3 + fbar1 + gbar1*(-s->a2[0] + s->a3[0]) + gbar2*(-s->a1[1] + s->a2[1]) - 0.71850000000000003f;
-    const paper_example_float_real bg1 = s->b[0]*gbar1;
-    const paper_example_float_real bg2 = s->b[1]*gbar2;
+    const paper_example_float_real gbar2 = a1_k3 - a2_k3 - gbar1*(s->sdp[0][0] - 1) + 3.2999999999999998f;
+    const paper_example_float_real fbar2 = -s->sdp[2][1]*gbar2 - 0.0080360000000000015f;
+    const paper_example_float_real fbar1 = -s->sdp[2][0]*gbar1 + fbar2 + gbar2*(-s->sdp[1][1] + s->sdp[2][1]) + 0.12292f;
+    const paper_example_float_real fbar0 = -a3_k3 + fbar1 + gbar1*(-s->sdp[1][0] + s->sdp[2][0]) + gbar2*(-s->sdp[0][1] + s->sdp[1][1]) - 0.71850000000000003f;
+    const paper_example_float_real bg1 = s->sdp[3][0]*gbar1;
+    const paper_example_float_real bg2 = s->sdp[3][1]*gbar2;
     /* results */
-    w->a1 = a1_k3;
-    w->a2 = a2_k3;
-    w->a3 = a3_k3;
-    w->b = b_k3;
-    w->fbar[0] = fbar0;
-    w->fbar[1] = fbar1;
-    w->fbar[2] = fbar2;
-    w->bg[0] = bg1;
-    w->bg[1] = bg2;
-    w->divisor = b_k3;
+    w->sdp[0] = a1_k3;
+    w->sdp[1] = a2_k3;
+    w->sdp[2] = a3_k3;
+    w->sdp[3] = b_k3;
+    w->gains.fbar[0] = fbar0;
+    w->gains.fbar[1] = fbar1;
+    w->gains.fbar[2] = fbar2;
+    w->gains.bg[0] = bg1;
+    w->gains.bg[1] = bg2;
+    w->gains.divisor = b_k3;
 }
 
-/* Pole assignability (section 3.1): where |b_tau| < b_min, apply the previous sample's gains. */
-static unsigned paper_example_float_hold(const paper_example_float_state *s, paper_example_float_sample *w)
+/* 1 if every gain is finite. */
+static int paper_example_float_finite(const paper_example_float_gain_set *g)
 {
-    if (fabsf(w->divisor) >= 9.9999999999999995e-07f) {
-        return 0u;
+    int i;
+    for (i = 0; i < 3; ++i) {
+        if (!isfinite(g->fbar[i])) {
+            return 0;
+        }
     }
-    w->fbar[0] = s->fbar[0];
-    w->fbar[1] = s->fbar[1];
-    w->fbar[2] = s->fbar[2];
-    w->bg[0] = s->bg[0];
-    w->bg[1] = s->bg[1];
-    w->divisor = s->divisor;
-    return PAPER_EXAMPLE_FLOAT_STATUS_GAINS_HELD;
+    for (i = 0; i < 2; ++i) {
+        if (!isfinite(g->bg[i])) {
+            return 0;
+        }
+    }
+    return isfinite(g->divisor);
+}
+
+/* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
+ * where |b_tau| < b_min, the previous sample's gains are applied instead. */
+static unsigned paper_example_float_prepare(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r, paper_example_float_sample *w)
+{
+    unsigned status = paper_example_float_condition(s, y, r);
+    paper_example_float_gains(s, *y, w);
+    if (!(fabsf(w->gains.divisor) >= 9.9999999999999995e-07f)) {
+        w->gains = s->previous;
+        status |= PAPER_EXAMPLE_FLOAT_STATUS_GAINS_HELD;
+    }
+    return status;
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
@@ -89,36 +99,32 @@ static unsigned paper_example_float_hold(const paper_example_float_state *s, pap
 static unsigned paper_example_float_commit(paper_example_float_state *s, const paper_example_float_sample *w, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u)
 {
     unsigned status = 0u;
-    /* a1: after the shift, [0] still holds the newest stored value */
-    s->a1[2] = s->a1[1];
-    s->a1[1] = s->a1[0];
-    if (isfinite(w->a1)) { s->a1[0] = w->a1; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
-    /* a2: after the shift, [0] still holds the newest stored value */
-    s->a2[2] = s->a2[1];
-    s->a2[1] = s->a2[0];
-    if (isfinite(w->a2)) { s->a2[0] = w->a2; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
-    /* a3: after the shift, [0] still holds the newest stored value */
-    s->a3[2] = s->a3[1];
-    s->a3[1] = s->a3[0];
-    if (isfinite(w->a3)) { s->a3[0] = w->a3; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
-    /* b: after the shift, [0] still holds the newest stored value */
-    s->b[2] = s->b[1];
-    s->b[1] = s->b[0];
-    if (isfinite(w->b)) { s->b[0] = w->b; } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
+    int i;
+    int j;
+    /* SDP histories: a non-finite new value keeps the newest stored one */
+    for (j = 0; j < 4; ++j) {
+        for (i = 2; i > 0; --i) {
+            s->sdp[j][i] = s->sdp[j][i - 1];
+        }
+        if (isfinite(w->sdp[j])) {
+            s->sdp[j][0] = w->sdp[j];
+        } else {
+            status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
+        }
+    }
     /* this sample's gains become the previous ones */
-    if (isfinite(w->fbar[0]) && isfinite(w->fbar[1]) && isfinite(w->fbar[2]) && isfinite(w->bg[0]) && isfinite(w->bg[1]) && isfinite(w->divisor)) {
-        s->fbar[0] = w->fbar[0];
-        s->fbar[1] = w->fbar[1];
-        s->fbar[2] = w->fbar[2];
-        s->bg[0] = w->bg[0];
-        s->bg[1] = w->bg[1];
-        s->divisor = w->divisor;
-    } else { status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT; }
-    s->y[2] = s->y[1];
-    s->y[1] = s->y[0];
+    if (paper_example_float_finite(&w->gains)) {
+        s->previous = w->gains;
+    } else {
+        status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
+    }
+    for (i = 2; i > 0; --i) {
+        s->y[i] = s->y[i - 1];
+    }
     s->y[0] = y;
-    s->u[2] = s->u[1];
-    s->u[1] = s->u[0];
+    for (i = 2; i > 0; --i) {
+        s->u[i] = s->u[i - 1];
+    }
     s->u[0] = u;
     s->r = r;
     return status;
@@ -128,49 +134,36 @@ static unsigned paper_example_float_commit(paper_example_float_state *s, const p
 static int paper_example_float_settle(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0)
 {
     paper_example_float_sample w;
-    s->y[0] = y0;
-    s->y[1] = y0;
-    s->y[2] = y0;
-    s->u[0] = u0;
-    s->u[1] = u0;
-    s->u[2] = u0;
-    s->a1[0] = 0.0f;
-    s->a1[1] = 0.0f;
-    s->a1[2] = 0.0f;
-    s->a2[0] = 0.0f;
-    s->a2[1] = 0.0f;
-    s->a2[2] = 0.0f;
-    s->a3[0] = 0.0f;
-    s->a3[1] = 0.0f;
-    s->a3[2] = 0.0f;
-    s->b[0] = 0.0f;
-    s->b[1] = 0.0f;
-    s->b[2] = 0.0f;
+    int finite = 1;
+    int i;
+    int j;
+    for (i = 0; i < 3; ++i) {
+        s->y[i] = y0;
+    }
+    for (i = 0; i < 3; ++i) {
+        s->u[i] = u0;
+    }
+    for (j = 0; j < 4; ++j) {
+        for (i = 0; i < 3; ++i) {
+            s->sdp[j][i] = 0.0f;
+        }
+    }
     /* first pass: the SDPs at the constant state */
     paper_example_float_gains(s, y0, &w);
-    s->a1[0] = w.a1;
-    s->a1[1] = w.a1;
-    s->a1[2] = w.a1;
-    s->a2[0] = w.a2;
-    s->a2[1] = w.a2;
-    s->a2[2] = w.a2;
-    s->a3[0] = w.a3;
-    s->a3[1] = w.a3;
-    s->a3[2] = w.a3;
-    s->b[0] = w.b;
-    s->b[1] = w.b;
-    s->b[2] = w.b;
+    for (j = 0; j < 4; ++j) {
+        if (!isfinite(w.sdp[j])) {
+            finite = 0;
+        }
+        for (i = 0; i < 3; ++i) {
+            s->sdp[j][i] = w.sdp[j];
+        }
+    }
     /* second pass: the gains with every shift at the constant state */
     paper_example_float_gains(s, y0, &w);
-    s->fbar[0] = w.fbar[0];
-    s->fbar[1] = w.fbar[1];
-    s->fbar[2] = w.fbar[2];
-    s->bg[0] = w.bg[0];
-    s->bg[1] = w.bg[1];
-    s->divisor = w.divisor;
+    s->previous = w.gains;
     s->r = y0;
     s->status = 0u;
-    return isfinite(w.a1) && isfinite(w.a2) && isfinite(w.a3) && isfinite(w.b) && isfinite(w.fbar[0]) && isfinite(w.fbar[1]) && isfinite(w.fbar[2]) && isfinite(w.bg[0]) && isfinite(w.bg[1]) && isfinite(w.divisor);
+    return finite && paper_example_float_finite(&w.gains);
 }
 
 void paper_example_float_init(paper_example_float_state *s)
@@ -192,12 +185,9 @@ void paper_example_float_init_at(paper_example_float_state *s, paper_example_flo
 paper_example_float_real paper_example_float_step(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r)
 {
     paper_example_float_sample w;
-    paper_example_float_real u;
-    unsigned status = paper_example_float_condition(s, &y, &r);
-    paper_example_float_gains(s, y, &w);
-    status |= paper_example_float_hold(s, &w);
+    unsigned status = paper_example_float_prepare(s, &y, &r, &w);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
-    u = (-w.bg[0]*s->u[0] + s->bg[0]*s->u[1] - w.bg[1]*s->u[1] + s->bg[1]*s->u[2] + s->divisor*s->u[0] - w.fbar[0]*y + s->fbar[0]*s->y[0] - w.fbar[1]*s->y[0] + s->fbar[1]*s->y[1] - w.fbar[2]*s->y[1] + s->fbar[2]*s->y[2] + 0.02361599999999997f*r - 0.02361599999999997f*y) / w.divisor;
+    paper_example_float_real u = (-w.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - w.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] + s->previous.divisor*s->u[0] - w.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - w.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] - w.gains.fbar[2]*s->y[1] + s->previous.fbar[2]*s->y[2] + 0.02361599999999997f*r - 0.02361599999999997f*y) / w.gains.divisor;
     if (!isfinite(u)) {
         u = s->u[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
@@ -210,9 +200,7 @@ paper_example_float_real paper_example_float_step(paper_example_float_state *s, 
 void paper_example_float_track(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u_applied)
 {
     paper_example_float_sample w;
-    unsigned status = paper_example_float_condition(s, &y, &r);
-    paper_example_float_gains(s, y, &w);
-    status |= paper_example_float_hold(s, &w);
+    unsigned status = paper_example_float_prepare(s, &y, &r, &w);
     if (!isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;

@@ -34,17 +34,19 @@ extern "C" {
 
 typedef float paper_example_float_real;
 
-/* All controller memory; owned by the caller. */
+/* The gains of one sample, as the incremental law uses them. */
+typedef struct paper_example_float_gain_set {
+    paper_example_float_real fbar[3]; /* fbar_i = b_tau f_i, i = 0 .. n-1 */
+    paper_example_float_real bg[2]; /* b(tau-i) gbar_i = b_tau g_i, i = 1 .. tau-1 */
+    paper_example_float_real divisor; /* b_tau{chi[k+tau]}: the one division of the law */
+} paper_example_float_gain_set;
+
+/* All controller memory; owned by the caller. No value in it is ever non-finite. */
 typedef struct paper_example_float_state {
-    paper_example_float_real y[3]; /* past outputs y[k-1] .. y[k-3] (finite) */
-    paper_example_float_real u[3]; /* past applied inputs u[k-1] .. u[k-3] (finite) */
-    paper_example_float_real a1[3]; /* a1 at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
-    paper_example_float_real a2[3]; /* a2 at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
-    paper_example_float_real a3[3]; /* a3 at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
-    paper_example_float_real b[3]; /* b at chi[k+3] of the last 3 samples, newest first: shifts 2 .. 0 now */
-    paper_example_float_real fbar[3]; /* previous sample's fbar_i = b_tau f_i */
-    paper_example_float_real bg[2]; /* previous sample's b(tau-i) gbar_i = b_tau g_i */
-    paper_example_float_real divisor; /* previous sample's divisor b_tau{chi[k+tau]} (or the held one) */
+    paper_example_float_real y[3]; /* past outputs y[k-1] .. y[k-3] */
+    paper_example_float_real u[3]; /* past applied inputs u[k-1] .. u[k-3] */
+    paper_example_float_real sdp[4][3]; /* rows a1, a2, a3, b: each at chi[k+3] of the last 3 samples, newest first */
+    paper_example_float_gain_set previous; /* the previous sample's gains (the held ones while held) */
     paper_example_float_real r; /* last valid command */
     unsigned status; /* PAPER_EXAMPLE_FLOAT_STATUS_* flags of the last step */
 } paper_example_float_state;

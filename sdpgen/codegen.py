@@ -147,19 +147,20 @@ class Routine:
     real_type: str  # "double" or "float"
     summary: tuple[str, ...]  # header comment lines describing the model and design
     status_flags: tuple[StatusFlag, ...]
+    gain_fields: tuple[Field, ...]  # members of NAME_gain_set
     state_fields: tuple[Field, ...]  # members of NAME_state
     sample_fields: tuple[Field, ...]  # members of NAME_sample, one sample's results
     prediction: str  # C expression: the model's one-step prediction of y_k
     gains_statements: tuple[Statement, ...]  # body of NAME_gains
+    finite_lines: tuple[str, ...]  # body of NAME_finite (all gains finite?)
     assignable: str  # C condition: the pole assignment is usable this sample
-    hold_statements: tuple[str, ...]  # replace this sample's gains by the previous ones
     numerator: str  # C expression: b_tau u_k by the incremental law
     limit_statements: tuple[Statement, ...]  # rate, then magnitude limit of u (may be empty)
-    commit_statements: tuple[Statement, ...]  # body of NAME_commit
-    settle_fill: tuple[str, ...]  # NAME_settle: constant signal histories
+    commit_declarations: tuple[str, ...]  # loop indices NAME_commit needs
+    commit_lines: tuple[str, ...]  # body of NAME_commit after its declarations
+    settle_declarations: tuple[str, ...]  # loop indices NAME_settle needs
+    settle_fill: tuple[str, ...]  # NAME_settle: constant histories
     settle_sdps: tuple[str, ...]  # NAME_settle: SDP histories from the first pass
-    settle_gains: tuple[str, ...]  # NAME_settle: gains from the second pass
-    settle_finite: str  # C condition: the sample results are all finite
     zero: str  # the literal 0 of the real type
 
 
@@ -194,9 +195,11 @@ def _signal_name(name: str, lag: int) -> str:
     return name if lag == 0 else f"s->{name}[{lag - 1}]"
 
 
-def _shift_down(member: str, size: int) -> list[Statement]:
-    """Make room at index 0 of a history array (oldest value dropped)."""
-    return [Statement(f"s->{member}[{index}] = s->{member}[{index - 1}];") for index in range(size - 1, 0, -1)]
+def _shift_loop(target: str, size: int) -> list[str]:
+    """Make room at index 0 of a history ``target[size]`` (the oldest value is dropped)."""
+    if size < 2:
+        return []
+    return [f"for (i = {size - 1}; i > 0; --i) {{", f"    {target.format(index='i')} = {target.format(index='i - 1')};", "}"]
 
 
 def _signal_names(design: Design) -> dict[sp.Symbol, str]:
@@ -205,9 +208,9 @@ def _signal_names(design: Design) -> dict[sp.Symbol, str]:
         names[signal_symbol("y", lag)] = _signal_name("y", lag)
     for lag in range(1, design.u_history + 1):
         names[signal_symbol("u", lag)] = _signal_name("u", lag)
-    for stored in design.sdps:
+    for row, stored in enumerate(design.sdps):
         for index, symbol in enumerate(stored.history):
-            names[symbol] = f"s->{stored.sdp.label}[{index}]"
+            names[symbol] = f"s->sdp[{row}][{index}]"
     return names
 
 
@@ -251,64 +254,67 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
         statements.append(Statement(f"const {real_name} {target.name} = {printer.doprint(value)};", comment))
 
     statements.append(Statement("", "results"))
-    for stored in design.sdps:
-        statements.append(Statement(f"w->{stored.sdp.label} = {stored.fresh.name};"))
+    for row, stored in enumerate(design.sdps):
+        statements.append(Statement(f"w->sdp[{row}] = {stored.fresh.name};"))
     n = model.n
     for index, (_, current) in enumerate(design.previous[:n]):
-        statements.append(Statement(f"w->fbar[{index}] = {printer.doprint(current)};"))
+        statements.append(Statement(f"w->gains.fbar[{index}] = {printer.doprint(current)};"))
     for index, (_, current) in enumerate(design.previous[n : n + tau - 1]):
-        statements.append(Statement(f"w->bg[{index}] = {printer.doprint(current)};"))
-    statements.append(Statement(f"w->divisor = {printer.doprint(design.divisor)};"))
+        statements.append(Statement(f"w->gains.bg[{index}] = {printer.doprint(current)};"))
+    statements.append(Statement(f"w->gains.divisor = {printer.doprint(design.divisor)};"))
     return statements
 
 
 def controller_routine(design: Design) -> Routine:
-    """Lay out the C program of ``design``: state, functions' statements, constants."""
+    """Lay out the C program of ``design``: types, functions' statements, constants."""
     model = design.model
     options = model.codegen
     n, tau = model.n, model.delay
+    count = len(design.sdps)
     real_name = f"{model.name}_real"
     macro = model.name.upper()
     literal = CPrinter(model.real, {}).literal
     signal_names = _signal_names(design)
 
-    # ---- state and one sample's results
+    # ---- types: the gain set, the state, one sample's results
+    gains = [Field(f"{real_name} fbar[{n}]", "fbar_i = b_tau f_i, i = 0 .. n-1")]
+    if tau > 1:
+        gains.append(Field(f"{real_name} bg[{tau - 1}]", "b(tau-i) gbar_i = b_tau g_i, i = 1 .. tau-1"))
+    gains.append(Field(f"{real_name} divisor", "b_tau{chi[k+tau]}: the one division of the law"))
+    rows = ", ".join(stored.sdp.label for stored in design.sdps)
     state = [
-        Field(f"{real_name} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}] (finite)"),
-        Field(f"{real_name} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}] (finite)"),
+        Field(f"{real_name} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}]"),
+        Field(f"{real_name} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}]"),
     ]
     sample = []
-    for stored in design.sdps:
-        label = stored.sdp.label
-        state.append(Field(f"{real_name} {label}[{tau}]", f"{label} at chi[k+{tau}] of the last {tau} samples, newest first: shifts {tau - 1} .. 0 now"))
-        sample.append(Field(f"{real_name} {label}", f"{label} at chi[k+{tau}]"))
-    state.append(Field(f"{real_name} fbar[{n}]", "previous sample's fbar_i = b_tau f_i"))
-    sample.append(Field(f"{real_name} fbar[{n}]", "fbar_i = b_tau f_i"))
-    if tau > 1:
-        state.append(Field(f"{real_name} bg[{tau - 1}]", "previous sample's b(tau-i) gbar_i = b_tau g_i"))
-        sample.append(Field(f"{real_name} bg[{tau - 1}]", "b(tau-i) gbar_i = b_tau g_i"))
-    state.append(Field(f"{real_name} divisor", "previous sample's divisor b_tau{chi[k+tau]} (or the held one)"))
-    sample.append(Field(f"{real_name} divisor", "b_tau{chi[k+tau]}: the one division"))
-    state.append(Field(f"{real_name} r", "last valid command"))
-    state.append(Field("unsigned status", f"{macro}_STATUS_* flags of the last step"))
+    if count:
+        state.append(Field(f"{real_name} sdp[{count}][{tau}]", f"rows {rows}: each at chi[k+{tau}] of the last {tau} samples, newest first"))
+        sample.append(Field(f"{real_name} sdp[{count}]", f"{rows} at chi[k+{tau}]"))
+    state += [
+        Field(f"{model.name}_gain_set previous", "the previous sample's gains (the held ones while held)"),
+        Field(f"{real_name} r", "last valid command"),
+        Field("unsigned status", f"{macro}_STATUS_* flags of the last step"),
+    ]
+    sample.append(Field(f"{model.name}_gain_set gains", "this sample's gains"))
 
-    # ---- the law: current gains come from the sample w, previous ones from the state
+    # ---- the law: current gains from the sample w, previous ones from the state
     law_names = dict(signal_names)
     for index, ((previous, _), current) in enumerate(zip(design.previous[:n], design.solution.fbar)):
-        law_names[previous] = f"s->fbar[{index}]"
-        law_names[current] = f"w.fbar[{index}]"
+        law_names[previous] = f"s->previous.fbar[{index}]"
+        law_names[current] = f"w.gains.fbar[{index}]"
     for index, ((previous, _), current) in enumerate(zip(design.previous[n : n + tau - 1], design.solution.bg)):
-        law_names[previous] = f"s->bg[{index}]"
-        law_names[current] = f"w.bg[{index}]"
-    law_names[design.previous[-1][0]] = "s->divisor"
-    law_printer = CPrinter(model.real, law_names)
-    numerator = law_printer.doprint(design.numerator)
+        law_names[previous] = f"s->previous.bg[{index}]"
+        law_names[current] = f"w.gains.bg[{index}]"
+    law_names[design.previous[-1][0]] = "s->previous.divisor"
+    numerator = CPrinter(model.real, law_names).doprint(design.numerator)
     prediction = CPrinter(model.real, signal_names).doprint(design.prediction)
-    abs_divisor = CPrinter(model.real, {sp.Symbol("divisor", real=True): "w->divisor"}).doprint(sp.Abs(sp.Symbol("divisor", real=True)))
+    divisor = sp.Symbol("divisor", real=True)
+    abs_divisor = CPrinter(model.real, {divisor: "w->gains.divisor"}).doprint(sp.Abs(divisor))
 
-    hold = [f"w->fbar[{i}] = s->fbar[{i}];" for i in range(n)]
-    hold += [f"w->bg[{i}] = s->bg[{i}];" for i in range(tau - 1)]
-    hold.append("w->divisor = s->divisor;")
+    finite = ["int i;", "for (i = 0; i < %d; ++i) {" % n, "    if (!isfinite(g->fbar[i])) {", "        return 0;", "    }", "}"]
+    if tau > 1:
+        finite += ["for (i = 0; i < %d; ++i) {" % (tau - 1), "    if (!isfinite(g->bg[i])) {", "        return 0;", "    }", "}"]
+    finite.append("return isfinite(g->divisor);")
 
     limits: list[Statement] = []
     if options.du_max is not None:
@@ -324,33 +330,47 @@ def controller_routine(design: Design) -> Routine:
         limits.append(Statement(f"if (u < {literal(options.u_min)}) {{ u = {literal(options.u_min)}; status |= {macro}_STATUS_U_LIMIT; }}"))
 
     # ---- commit: histories shift; a non-finite value never enters the state
-    commit: list[Statement] = []
-    for stored in design.sdps:
-        label = stored.sdp.label
-        shifted = _shift_down(label, tau)
-        if shifted:
-            shifted[0] = Statement(shifted[0].code, f"{label}: after the shift, [0] still holds the newest stored value")
-        commit += shifted
-        commit.append(Statement(f"if (isfinite(w->{label})) {{ s->{label}[0] = w->{label}; }} else {{ status |= {macro}_STATUS_NUMERIC_FAULT; }}"))
-    gain_members = [f"fbar[{i}]" for i in range(n)] + [f"bg[{i}]" for i in range(tau - 1)] + ["divisor"]
-    finite_gains = " && ".join(f"isfinite(w->{member})" for member in gain_members)
-    commit.append(Statement(f"if ({finite_gains}) {{", "this sample's gains become the previous ones"))
-    commit += [Statement(f"    s->{member} = w->{member};") for member in gain_members]
-    commit.append(Statement(f"}} else {{ status |= {macro}_STATUS_NUMERIC_FAULT; }}"))
+    commit: list[str] = []
+    if count:
+        commit += ["/* SDP histories: a non-finite new value keeps the newest stored one */", f"for (j = 0; j < {count}; ++j) {{"]
+        commit += ["    " + line for line in _shift_loop("s->sdp[j][{index}]", tau)]
+        commit += [
+            "    if (isfinite(w->sdp[j])) {",
+            "        s->sdp[j][0] = w->sdp[j];",
+            "    } else {",
+            f"        status |= {macro}_STATUS_NUMERIC_FAULT;",
+            "    }",
+            "}",
+        ]
+    commit += [
+        "/* this sample's gains become the previous ones */",
+        f"if ({model.name}_finite(&w->gains)) {{",
+        "    s->previous = w->gains;",
+        "} else {",
+        f"    status |= {macro}_STATUS_NUMERIC_FAULT;",
+        "}",
+    ]
     for member, size in (("y", design.y_history), ("u", design.u_history)):
-        commit += _shift_down(member, size)
-        commit.append(Statement(f"s->{member}[0] = {member};"))
-    commit.append(Statement("s->r = r;"))
+        commit += _shift_loop(f"s->{member}[{{index}}]", size)
+        commit.append(f"s->{member}[0] = {member};")
+    commit.append("s->r = r;")
 
     # ---- settle: the state after an infinite run at y = y0, u = u0, r = y0
-    fill = [f"s->y[{i}] = y0;" for i in range(design.y_history)]
-    fill += [f"s->u[{i}] = u0;" for i in range(design.u_history)]
-    fill += [f"s->{stored.sdp.label}[{i}] = {literal(0.0)};" for stored in design.sdps for i in range(tau)]
-    settle_sdps = [f"s->{stored.sdp.label}[{i}] = w.{stored.sdp.label};" for stored in design.sdps for i in range(tau)]
-    settle_gains = [f"s->{member} = w.{member};" for member in gain_members]
-    settle_finite = " && ".join(
-        [f"isfinite(w.{stored.sdp.label})" for stored in design.sdps] + [f"isfinite(w.{member})" for member in gain_members]
-    )
+    fill = [f"for (i = 0; i < {design.y_history}; ++i) {{", "    s->y[i] = y0;", "}"]
+    fill += [f"for (i = 0; i < {design.u_history}; ++i) {{", "    s->u[i] = u0;", "}"]
+    settle_sdps: list[str] = []
+    if count:
+        fill += [f"for (j = 0; j < {count}; ++j) {{", f"    for (i = 0; i < {tau}; ++i) {{", f"        s->sdp[j][i] = {literal(0.0)};", "    }", "}"]
+        settle_sdps = [
+            f"for (j = 0; j < {count}; ++j) {{",
+            "    if (!isfinite(w.sdp[j])) {",
+            "        finite = 0;",
+            "    }",
+            f"    for (i = 0; i < {tau}; ++i) {{",
+            "        s->sdp[j][i] = w.sdp[j];",
+            "    }",
+            "}",
+        ]
 
     summary = [f"Model (n = {n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
     for sdp in model.parameters:
@@ -370,21 +390,27 @@ def controller_routine(design: Design) -> Routine:
         real_type=model.real,
         summary=tuple(summary),
         status_flags=tuple(StatusFlag(f"{macro}_STATUS_{flag}", f"{value}u", comment) for flag, value, comment in STATUS_FLAGS),
+        gain_fields=tuple(gains),
         state_fields=tuple(state),
         sample_fields=tuple(sample),
         prediction=prediction,
         gains_statements=tuple(_gains_body(design, signal_names, real_name)),
+        finite_lines=tuple(finite),
         assignable=f"{abs_divisor} >= {literal(options.b_min)}",
-        hold_statements=tuple(hold),
         numerator=numerator,
         limit_statements=tuple(limits),
-        commit_statements=tuple(commit),
+        commit_declarations=_loop_indices(commit),
+        commit_lines=tuple(commit),
+        settle_declarations=_loop_indices(fill + settle_sdps),
         settle_fill=tuple(fill),
         settle_sdps=tuple(settle_sdps),
-        settle_gains=tuple(settle_gains),
-        settle_finite=settle_finite,
         zero=literal(0.0),
     )
+
+
+def _loop_indices(lines: list[str]) -> tuple[str, ...]:
+    """Declarations of the loop indices ``lines`` use (unused ones would warn)."""
+    return tuple(f"int {index};" for index in ("i", "j") if any(f"for ({index} = " in line for line in lines))
 
 
 def _temporary_order(symbol: sp.Symbol) -> tuple[int, str]:

@@ -65,8 +65,10 @@ def test_zero_history_divisor_is_b_with_zero_signals():
     twin = sdpgen.reference_controller(model)
     assert twin._previous[2] == 2.5
     controller = sdpgen.build(model)
-    assert controller._state.divisor == 2.5
-    assert list(controller._state.b) == [2.5, 2.5, 2.5] and list(controller._state.a1) == [-0.7, -0.7, -0.7]
+    state = controller._state
+    assert state.previous.divisor == 2.5
+    # rows a1, a2, a3, b of the SDP history: the SDPs with every signal zero
+    assert [list(row) for row in state.sdp] == [[-0.7] * 3, [0.0] * 3, [-0.8] * 3, [2.5] * 3]
 
 
 def test_mismatched_plant_leaves_the_design_but_c_and_python_agree_on_replay(workdir):
@@ -198,8 +200,8 @@ def test_linear_model_through_c_matches_captain_pipdemo1(workdir):
     # fbar0 = b f0 = 0.134, bg1 = b g1 = -0.4, D(1) = b k_I = 0.036
     gains = source.split("static void pipdemo1_gains(", 1)[1].split("\n}\n", 1)[0]
     assert "const pipdemo1_real" not in gains  # nothing left to compute at run time
-    assert "w->fbar[0] = 0.13400000000000" in gains
-    assert "w->bg[0] = -0.39999999999999" in gains or "w->bg[0] = -0.40000000000000" in gains
+    assert "w->gains.fbar[0] = 0.13400000000000" in gains
+    assert "w->gains.bg[0] = -0.39999999999999" in gains or "w->gains.bg[0] = -0.40000000000000" in gains
     assert "0.036000000000000" in source
 
 

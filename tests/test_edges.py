@@ -128,8 +128,8 @@ def test_held_step_uses_the_previous_gains_and_divisor():
     for y, r in [(0.0, 0.5), (0.1, 0.5), (0.2, 0.5)]:
         controller.step(y, r)
     state = controller._state
-    before = {name: [float(v) for v in getattr(state, name)] for name in ("fbar", "y", "u")}
-    divisor_before = float(state.divisor)
+    before = {"fbar": list(state.previous.fbar), "y": list(state.y), "u": list(state.u)}
+    divisor_before = float(state.previous.divisor)
     # force |b| < b_min: b_tau = 0.2 + 0.6 sin(u_{k-1}), so set u_{k-1} with sin(u) = -1/3
     u_prev = math.asin(-1.0 / 3.0)
     state.u[0] = u_prev
@@ -139,7 +139,7 @@ def test_held_step_uses_the_previous_gains_and_divisor():
     f0 = before["fbar"][0]
     expected = (divisor_before * u_prev - f0 * (y - before["y"][0]) + (1 + sum(sdpgen_d(model))) * (r - y)) / divisor_before
     assert u == pytest.approx(expected, rel=1e-12)
-    assert float(state.divisor) == divisor_before and float(state.fbar[0]) == f0
+    assert float(state.previous.divisor) == divisor_before and float(state.previous.fbar[0]) == f0
 
 
 def sdpgen_d(model):
@@ -166,8 +166,10 @@ def test_sensor_faults_with_an_exact_model_do_not_disturb_the_loop():
         u_applied.append(controller.step(y_measured[-1], r_sent[-1]))
         statuses.append(controller.status)
         plant.apply(k, u_applied[-1])
-        for member in ("y", "u", "a1", "a2", "a3", "b", "fbar", "bg"):
-            assert all(math.isfinite(v) for v in getattr(controller._state, member))
+        state = controller._state
+        values = list(state.y) + list(state.u) + [v for row in state.sdp for v in row]
+        values += list(state.previous.fbar) + list(state.previous.bg) + [state.previous.divisor, state.r]
+        assert all(math.isfinite(v) for v in values)
     expected = [INPUT_FAULT if (k in faults or k in command_faults) else 0 for k in range(steps)]
     assert statuses == expected
     # the twin, replayed on the same faulty measurements, agrees
@@ -199,7 +201,7 @@ def test_numeric_fault_returns_the_last_input_and_keeps_the_state_finite():
         assert u == first and ctl.status & NUMERIC_FAULT
         assert math.isfinite(ctl.step(0.4, 1.0)) and ctl.status == 0  # and it runs on
     state = controller._state
-    assert all(math.isfinite(v) for v in list(state.a1) + list(state.fbar) + list(state.y) + list(state.u))
+    assert all(math.isfinite(v) for v in [*state.sdp[0], *state.previous.fbar, *state.y, *state.u, state.previous.divisor])
 
 
 def test_status_is_not_sticky_and_init_clears_it():
