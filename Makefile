@@ -1,12 +1,16 @@
 # sdpgen: `make demo` and `make test` each create .venv if missing and install
-# the project into it.
+# the project into it; `make test` also installs the Debian tools its tests use.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXAMPLES := examples/paper_example.toml examples/paper_deadbeat.toml examples/paper_example_float.toml
+# Debian packages the tests need: compilers and checkers for the generated C,
+# the Cortex-M cross toolchain and the emulator for the target run.
+DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm
 
-.PHONY: demo test generate clean venv
+.PHONY: demo test generate firmware toolchains clean venv
 
 venv: $(STAMP)
 
@@ -22,11 +26,25 @@ demo: $(STAMP)
 	$(BIN)/sdpgen generate examples/paper_example.toml -o generated
 	$(BIN)/sdpgen verify examples/paper_example.toml
 
-test: $(STAMP)
+test: $(STAMP) toolchains
 	$(BIN)/python -m pytest -q
+
+# Installs what is missing (as root, or through sudo); without either it says
+# what is missing, and the tests that need it skip locally and fail in CI.
+toolchains:
+	@missing=""; for tool in $(TOOLS); do command -v $$tool >/dev/null 2>&1 || missing="$$missing $$tool"; done; \
+	if [ -z "$$missing" ]; then exit 0; fi; \
+	echo "missing:$$missing; installing $(DEBIAN_PACKAGES)"; \
+	if [ "$$(id -u)" = 0 ]; then sudo=""; elif command -v sudo >/dev/null 2>&1; then sudo=sudo; else \
+		echo "not root and no sudo: install $(DEBIAN_PACKAGES) yourself"; exit 0; fi; \
+	$$sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq --no-install-recommends $(DEBIAN_PACKAGES)
 
 generate: $(STAMP)
 	for spec in $(EXAMPLES); do $(BIN)/sdpgen generate $$spec -o generated || exit $$?; done
+
+# Cortex-M builds of the examples and their size report.
+firmware: $(STAMP) toolchains
+	$(BIN)/python examples/firmware/report.py --output docs/firmware.md
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache .hypothesis
