@@ -590,3 +590,40 @@ def test_a_parameter_not_finite_at_zero_history(tmp_path, text):
     with pytest.raises(SpecError, match=re.escape(f"{path}: model.a[1]: zero history is not defined")) as info:
         load_spec(path)
     assert "\n" not in str(info.value)
+
+
+# ---------------------------------------------------------------- [codegen] limits and b_min
+
+
+@pytest.mark.parametrize(
+    "key, raw, field, reason",
+    [
+        ("codegen.u_min", '"low"', "codegen.u_min", "expected a finite number, got string 'low'"),
+        ("codegen.u_max", "inf", "codegen.u_max", "expected a finite number, got float inf"),
+        ("codegen.u_min", "nan", "codegen.u_min", "expected a finite number"),
+        ("codegen.u_max", "true", "codegen.u_max", "expected a finite number, got boolean True"),
+        ("codegen.du_max", "0", "codegen.du_max", "expected a finite number > 0, got integer 0"),
+        ("codegen.du_max", "-0.5", "codegen.du_max", "expected a finite number > 0"),
+        ("codegen.b_min", "-1e-3", "codegen.b_min", "expected a finite number >= 0"),
+        ("codegen.b_min", "inf", "codegen.b_min", "expected a finite number >= 0"),
+        ("codegen.u_limit", "1.0", "codegen.u_limit", "unknown key"),
+    ],
+)
+def test_codegen_limits_are_validated(model_file, key, raw, field, reason):
+    expect_error(model_file({key: raw}), field, reason)
+
+
+@pytest.mark.parametrize("low, high", [("1.0", "1.0"), ("2", "-2")])
+def test_codegen_limits_out_of_order(model_file, low, high):
+    expect_error(model_file({"codegen.u_min": low, "codegen.u_max": high}), "codegen.u_max", re.escape("limits out of order (expected u_max > u_min"))
+
+
+def test_codegen_limits_are_read():
+    data = base_mapping()
+    data["codegen"] = {"real": "float", "u_min": -2, "u_max": 3.5, "du_max": 0.25, "b_min": 0.01}
+    options = spec_from_mapping(data, "mem.toml").codegen
+    assert (options.real, options.u_min, options.u_max, options.du_max, options.b_min) == ("float", -2.0, 3.5, 0.25, 0.01)
+    defaults = spec_from_mapping(base_mapping(), "mem.toml").codegen
+    assert (defaults.u_min, defaults.u_max, defaults.du_max, defaults.b_min) == (None, None, None, 1e-6)
+    data["codegen"] = {"u_max": 1.0}  # a one-sided limit is fine
+    assert spec_from_mapping(data, "mem.toml").codegen.u_min is None
