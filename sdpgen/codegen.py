@@ -52,11 +52,12 @@ class CPrinter(C99CodePrinter):
         unknown function is an error, never a comment.
     """
 
-    def __init__(self, real_type: str, names: dict[sp.Symbol, str]):
+    def __init__(self, real_type: str, names: dict[sp.Symbol, str], functions: dict[str, str] | None = None):
         settings = {
             "strict": True,
             "math_macros": {},
             "type_aliases": {real: float32 if real_type == "float" else float64},
+            "user_functions": dict(functions or {}),
         }
         super().__init__(settings)
         self.real_type = real_type
@@ -137,6 +138,20 @@ class StatusFlag:
 
 
 @dataclass(frozen=True)
+class TableCode:
+    """One lookup table: its constant arrays and its lookup function, pre-formatted."""
+
+    name: str  # C name of the lookup function (arrays are NAME_x, NAME_v, NAME_slope)
+    comment: str
+    size: int
+    slope_size: int  # size - 1
+    x: str  # comma-separated literals
+    v: str
+    slope: str
+    lookup: tuple[str, ...]  # body of the lookup function
+
+
+@dataclass(frozen=True)
 class Routine:
     """Everything the templates lay out, as pre-formatted strings."""
 
@@ -147,6 +162,7 @@ class Routine:
     real_type: str  # "double" or "float"
     summary: tuple[str, ...]  # header comment lines describing the model and design
     status_flags: tuple[StatusFlag, ...]
+    tables: tuple[TableCode, ...]  # lookup tables of the SDPs (static const data)
     gain_fields: tuple[Field, ...]  # members of NAME_gain_set
     state_fields: tuple[Field, ...]  # members of NAME_state
     sample_fields: tuple[Field, ...]  # members of NAME_sample, one sample's results
@@ -232,7 +248,7 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     temporary_values = dict(temporaries)
     for symbol, _ in temporaries:
         names[symbol] = symbol.name
-    printer = CPrinter(model.real, names)
+    printer = CPrinter(model.real, names, _table_names(model))
     # Not every model reads both the state and y_k here.
     statements: list[Statement] = [Statement("(void)s;"), Statement("(void)y;")]
     emitted: set[sp.Symbol] = set()
@@ -307,7 +323,7 @@ def controller_routine(design: Design) -> Routine:
         law_names[current] = f"w.gains.bg[{index}]"
     law_names[design.previous[-1][0]] = "s->previous.divisor"
     numerator = CPrinter(model.real, law_names).doprint(design.numerator)
-    prediction = CPrinter(model.real, signal_names).doprint(design.prediction)
+    prediction = CPrinter(model.real, signal_names, _table_names(model)).doprint(design.prediction)
     divisor = sp.Symbol("divisor", real=True)
     abs_divisor = CPrinter(model.real, {divisor: "w->gains.divisor"}).doprint(sp.Abs(divisor))
 
@@ -390,6 +406,7 @@ def controller_routine(design: Design) -> Routine:
         real_type=model.real,
         summary=tuple(summary),
         status_flags=tuple(StatusFlag(f"{macro}_STATUS_{flag}", f"{value}u", comment) for flag, value, comment in STATUS_FLAGS),
+        tables=tuple(_table_code(model, index, table) for index, table in enumerate(model.tables)),
         gain_fields=tuple(gains),
         state_fields=tuple(state),
         sample_fields=tuple(sample),
@@ -405,6 +422,68 @@ def controller_routine(design: Design) -> Routine:
         settle_fill=tuple(fill),
         settle_sdps=tuple(settle_sdps),
         zero=literal(0.0),
+    )
+
+
+def _table_names(model) -> dict[str, str]:
+    """SymPy's table<i> functions to their C lookup functions."""
+    return {f"table{index}": f"{model.name}_table{index}" for index in range(len(model.tables))}
+
+
+def _table_code(model, index: int, table) -> TableCode:
+    literal = CPrinter(model.real, {}).literal
+    name = f"{model.name}_table{index}"
+    last = len(table.x) - 1
+    lines = [
+        "if (isnan(a)) {",
+        "    return a; /* NaN in, NaN out */",
+        "}",
+        f"if (a <= {name}_x[0]) {{",
+        f"    return {name}_v[0];",
+        "}",
+        f"if (a >= {name}_x[{last}]) {{",
+        f"    return {name}_v[{last}];",
+        "}",
+    ]
+    inverse = table.uniform_step
+    if inverse is not None:
+        lines += [
+            "{",
+            "    /* uniform breakpoints: direct index */",
+            f"    int i = (int)((a - {name}_x[0]) * {literal(inverse)});",
+            f"    if (i > {last - 1}) {{",
+            f"        i = {last - 1};",
+            "    }",
+            f"    return {name}_v[i] + {name}_slope[i] * (a - {name}_x[i]);",
+            "}",
+        ]
+    else:
+        lines += [
+            "{",
+            "    /* binary search for x[low] <= a < x[high] */",
+            "    int low = 0;",
+            f"    int high = {last};",
+            "    while (high - low > 1) {",
+            "        const int middle = (low + high) / 2;",
+            f"        if (a < {name}_x[middle]) {{",
+            "            high = middle;",
+            "        } else {",
+            "            low = middle;",
+            "        }",
+            "    }",
+            f"    return {name}_v[low] + {name}_slope[low] * (a - {name}_x[low]);",
+            "}",
+        ]
+    kind = "uniform breakpoints" if inverse is not None else "breakpoints"
+    return TableCode(
+        name=name,
+        comment=f"table {index}: {len(table.x)} {kind} on [{table.x[0]!r}, {table.x[-1]!r}], linear between them, clamped outside",
+        size=len(table.x),
+        slope_size=len(table.x) - 1,
+        x=", ".join(literal(value) for value in table.x),
+        v=", ".join(literal(value) for value in table.v),
+        slope=", ".join(literal(value) for value in table.slopes),
+        lookup=tuple(lines),
     )
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "Unary",
     "Binary",
     "Call",
+    "Table",
     "Expr",
     "FUNCTION_ARITY",
     "MAX_EXPONENT",
@@ -33,6 +34,9 @@ __all__ = [
     "parse_expression",
     "number_expression",
     "signals_in",
+    "tables_in",
+    "table_lookup",
+    "table_problem",
     "compile_numeric",
     "format_expression",
 ]
@@ -102,7 +106,31 @@ class Call:
     args: tuple["Expr", ...]
 
 
-Expr = Union[Number, NamedConstant, Signal, Unary, Binary, Call]
+@dataclass(frozen=True)
+class Table:
+    """``table(arg, x=[...], v=[...])``: piecewise-linear in ``arg``, clamped to the end values."""
+
+    arg: "Expr"
+    x: tuple[float, ...]  # breakpoints, strictly increasing, at least 2
+    v: tuple[float, ...]  # values at the breakpoints
+
+    @property
+    def slopes(self) -> tuple[float, ...]:
+        """(v[i+1] - v[i]) / (x[i+1] - x[i]): precomputed, so a lookup divides nothing."""
+        return tuple((self.v[i + 1] - self.v[i]) / (self.x[i + 1] - self.x[i]) for i in range(len(self.x) - 1))
+
+    @property
+    def uniform_step(self) -> float | None:
+        """1/dx when the breakpoints are uniform within round-off (direct indexing), else None."""
+        steps = [self.x[i + 1] - self.x[i] for i in range(len(self.x) - 1)]
+        mean = (self.x[-1] - self.x[0]) / len(steps)
+        if all(abs(step - mean) <= 1e-9 * mean for step in steps):
+            return 1.0 / mean
+        return None
+
+
+Expr = Union[Number, NamedConstant, Signal, Unary, Binary, Call, Table]
+TableReader = Callable[[str], "tuple[tuple[float, ...], tuple[float, ...]]"]
 
 _BINARY_OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 _UNARY_OPS = {ast.USub: "-", ast.UAdd: "+"}
@@ -124,7 +152,11 @@ def number_expression(value: float, source: str, field: str) -> Number:
 
 
 def parse_expression(
-    text: str, source: str, field: str, signals: tuple[str, ...] = ("y", "u")
+    text: str,
+    source: str,
+    field: str,
+    signals: tuple[str, ...] = ("y", "u"),
+    read_table: TableReader | None = None,
 ) -> Expr:
     """Parse SDP expression text into an :data:`Expr` tree.
 
@@ -136,6 +168,9 @@ def parse_expression(
         File name and dotted TOML field, used in error messages.
     signals : tuple of str
         Signal names that may be indexed as ``name[k-L]``.
+    read_table : callable, optional
+        ``read_table(file) -> (x, v)`` for ``table(..., file="...")``; the spec
+        loader supplies it (it is the only code that reads files).
 
     Returns
     -------
@@ -163,7 +198,7 @@ def parse_expression(
     except (RecursionError, MemoryError, ValueError):
         raise refuse("expression too deeply nested or malformed") from None
     try:
-        return _Builder(signals).build(tree.body)
+        return _Builder(signals, read_table).build(tree.body)
     except _Refused as exc:
         raise refuse(str(exc)) from None
     except RecursionError:
@@ -178,8 +213,9 @@ class _Builder:
     refused before SymPy ever sees them.
     """
 
-    def __init__(self, signals: tuple[str, ...]):
+    def __init__(self, signals: tuple[str, ...], read_table: TableReader | None = None):
         self.signals = signals
+        self.read_table = read_table
 
     def build(self, node: ast.AST) -> Expr:
         return self._node(node)[0]
@@ -244,8 +280,10 @@ class _Builder:
         if not isinstance(node.func, ast.Name):
             raise _Refused("only plain function names may be called")
         name = node.func.id
+        if name == "table":
+            return self._table(node), None
         if name not in FUNCTION_ARITY:
-            raise _Refused(f"unknown function '{name}' (expected one of {', '.join(FUNCTION_ARITY)})")
+            raise _Refused(f"unknown function '{name}' (expected one of {', '.join(FUNCTION_ARITY)}, table)")
         if node.keywords:
             raise _Refused(f"function '{name}' takes no keyword arguments")
         if any(isinstance(arg, ast.Starred) for arg in node.args):
@@ -261,6 +299,41 @@ class _Builder:
         if all(value is not None for value in values):
             folded = _fold(_STRICT_FUNCTIONS[name], *values)
         return Call(name, tuple(arg for arg, _ in built)), folded
+
+    def _numbers(self, node: ast.AST, key: str) -> tuple[float, ...]:
+        if not isinstance(node, (ast.List, ast.Tuple)):
+            raise _Refused(f"table {key}= must be a list of numbers")
+        values = []
+        for element in node.elts:
+            _, value = self._node(element)
+            if value is None:
+                raise _Refused(f"table {key}= must hold constant numbers")
+            values.append(value)
+        return tuple(values)
+
+    def _table(self, node: ast.Call) -> Table:
+        usage = 'table(ARG, x=[...], v=[...]) or table(ARG, file="name.csv")'
+        if len(node.args) != 1 or any(isinstance(arg, ast.Starred) for arg in node.args):
+            raise _Refused(f"table takes one argument and its data (expected {usage})")
+        keywords = {keyword.arg: keyword.value for keyword in node.keywords}
+        if None in keywords or len(keywords) != len(node.keywords):
+            raise _Refused(f"table takes named data only (expected {usage})")
+        arg, _ = self._node(node.args[0])
+        if set(keywords) == {"x", "v"}:
+            x, v = self._numbers(keywords["x"], "x"), self._numbers(keywords["v"], "v")
+        elif set(keywords) == {"file"}:
+            file = keywords["file"]
+            if not (isinstance(file, ast.Constant) and isinstance(file.value, str)):
+                raise _Refused(f'table file= must be a string (expected {usage})')
+            if self.read_table is None:
+                raise _Refused("table file= needs a model file to be relative to")
+            x, v = self.read_table(file.value)
+        else:
+            raise _Refused(f"table data must be x= and v=, or file= (expected {usage}, got {', '.join(sorted(map(str, keywords))) or 'none'})")
+        reason = table_problem(x, v)
+        if reason:
+            raise _Refused(f"table {reason}")
+        return Table(arg, x, v)
 
     def _signal(self, node: ast.Subscript) -> Signal:
         if not isinstance(node.value, ast.Name) or node.value.id not in self.signals:
@@ -284,6 +357,22 @@ class _Builder:
         if abs(lag) > MAX_LAG:
             raise _Refused(f"lag too large (expected at most {MAX_LAG}, got {lag})")
         return Signal(name, lag)
+
+
+def table_problem(x: tuple[float, ...], v: tuple[float, ...]) -> str | None:
+    """What is wrong with table data, or None (the rules for inline and CSV tables)."""
+    if len(x) != len(v):
+        return f"x and v differ in length (expected equal lengths, got {len(x)} and {len(v)})"
+    if len(x) < 2:
+        return f"needs at least 2 points (expected >= 2, got {len(x)})"
+    for label, values in (("x", x), ("v", v)):
+        for index, value in enumerate(values):
+            if not math.isfinite(value):
+                return f"{label}[{index}] is not finite (expected a finite number, got {value})"
+    for index in range(1, len(x)):
+        if not x[index] > x[index - 1]:
+            return f"breakpoints must be strictly increasing (expected x[{index}] > {x[index - 1]!r}, got {x[index]!r})"
+    return None
 
 
 def _fold(func: Callable[..., float], *values: float) -> float:
@@ -311,7 +400,59 @@ def signals_in(expr: Expr) -> tuple[Signal, ...]:
             stack.extend((node.left, node.right))
         elif isinstance(node, Call):
             stack.extend(node.args)
+        elif isinstance(node, Table):
+            stack.append(node.arg)
     return tuple(sorted(found, key=lambda s: (s.name, s.lag)))
+
+
+def tables_in(expr: Expr) -> tuple[Table, ...]:
+    """The table nodes of ``expr``, left to right, each once."""
+    found: list[Table] = []
+
+    def visit(node: Expr) -> None:
+        if isinstance(node, Table):
+            visit(node.arg)
+            if node not in found:
+                found.append(node)
+        elif isinstance(node, Unary):
+            visit(node.operand)
+        elif isinstance(node, Binary):
+            visit(node.left)
+            visit(node.right)
+        elif isinstance(node, Call):
+            for arg in node.args:
+                visit(arg)
+
+    visit(expr)
+    return tuple(found)
+
+
+def table_lookup(table: Table) -> Callable[[float], float]:
+    """The interpolation the generated C performs, in the same order of operations."""
+    x, v, slopes, inverse = table.x, table.v, table.slopes, table.uniform_step
+    last = len(x) - 1
+
+    def lookup(a: float) -> float:
+        if math.isnan(a):
+            return a
+        if a <= x[0]:
+            return v[0]
+        if a >= x[last]:
+            return v[last]
+        if inverse is not None:
+            index = min(max(int((a - x[0]) * inverse), 0), last - 1)
+        else:
+            low, high = 0, last
+            while high - low > 1:
+                middle = (low + high) // 2
+                if a < x[middle]:
+                    high = middle
+                else:
+                    low = middle
+            index = low
+        return v[index] + slopes[index] * (a - x[index])
+
+    return lookup
 
 
 # ---------------------------------------------------------------- numeric evaluation
@@ -438,6 +579,10 @@ def compile_numeric(expr: Expr) -> Numeric:
             func = functions[node.func]
             args = tuple(build(arg) for arg in node.args)
             return lambda lookup: func(*(arg(lookup) for arg in args))
+        if isinstance(node, Table):
+            interpolate = table_lookup(node)
+            arg = build(node.arg)
+            return lambda lookup: interpolate(arg(lookup))
         raise TypeError(f"not an expression node: {node!r}")
 
     return build(expr)
@@ -468,6 +613,8 @@ def format_expression(expr: Expr) -> str:
             return f"({text})" if level < parent else text
         if isinstance(node, Call):
             return f"{node.func}({', '.join(fmt(arg, 0) for arg in node.args)})"
+        if isinstance(node, Table):
+            return f"table({fmt(node.arg, 0)}, {len(node.x)} points on [{node.x[0]!r}, {node.x[-1]!r}])"
         raise TypeError(f"not an expression node: {node!r}")
 
     return fmt(expr, 0)

@@ -16,7 +16,7 @@ from . import expr as ex
 from .errors import DesignError
 from .spec import CodegenSection, Spec
 
-__all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "to_sympy", "build_model"]
+__all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "build_model"]
 
 
 @lru_cache(maxsize=None)
@@ -61,8 +61,19 @@ _FUNCTIONS = {
 }
 
 
-def to_sympy(node: ex.Expr) -> sp.Expr:
-    """Build the SymPy expression of an expression tree (no parsing of text)."""
+def table_function(index: int) -> sp.FunctionClass:
+    """The SymPy function standing for the model's table number ``index``."""
+    return sp.Function(f"table{index}")
+
+
+def to_sympy(node: ex.Expr, tables: dict[ex.Table, int] | None = None) -> sp.Expr:
+    """Build the SymPy expression of an expression tree (no parsing of text).
+
+    ``tables`` numbers the model's lookup tables; each becomes a SymPy
+    function ``table<i>`` of its argument.
+    """
+    tables = {} if tables is None else tables
+    to_sympy_here = lambda child: to_sympy(child, tables)  # noqa: E731
     if isinstance(node, ex.Number):
         return sp.Integer(int(node.value)) if node.integer else sp.Float(node.value)
     if isinstance(node, ex.NamedConstant):
@@ -70,10 +81,12 @@ def to_sympy(node: ex.Expr) -> sp.Expr:
     if isinstance(node, ex.Signal):
         return signal_symbol(node.name, node.lag)
     if isinstance(node, ex.Unary):
-        operand = to_sympy(node.operand)
+        operand = to_sympy_here(node.operand)
         return -operand if node.op == "-" else operand
+    if isinstance(node, ex.Table):
+        return table_function(tables[node])(to_sympy_here(node.arg))
     if isinstance(node, ex.Binary):
-        left, right = to_sympy(node.left), to_sympy(node.right)
+        left, right = to_sympy_here(node.left), to_sympy_here(node.right)
         if node.op == "+":
             return left + right
         if node.op == "-":
@@ -84,7 +97,7 @@ def to_sympy(node: ex.Expr) -> sp.Expr:
             return left / right
         return left**right
     if isinstance(node, ex.Call):
-        return _FUNCTIONS[node.func](*(to_sympy(arg) for arg in node.args))
+        return _FUNCTIONS[node.func](*(to_sympy_here(arg) for arg in node.args))
     raise TypeError(f"not an expression node: {node!r}")
 
 
@@ -113,6 +126,7 @@ class SymbolicModel:
     a: tuple[Sdp, ...]  # a_1 .. a_n
     b: Sdp  # b_tau
     codegen: CodegenSection  # C options: real type, input limits, b_min
+    tables: tuple[ex.Table, ...]  # lookup tables; number i is SymPy's table<i>
     source: str  # model file, for messages
 
     @property
@@ -131,8 +145,8 @@ class SymbolicModel:
         return max(lags, default=0)
 
 
-def _sdp(spec: Spec, label: str, field: str, tree: ex.Expr) -> Sdp:
-    expression = to_sympy(tree)
+def _sdp(spec: Spec, label: str, field: str, tree: ex.Expr, tables: dict[ex.Table, int]) -> Sdp:
+    expression = to_sympy(tree, tables)
     # SymPy may prove a user expression complex or infinite for every real
     # input (sqrt(-1 - y**2) becomes I*sqrt(...)): no real controller exists.
     for bad, what in ((sp.I, "not real-valued"), (sp.zoo, "infinite"), (sp.oo, "infinite"), (sp.nan, "undefined")):
@@ -152,8 +166,12 @@ def build_model(spec: Spec) -> SymbolicModel:
     DesignError
         If SymPy shows an SDP to be complex, infinite or undefined for real signals.
     """
-    a = tuple(_sdp(spec, f"a{m + 1}", f"model.a[{m}]", tree) for m, tree in enumerate(spec.model.a))
-    b = _sdp(spec, "b", "model.b", spec.model.b)
+    tables: dict[ex.Table, int] = {}
+    for tree in spec.model.a + (spec.model.b,):
+        for table in ex.tables_in(tree):
+            tables.setdefault(table, len(tables))
+    a = tuple(_sdp(spec, f"a{m + 1}", f"model.a[{m}]", tree, tables) for m, tree in enumerate(spec.model.a))
+    b = _sdp(spec, "b", "model.b", spec.model.b, tables)
     return SymbolicModel(
         name=spec.name,
         n=spec.model.n,
@@ -161,5 +179,6 @@ def build_model(spec: Spec) -> SymbolicModel:
         a=a,
         b=b,
         codegen=spec.codegen,
+        tables=tuple(tables),
         source=spec.source,
     )
