@@ -45,7 +45,7 @@ typedef struct paper_deadbeat_gain_set {
 typedef struct paper_deadbeat_state {
     paper_deadbeat_real y[3]; /* past outputs y[k-1] .. y[k-3] */
     paper_deadbeat_real u[3]; /* past applied inputs u[k-1] .. u[k-3] */
-    paper_deadbeat_real sdp[4][3]; /* rows a1, a2, a3, b: each at chi[k+3] of the last 3 samples, newest first */
+    paper_deadbeat_real sdp[4][3]; /* rows a1 at chi[k+3], a2 at chi[k+3], a3 at chi[k+3], b at chi[k+3] of the last 3 samples, newest first */
     paper_deadbeat_gain_set previous; /* the previous sample's gains (the held ones while held) */
     paper_deadbeat_real r; /* last valid command */
     unsigned status; /* PAPER_DEADBEAT_STATUS_* flags of the last step */
@@ -59,7 +59,8 @@ void paper_deadbeat_init(paper_deadbeat_state *s);
  * give zero history with INPUT_FAULT or NUMERIC_FAULT set. */
 void paper_deadbeat_init_at(paper_deadbeat_state *s, paper_deadbeat_real y0, paper_deadbeat_real u0);
 
-/* One sample: y is y_k just measured, r is r_k; returns u_k (always finite, within the limits). */
+/* One sample: y is y_k just measured, r is r_k;
+ * returns u_k (always finite, within the limits). */
 paper_deadbeat_real paper_deadbeat_step(paper_deadbeat_state *s, paper_deadbeat_real y, paper_deadbeat_real r);
 
 /* One sample in manual mode: record u_applied, the input actually applied, instead of computing one.

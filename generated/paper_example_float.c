@@ -8,15 +8,16 @@
 
 /* What one sample computes, before anything is stored. */
 typedef struct paper_example_float_sample {
-    paper_example_float_real sdp[4]; /* a1, a2, a3, b at chi[k+3] */
+    paper_example_float_real sdp[4]; /* a1 at chi[k+3], a2 at chi[k+3], a3 at chi[k+3], b at chi[k+3] */
     paper_example_float_gain_set gains; /* this sample's gains */
 } paper_example_float_sample;
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
-static unsigned paper_example_float_condition(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r)
+static unsigned paper_example_float_condition(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r, paper_example_float_sample *w)
 {
     unsigned status = 0u;
+    (void)w;
     if (!isfinite(*y)) {
         const paper_example_float_real predicted = -s->sdp[0][2]*s->y[0] - s->sdp[1][2]*s->y[1] - s->sdp[2][2]*s->y[2] + s->sdp[3][2]*s->u[2];
         *y = isfinite(predicted) ? predicted : s->y[0];
@@ -85,7 +86,7 @@ static int paper_example_float_finite(const paper_example_float_gain_set *g)
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned paper_example_float_prepare(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r, paper_example_float_sample *w)
 {
-    unsigned status = paper_example_float_condition(s, y, r);
+    unsigned status = paper_example_float_condition(s, y, r, w);
     paper_example_float_gains(s, *y, w);
     if (!(fabsf(w->gains.divisor) >= 9.9999999999999995e-07f)) {
         w->gains = s->previous;
@@ -130,10 +131,9 @@ static unsigned paper_example_float_commit(paper_example_float_state *s, const p
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0; 0 if it is not finite. */
-static int paper_example_float_settle(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
+static int paper_example_float_settle(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0, paper_example_float_sample *w)
 {
-    paper_example_float_sample w;
     int finite = 1;
     int i;
     int j;
@@ -149,63 +149,68 @@ static int paper_example_float_settle(paper_example_float_state *s, paper_exampl
         }
     }
     /* first pass: the SDPs at the constant state */
-    paper_example_float_gains(s, y0, &w);
+    paper_example_float_gains(s, y0, w);
     for (j = 0; j < 4; ++j) {
-        if (!isfinite(w.sdp[j])) {
+        if (!isfinite(w->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 3; ++i) {
-            s->sdp[j][i] = w.sdp[j];
+            s->sdp[j][i] = w->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    paper_example_float_gains(s, y0, &w);
-    s->previous = w.gains;
+    paper_example_float_gains(s, y0, w);
+    s->previous = w->gains;
     s->r = y0;
     s->status = 0u;
-    return finite && paper_example_float_finite(&w.gains);
+    return finite && paper_example_float_finite(&w->gains);
 }
 
 void paper_example_float_init(paper_example_float_state *s)
 {
-    (void)paper_example_float_settle(s, 0.0f, 0.0f);
+    paper_example_float_sample sample;
+    (void)paper_example_float_settle(s, 0.0f, 0.0f, &sample);
 }
 
 void paper_example_float_init_at(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0)
 {
-    if (!isfinite(y0) || !isfinite(u0)) {
-        (void)paper_example_float_settle(s, 0.0f, 0.0f);
+    paper_example_float_sample sample;
+    if (!(isfinite(y0) && isfinite(u0))) {
+        paper_example_float_init(s);
         s->status = PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
-    } else if (!paper_example_float_settle(s, y0, u0)) {
-        (void)paper_example_float_settle(s, 0.0f, 0.0f);
+    } else if (!paper_example_float_settle(s, y0, u0, &sample)) {
+        paper_example_float_init(s);
         s->status = PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
     }
 }
 
 paper_example_float_real paper_example_float_step(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r)
 {
-    paper_example_float_sample w;
-    unsigned status = paper_example_float_prepare(s, &y, &r, &w);
+    paper_example_float_sample sample;
+    unsigned status;
+    paper_example_float_real u;
+    status = paper_example_float_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
-    paper_example_float_real u = (-w.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - w.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] + s->previous.divisor*s->u[0] - w.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - w.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] - w.gains.fbar[2]*s->y[1] + s->previous.fbar[2]*s->y[2] + 0.02361599999999997f*r - 0.02361599999999997f*y) / w.gains.divisor;
+    u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - sample.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - sample.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] - sample.gains.fbar[2]*s->y[1] + s->previous.fbar[2]*s->y[2] + 0.02361599999999997f*r - 0.02361599999999997f*y) / sample.gains.divisor;
     if (!isfinite(u)) {
         u = s->u[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
     }
-    status |= paper_example_float_commit(s, &w, y, r, u);
+    status |= paper_example_float_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
 
 void paper_example_float_track(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u_applied)
 {
-    paper_example_float_sample w;
-    unsigned status = paper_example_float_prepare(s, &y, &r, &w);
+    paper_example_float_sample sample;
+    unsigned status;
+    status = paper_example_float_prepare(s, &y, &r, &sample);
     if (!isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
     }
-    status |= paper_example_float_commit(s, &w, y, r, u_applied);
+    status |= paper_example_float_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

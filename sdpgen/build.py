@@ -87,21 +87,23 @@ class Controller(ControllerBase):
         """``NAME_init``: zero history."""
         self._init(self._state)
 
-    def init_at(self, y0: float, u0: float) -> None:
+    def init_at(self, y0: float, u0: float, *signals: float) -> None:
         """``NAME_init_at``: the state after an infinite run at y = y0, u = u0, r = y0."""
-        self._init_at(self._state, y0, u0)
+        self._check_signals(signals)
+        self._init_at(self._state, y0, u0, *signals)
 
-    def track(self, y: float, r: float, u_applied: float) -> None:
+    def track(self, y: float, r: float, u_applied: float, *signals: float) -> None:
         """``NAME_track``: one sample recording the input actually applied."""
-        self._track(self._state, y, r, u_applied)
+        self._check_signals(signals)
+        self._track(self._state, y, r, *signals, u_applied)
 
     @property
     def status(self) -> int:
         """``NAME_status``: the flags of the last step."""
         return int(self._status(self._state))
 
-    def _step(self, y: float, r: float) -> float:
-        return float(self._c_step(self._state, y, r))
+    def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
+        return float(self._c_step(self._state, y, r, *signals))
 
     def _overwrite_input(self, u_applied: float) -> None:
         # The newest stored input is the only place u_k enters the state.

@@ -26,7 +26,7 @@ from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
 
 from . import __version__
-from .design import R_SYMBOL, Design
+from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
 from .expr import format_expression
 from .model import signal_symbol
 
@@ -177,6 +177,12 @@ class Routine:
     settle_declarations: tuple[str, ...]  # loop indices NAME_settle needs
     settle_fill: tuple[str, ...]  # NAME_settle: constant histories
     settle_sdps: tuple[str, ...]  # NAME_settle: SDP histories from the first pass
+    signal_faults: tuple[str, ...]  # NAME_condition: non-finite measured signals replaced
+    signal_parameters: str  # ", NAME_real w, ..." after r (empty without signals)
+    store_signals: tuple[str, ...]  # the signal arguments into the sample
+    signals_finite: str  # " && isfinite(w) ..." for NAME_init_at
+    zero_signals: tuple[str, ...]  # the signals of zero history
+    signal_names: str  # "w, ..." for comments
     zero: str  # the literal 0 of the real type
 
 
@@ -219,14 +225,20 @@ def _shift_loop(target: str, size: int) -> list[str]:
 
 
 def _signal_names(design: Design) -> dict[sp.Symbol, str]:
-    names: dict[sp.Symbol, str] = {R_SYMBOL: "r"}
+    names: dict[sp.Symbol, str] = {R_SYMBOL: "r", R_LAST: "s->r", DESIGN_NEW: "yd_new"}
     for lag in range(0, design.y_history + 1):
         names[signal_symbol("y", lag)] = _signal_name("y", lag)
     for lag in range(1, design.u_history + 1):
         names[signal_symbol("u", lag)] = _signal_name("u", lag)
+    for index, (name, size) in enumerate(design.signal_history):
+        names[signal_symbol(name, 0)] = f"w->signal[{index}]"
+        for lag in range(1, size + 1):
+            names[signal_symbol(name, lag)] = f"s->signal_{name}[{lag - 1}]"
     for row, stored in enumerate(design.sdps):
         for index, symbol in enumerate(stored.history):
             names[symbol] = f"s->sdp[{row}][{index}]"
+    for index in range(design.total_order):
+        names[design_history(index)] = f"s->yd[{index}]"
     return names
 
 
@@ -238,8 +250,13 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     program: list[tuple[sp.Symbol, sp.Expr, str]] = []
     for stored in design.sdps:
         names[stored.fresh] = stored.fresh.name
-        comment = f"{stored.sdp.label} at chi[k+{tau}]: {_comment_safe(format_expression(stored.sdp.tree))} shifted by {tau}"
+        comment = f"{stored.sdp.label} at chi[k+{stored.shift}]: {_comment_safe(format_expression(stored.sdp.tree))} shifted by {stored.shift}"
         program.append((stored.fresh, stored.fresh_value, comment))
+    if design.design_filter is not None:
+        program.append((DESIGN_NEW, design.design_filter, "the design response y_d[k+tau-1] (future_outputs = design)"))
+    for assignment in design.future:
+        names[assignment.target] = assignment.target.name
+        program.append((assignment.target, assignment.value, ""))
     for assignment in design.assignments:
         names[assignment.target] = assignment.target.name
         program.append((assignment.target, assignment.value, ""))
@@ -264,7 +281,9 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     for index, ((target, _, comment), value) in enumerate(zip(program, reduced)):
         if index == 0 and design.sdps:
             statements.append(Statement("", "SDPs at chi[k+tau], from the newest measurements; older shifts are stored"))
-        if index == len(design.sdps):
+        if index == len(design.sdps) and (design.future or design.design_filter is not None):
+            statements.append(Statement("", "outputs before they are measured, and the SDP values that use them (recomputed each sample)"))
+        if index == len(program) - len(design.assignments):
             statements.append(Statement("", "pole assignment: the algebraic solution (no matrix inversion)"))
         emit_temporaries(value)
         statements.append(Statement(f"const {real_name} {target.name} = {printer.doprint(value)};", comment))
@@ -272,6 +291,8 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     statements.append(Statement("", "results"))
     for row, stored in enumerate(design.sdps):
         statements.append(Statement(f"w->sdp[{row}] = {stored.fresh.name};"))
+    if design.design_filter is not None:
+        statements.append(Statement("w->yd = yd_new;"))
     n = model.n
     for index, (_, current) in enumerate(design.previous[:n]):
         statements.append(Statement(f"w->gains.fbar[{index}] = {printer.doprint(current)};"))
@@ -297,15 +318,22 @@ def controller_routine(design: Design) -> Routine:
     if tau > 1:
         gains.append(Field(f"{real_name} bg[{tau - 1}]", "b(tau-i) gbar_i = b_tau g_i, i = 1 .. tau-1"))
     gains.append(Field(f"{real_name} divisor", "b_tau{chi[k+tau]}: the one division of the law"))
-    rows = ", ".join(stored.sdp.label for stored in design.sdps)
+    rows = ", ".join(f"{stored.sdp.label} at chi[k+{stored.shift}]" for stored in design.sdps)
+    signals = design.signal_history
     state = [
         Field(f"{real_name} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}]"),
         Field(f"{real_name} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}]"),
     ]
+    state += [Field(f"{real_name} signal_{name}[{size}]", f"past values of the measured signal {name}, newest first") for name, size in signals]
     sample = []
     if count:
-        state.append(Field(f"{real_name} sdp[{count}][{tau}]", f"rows {rows}: each at chi[k+{tau}] of the last {tau} samples, newest first"))
-        sample.append(Field(f"{real_name} sdp[{count}]", f"{rows} at chi[k+{tau}]"))
+        state.append(Field(f"{real_name} sdp[{count}][{tau}]", f"rows {rows} of the last {tau} samples, newest first"))
+        sample.append(Field(f"{real_name} sdp[{count}]", rows))
+    if signals:
+        sample.append(Field(f"{real_name} signal[{len(signals)}]", "this sample's " + ", ".join(name for name, _ in signals)))
+    if design.design_filter is not None:
+        state.append(Field(f"{real_name} yd[{design.total_order}]", f"design response y_d[k+{tau - 2}] .. y_d[k+{tau - 1 - design.total_order}]"))
+        sample.append(Field(f"{real_name} yd", f"design response y_d[k+{tau - 1}]"))
     state += [
         Field(f"{model.name}_gain_set previous", "the previous sample's gains (the held ones while held)"),
         Field(f"{real_name} r", "last valid command"),
@@ -313,14 +341,14 @@ def controller_routine(design: Design) -> Routine:
     ]
     sample.append(Field(f"{model.name}_gain_set gains", "this sample's gains"))
 
-    # ---- the law: current gains from the sample w, previous ones from the state
+    # ---- the law: current gains from this sample, previous ones from the state
     law_names = dict(signal_names)
     for index, ((previous, _), current) in enumerate(zip(design.previous[:n], design.solution.fbar)):
         law_names[previous] = f"s->previous.fbar[{index}]"
-        law_names[current] = f"w.gains.fbar[{index}]"
+        law_names[current] = f"sample.gains.fbar[{index}]"
     for index, ((previous, _), current) in enumerate(zip(design.previous[n : n + tau - 1], design.solution.bg)):
         law_names[previous] = f"s->previous.bg[{index}]"
-        law_names[current] = f"w.gains.bg[{index}]"
+        law_names[current] = f"sample.gains.bg[{index}]"
     law_names[design.previous[-1][0]] = "s->previous.divisor"
     numerator = CPrinter(model.real, law_names).doprint(design.numerator)
     prediction = CPrinter(model.real, signal_names, _table_names(model)).doprint(design.prediction)
@@ -369,24 +397,46 @@ def controller_routine(design: Design) -> Routine:
     for member, size in (("y", design.y_history), ("u", design.u_history)):
         commit += _shift_loop(f"s->{member}[{{index}}]", size)
         commit.append(f"s->{member}[0] = {member};")
+    for index, (name, size) in enumerate(signals):
+        commit += _shift_loop(f"s->signal_{name}[{{index}}]", size)
+        commit.append(f"s->signal_{name}[0] = w->signal[{index}];")
+    if design.design_filter is not None:
+        commit += _shift_loop("s->yd[{index}]", design.total_order)
+        commit.append("s->yd[0] = w->yd;")
     commit.append("s->r = r;")
 
     # ---- settle: the state after an infinite run at y = y0, u = u0, r = y0
     fill = [f"for (i = 0; i < {design.y_history}; ++i) {{", "    s->y[i] = y0;", "}"]
     fill += [f"for (i = 0; i < {design.u_history}; ++i) {{", "    s->u[i] = u0;", "}"]
+    for index, (name, size) in enumerate(signals):
+        fill += [f"for (i = 0; i < {size}; ++i) {{", f"    s->signal_{name}[i] = w->signal[{index}];", "}"]
+    if design.design_filter is not None:
+        fill += [f"for (i = 0; i < {design.total_order}; ++i) {{", "    s->yd[i] = y0;", "}"]
     settle_sdps: list[str] = []
     if count:
         fill += [f"for (j = 0; j < {count}; ++j) {{", f"    for (i = 0; i < {tau}; ++i) {{", f"        s->sdp[j][i] = {literal(0.0)};", "    }", "}"]
         settle_sdps = [
             f"for (j = 0; j < {count}; ++j) {{",
-            "    if (!isfinite(w.sdp[j])) {",
+            "    if (!isfinite(w->sdp[j])) {",
             "        finite = 0;",
             "    }",
             f"    for (i = 0; i < {tau}; ++i) {{",
-            "        s->sdp[j][i] = w.sdp[j];",
+            "        s->sdp[j][i] = w->sdp[j];",
             "    }",
             "}",
         ]
+    signal_faults = []
+    for index, (name, _) in enumerate(signals):
+        signal_faults += [
+            f"if (!isfinite(w->signal[{index}])) {{",
+            f"    w->signal[{index}] = s->signal_{name}[0];",
+            f"    status |= {macro}_STATUS_INPUT_FAULT;",
+            "}",
+        ]
+    parameters = "".join(f", {real_name} {name}" for name, _ in signals)
+    store_signals = tuple(f"sample.signal[{index}] = {name};" for index, (name, _) in enumerate(signals))
+    signals_finite = "".join(f" && isfinite({name})" for name, _ in signals)
+    zero_signals = tuple(f"sample.signal[{index}] = {literal(0.0)};" for index in range(len(signals)))
 
     summary = [f"Model (n = {n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
     for sdp in model.parameters:
@@ -421,6 +471,12 @@ def controller_routine(design: Design) -> Routine:
         settle_declarations=_loop_indices(fill + settle_sdps),
         settle_fill=tuple(fill),
         settle_sdps=tuple(settle_sdps),
+        signal_faults=tuple(signal_faults),
+        signal_parameters=parameters,
+        store_signals=store_signals,
+        signals_finite=signals_finite,
+        zero_signals=zero_signals,
+        signal_names=", ".join(name for name, _ in signals),
         zero=literal(0.0),
     )
 

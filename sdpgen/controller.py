@@ -25,20 +25,22 @@ class ControllerBase(ABC):
 
     @property
     def signals(self) -> tuple[str, ...]:
-        """Names of the measured signals ``step`` takes after r (none for now)."""
-        return ()
+        """Names of the measured signals ``step`` takes after r, in order."""
+        return self.model.model.signals
 
     @abstractmethod
     def reset(self) -> None:
         """Return to zero history (the state after an infinite run at y = u = r = 0)."""
 
     @abstractmethod
-    def init_at(self, y0: float, u0: float) -> None:
-        """Bumpless start: the state after an infinite run at y = y0, u = u0, r = y0."""
+    def init_at(self, y0: float, u0: float, *signals: float) -> None:
+        """Bumpless start: the state after an infinite run at y = y0, u = u0, r = y0
+        (and the measured signals held at ``signals``)."""
 
     @abstractmethod
-    def track(self, y: float, r: float, u_applied: float) -> None:
-        """One sample in manual mode: record ``u_applied``, the input actually applied."""
+    def track(self, y: float, r: float, u_applied: float, *signals: float) -> None:
+        """One sample in manual mode: record ``u_applied``, the input actually applied
+        (the C function takes the signals before ``u_applied``)."""
 
     @property
     @abstractmethod
@@ -47,7 +49,7 @@ class ControllerBase(ABC):
         INPUT_FAULT 8, NUMERIC_FAULT 16); not sticky."""
 
     @abstractmethod
-    def _step(self, y: float, r: float) -> float:
+    def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
         """Compute u_k and record it as the applied input."""
 
     @abstractmethod
@@ -83,7 +85,7 @@ class ControllerBase(ABC):
             If the number of signals does not match the model.
         """
         self._check_signals(signals)
-        return self._step(float(y), float(r))
+        return self._step(float(y), float(r), tuple(float(value) for value in signals))
 
     def replay(
         self,
@@ -91,6 +93,7 @@ class ControllerBase(ABC):
         r_seq: Sequence[float],
         u_applied_seq: Sequence[float],
         *,
+        signals: dict[str, Sequence[float]] | None = None,
         with_status: bool = False,
     ) -> Any:
         """Controller outputs on recorded data, from zero history.
@@ -105,6 +108,8 @@ class ControllerBase(ABC):
         y_seq, r_seq, u_applied_seq : sequence of float
             Recorded outputs, commands and applied inputs, all the same length.
 
+        signals : dict, optional
+            Recorded values of each declared measured signal, by name.
         with_status : bool
             Also return the status flags of every sample.
 
@@ -118,11 +123,18 @@ class ControllerBase(ABC):
         u_applied = np.asarray(u_applied_seq, dtype=float)
         if not (y.shape == r.shape == u_applied.shape and y.ndim == 1):
             raise ValueError(f"replay: y, r and u must be 1-D and of one length, got shapes {y.shape}, {r.shape}, {u_applied.shape}")
+        given = signals or {}
+        missing = [name for name in self.signals if name not in given]
+        if missing or set(given) - set(self.signals):
+            raise ValueError(f"replay: signals must be exactly {', '.join(self.signals) or 'none'}, got {', '.join(given) or 'none'}")
+        recorded = [np.asarray(given[name], dtype=float) for name in self.signals]
+        if any(values.shape != y.shape for values in recorded):
+            raise ValueError("replay: every signal must have one value per sample")
         self.reset()
         computed = np.empty(len(y))
         flags = np.zeros(len(y), dtype=np.int64)
         for k in range(len(y)):
-            computed[k] = self._step(float(y[k]), float(r[k]))
+            computed[k] = self._step(float(y[k]), float(r[k]), tuple(float(values[k]) for values in recorded))
             flags[k] = self.status
             self._overwrite_input(float(u_applied[k]))
         return (computed, flags) if with_status else computed

@@ -25,7 +25,7 @@ from typing import Any, Callable, Sequence
 
 import sympy as sp
 
-from .model import Sdp, SymbolicModel, shift, signal_symbol
+from .model import Sdp, SymbolicModel, shift, signal_of, signal_symbol
 
 __all__ = [
     "Assignment",
@@ -193,12 +193,19 @@ def sigma_system(
 
 @dataclass(frozen=True)
 class StoredSdp:
-    """A non-constant SDP: evaluated once per sample at shift tau, older shifts stored."""
+    """A non-constant SDP: evaluated once per sample from measurements, older shifts stored.
+
+    ``shift`` is the highest shift whose value uses only measured signals
+    (tau, or less when the SDP needs predicted outputs); shifts above it are
+    recomputed from predictions every sample (``predicted``).
+    """
 
     sdp: Sdp
-    fresh: sp.Symbol  # its value at chi_{k+tau}, computed this sample
-    fresh_value: sp.Expr  # the SDP forward-shifted by tau (only measured signals)
-    history: tuple[sp.Symbol, ...]  # values at shifts tau-1, ..., 1, 0: one sample older each
+    shift: int  # f = min(tau, smallest y lag): the shift evaluated from measurements
+    fresh: sp.Symbol  # its value at chi_{k+f}, computed this sample
+    fresh_value: sp.Expr  # the SDP forward-shifted by f (only measured signals)
+    history: tuple[sp.Symbol, ...]  # values at shifts f-1, ..., 1, 0: one sample older each
+    predicted: tuple[tuple[sp.Symbol, sp.Expr], ...]  # shifts f+1 .. tau from predicted outputs, recomputed each sample
 
 
 @dataclass(frozen=True)
@@ -214,8 +221,11 @@ class Design:
     divisor: sp.Expr  # b(tau) this sample
     previous: tuple[tuple[sp.Symbol, sp.Expr], ...]  # (stored previous value, this sample's value)
     prediction: sp.Expr  # the model's one-step prediction of y_k from the stored history
+    future: tuple[Assignment, ...]  # ordered: predicted SDP values and outputs yhat_j (y lags < tau)
+    design_filter: sp.Expr | None  # "design" mode: y_d[k+tau-1] from the stored y_d and r_{k-1}
     y_history: int  # how many past outputs y_{k-1} .. are stored
     u_history: int  # how many past inputs u_{k-1} .. are stored
+    signal_history: tuple[tuple[str, int], ...]  # (signal, how many past values) per declared signal
 
     @property
     def total_order(self) -> int:
@@ -225,6 +235,24 @@ class Design:
 
 def _sdp_value_symbol(sdp: Sdp, s: int) -> sp.Symbol:
     return sp.Symbol(f"{sdp.label}_k{s}", real=True)
+
+
+def predicted_output(j: int) -> sp.Symbol:
+    """The symbol of the predicted output yhat_{k+j}."""
+    return sp.Symbol(f"yhat{j}", real=True)
+
+
+def design_history(i: int) -> sp.Symbol:
+    """The stored design response y_d[k+tau-2-i] ("design" mode)."""
+    return sp.Symbol(f"yd_prev{i}", real=True)
+
+
+DESIGN_NEW = sp.Symbol("yd_new", real=True)  # y_d[k+tau-1], computed this sample
+R_LAST = sp.Symbol("r_last", real=True)  # the last valid command r_{k-1}
+
+
+def _lags(expression: sp.Expr, name: str) -> list[int]:
+    return [signal[1] for symbol in expression.free_symbols if (signal := signal_of(symbol)) and signal[0] == name]
 
 
 def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
@@ -267,21 +295,61 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         - sp.Add(*(solution.bg[i - 1] * u[i] - previous_bg[i - 1] * u[i + 1] for i in range(1, tau)))
         + solution.dc_gain * (R_SYMBOL - y[0])
     )
-    # Each non-constant SDP is evaluated at shift tau only; its values at
-    # shifts tau-1 .. 0 are those of the last tau samples (shift 0 serves the
-    # one-step prediction of y_k when a measurement is missing).
+    # Each non-constant SDP is evaluated from measurements once per sample,
+    # at shift f = min(tau, smallest y lag); its values at shifts f-1 .. 0 are
+    # those of earlier samples (shift 0 serves the one-step prediction of y_k
+    # when a measurement is missing). Shifts f+1 .. tau need predicted outputs
+    # and are recomputed every sample.
+    future_index = {sdp: min([tau] + _lags(sdp.expression, "y")) for sdp in model.parameters}
+    horizon = max([tau - f for sdp, f in future_index.items() if not sdp.constant] + [0])
+    mode = model.future_outputs
+
+    def with_predictions(expression: sp.Expr) -> sp.Expr:
+        replacements = {}
+        for symbol in expression.free_symbols:
+            signal = signal_of(symbol)
+            if signal and signal[0] == "y" and signal[1] < 0:
+                replacements[symbol] = predicted_output(-signal[1])
+        return expression.xreplace(replacements)
+
     sdps = tuple(
         StoredSdp(
             sdp=sdp,
-            fresh=_sdp_value_symbol(sdp, tau),
-            fresh_value=shift(sdp.expression, tau),
-            history=tuple(_sdp_value_symbol(sdp, s) for s in range(tau - 1, -1, -1)),
+            shift=future_index[sdp],
+            fresh=_sdp_value_symbol(sdp, future_index[sdp]),
+            fresh_value=shift(sdp.expression, future_index[sdp]),
+            history=tuple(_sdp_value_symbol(sdp, s) for s in range(future_index[sdp] - 1, -1, -1)),
+            predicted=tuple(
+                (_sdp_value_symbol(sdp, s), with_predictions(shift(sdp.expression, s))) for s in range(future_index[sdp] + 1, tau + 1)
+            ),
         )
         for sdp in model.parameters
         if not sdp.constant
     )
     prediction = -sp.Add(*(value(model.a[m - 1], 0) * y[m] for m in range(1, n + 1)))
     prediction += value(model.b, 0) * u[tau]
+
+    # Outputs before they are measured (section 3.3), and the SDP values that use them.
+    future: list[Assignment] = []
+    design_filter = None
+    if horizon:
+        if mode == "design":
+            # y_d[k+tau-1] = -sum d_i y_d[k+tau-1-i] + D(1) r_{k-1}; y_d[k+j] = stored or new
+            design_filter = -sp.Add(*(sp.Float(c) * design_history(i) for i, c in enumerate(d))) + sp.Float(1.0 + sum(d)) * R_LAST
+            for j in range(1, horizon + 1):
+                future.append(Assignment(predicted_output(j), DESIGN_NEW if j == tau - 1 else design_history(tau - 2 - j)))
+        for s_ in range(1, tau + 1):
+            future += [Assignment(symbol, expression) for stored in sdps for symbol, expression in stored.predicted if symbol == _sdp_value_symbol(stored.sdp, s_)]
+            if mode == "model" and s_ <= horizon:
+                past = lambda i: signal_symbol("y", -i) if i <= 0 else predicted_output(i)  # noqa: E731
+                estimate = -sp.Add(*(value(model.a[m - 1], s_) * past(s_ - m) for m in range(1, n + 1)))
+                estimate += value(model.b, s_) * signal_symbol("u", tau - s_)
+                future.append(Assignment(predicted_output(s_), estimate))
+
+    def history_needed(name: str, floor: int) -> int:
+        needed = [max(_lags(stored.fresh_value, name) + [0]) for stored in sdps]
+        needed += [max(_lags(expression, name) + [0]) for stored in sdps for _, expression in stored.predicted]
+        return max([floor] + needed)
 
     # Fold gains that do not depend on any signal (e.g. a linear model): they
     # become constants in the code instead of run-time arithmetic.
@@ -309,8 +377,12 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         divisor=solution.divisor,
         previous=previous,
         prediction=prediction,
-        # The law needs y_{k-n} and u_{k-tau}; a fresh SDP needs x[k-(L-tau)].
-        y_history=max(n, model.max_lag("y") - tau),
-        u_history=max(tau, model.max_lag("u") - tau),
+        future=tuple(future),
+        design_filter=design_filter,
+        # The law needs y_{k-n} and u_{k-tau}; the SDPs need what their shifted terms read.
+        y_history=history_needed("y", n),
+        u_history=history_needed("u", tau),
+        # a signal keeps at least its last valid value (for a non-finite one)
+        signal_history=tuple((name, history_needed(name, 1)) for name in model.signals),
     )
 

@@ -127,6 +127,8 @@ class SymbolicModel:
     b: Sdp  # b_tau
     codegen: CodegenSection  # C options: real type, input limits, b_min
     tables: tuple[ex.Table, ...]  # lookup tables; number i is SymPy's table<i>
+    signals: tuple[str, ...]  # declared measured signals, after y and r in NAME_step
+    future_outputs: str  # "error", "design" or "model": how y lags < tau are predicted
     source: str  # model file, for messages
 
     @property
@@ -180,5 +182,7 @@ def build_model(spec: Spec) -> SymbolicModel:
         b=b,
         codegen=spec.codegen,
         tables=tuple(tables),
+        signals=spec.model.signals,
+        future_outputs=spec.design.future_outputs,
         source=spec.source,
     )

@@ -79,5 +79,5 @@ def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification,
     """
     controller = build(spec, workdir=workdir)
     trace = closed_loop(controller, Plant.from_model(spec))
-    u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u)
+    u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u, signals=trace.signals)
     return verify_trace(trace, u_reference), trace

@@ -11,7 +11,7 @@ therefore checked against independent code, and against Theorem 2.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Protocol, Sequence
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from .controller import ControllerBase
 from .design import characteristic_polynomial, sigma_system
-from .expr import compile_numeric
+from .expr import compile_numeric, signals_in
 from .spec import Spec
 from .writer import write_csv
 
@@ -66,6 +66,25 @@ def _as_reference(reference: Any, steps: int | None, default_steps: int) -> np.n
     raise ValueError(f"reference must be [sample, value] pairs or a 1-D array, got shape {values.shape}")
 
 
+def _profile_value(profile: Any, k: int) -> float:
+    """Value at sample k of [sample, value] pairs (piecewise constant) or of an array (last value held)."""
+    values = np.asarray(profile, dtype=float)
+    if values.ndim == 2:
+        current = 0.0
+        for sample, value in values:
+            if sample <= k:
+                current = float(value)
+        return current
+    return float(values[min(k, len(values) - 1)])
+
+
+def _signal_profiles(model: Spec, signals: dict[str, Any] | None) -> dict[str, Any]:
+    profiles = dict(model.simulation.signals) if signals is None else dict(signals)
+    if set(profiles) != set(model.model.signals):
+        raise ValueError(f"signals must be exactly {', '.join(model.model.signals) or 'none'}, got {', '.join(profiles) or 'none'}")
+    return profiles
+
+
 def design_response(d: Sequence[float], delay: int, r: np.ndarray) -> np.ndarray:
     """y_d = D(1)/D(z^-1) r_{k-delay}, from zero initial conditions (eq. 13)."""
     gain = 1.0 + sum(d)
@@ -91,7 +110,9 @@ class _History:
         return self.values[name][index]
 
 
-def sdp_series(model: Spec, y: Sequence[float], u: Sequence[float], shift: int = 0) -> np.ndarray:
+def sdp_series(
+    model: Spec, y: Sequence[float], u: Sequence[float], shift: int = 0, signals: dict[str, Sequence[float]] | None = None
+) -> np.ndarray:
     """Every SDP of ``model`` along a recorded run, evaluated at chi_{k+shift}.
 
     Returns an array of shape (len(y), n + 1): a_1 .. a_n, then b. Signals
@@ -101,6 +122,8 @@ def sdp_series(model: Spec, y: Sequence[float], u: Sequence[float], shift: int =
     functions = [compile_numeric(tree) for tree in model.model.a + (model.model.b,)]
     y_values, u_values = list(map(float, y)), list(map(float, u))
     series = {"y": y_values, "u": u_values}
+    for name, values in (signals or {}).items():
+        series[name] = list(map(float, values))
     result = np.empty((len(y_values), len(functions)))
     for k in range(len(y_values)):
 
@@ -173,9 +196,11 @@ class Plant:
         raise NotImplementedError
 
     @staticmethod
-    def from_model(model: Spec) -> "ModelPlant":
-        """The SDP model of a model file, simulated exactly (zero mismatch)."""
-        return ModelPlant(model)
+    def from_model(model: Spec, signals: dict[str, Any] | None = None) -> "ModelPlant":
+        """The model file's plant: its ``[plant]`` section if it has one, else its SDP model
+        (zero mismatch). Measured signals follow ``signals`` (name -> [sample, value]
+        pairs or array), by default the file's ``[simulation] signals``."""
+        return ModelPlant(model, signals)
 
     @staticmethod
     def from_function(function: Callable[[int, PastValues, PastValues], float]) -> "FunctionPlant":
@@ -188,12 +213,14 @@ class Plant:
 
 
 class ModelPlant(Plant):
-    """The spec's SDP model as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
+    """An SDP model as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
 
-    def __init__(self, model: Spec):
+    def __init__(self, model: Spec, signals: dict[str, Any] | None = None):
         self.model = model
-        self._a = [compile_numeric(tree) for tree in model.model.a]
-        self._b = compile_numeric(model.model.b)
+        self.section = model.plant or model.model
+        self._a = [compile_numeric(tree) for tree in self.section.a]
+        self._b = compile_numeric(self.section.b)
+        self._profiles = _signal_profiles(model, signals)
         self.reset()
 
     def reset(self) -> None:
@@ -205,10 +232,12 @@ class ModelPlant(Plant):
             raise ValueError(f"measure({k}) out of order: expected sample {len(history.values['y'])}")
 
         def lookup(name: str, lag: int) -> float:
-            return history.at(name, k - lag)
+            if name in ("y", "u"):
+                return history.at(name, k - lag)
+            return _profile_value(self._profiles[name], k - lag) if k - lag >= 0 else 0.0
 
         y = -sum(f(lookup) * history.at("y", k - m) for m, f in enumerate(self._a, start=1))
-        y += self._b(lookup) * history.at("u", k - self.model.model.delay)
+        y += self._b(lookup) * history.at("u", k - self.section.delay)
         history.values["y"].append(y)
         return y
 
@@ -254,12 +283,14 @@ def _finite(*values: float) -> bool:
 class ReferenceController(ControllerBase):
     """Pure-Python twin of the generated controller, from independent code.
 
-    Each sample it evaluates the SDPs at shift tau from the model file's
-    expression trees (older shifts are the values of earlier samples, as in
-    the C), solves Sigma_k v_k = beta_k with :func:`numpy.linalg.solve`, and
-    applies the incremental law with the previous sample's fbar, b*gbar and
-    divisor. Input limits, held gains, fault handling and status flags follow
-    the generated C. Same interface as :class:`sdpgen.Controller`.
+    Each sample it evaluates the SDPs from the model file's expression trees
+    (each at its highest measured shift; older shifts are the values of
+    earlier samples, as in the C; shifts that need outputs not measured yet
+    from its own predictions), solves Sigma_k v_k = beta_k with
+    :func:`numpy.linalg.solve`, and applies the incremental law with the
+    previous sample's fbar, b*gbar and divisor. Input limits, held gains,
+    fault handling and status flags follow the generated C. Same interface as
+    :class:`sdpgen.Controller`.
     """
 
     def __init__(self, model: Spec):
@@ -267,23 +298,29 @@ class ReferenceController(ControllerBase):
         self.n = model.model.n
         self.delay = model.model.delay
         self.options = model.codegen
+        self.mode = model.design.future_outputs
         self.d = characteristic_polynomial(model.design.poles)
-        self._sdps = [compile_numeric(tree) for tree in model.model.a + (model.model.b,)]
+        trees = model.model.a + (model.model.b,)
+        self._sdps = [compile_numeric(tree) for tree in trees]
+        # highest shift each SDP can be evaluated at from measurements alone
+        self._shift = [min([self.delay] + [sig.lag for sig in signals_in(tree) if sig.name == "y"]) for tree in trees]
+        self._horizon = max([self.delay - f for f in self._shift] + [0])
         self.reset()
 
     # ---- state
 
     def reset(self) -> None:
-        self._settle(0.0, 0.0)
+        self._settle(0.0, 0.0, tuple(0.0 for _ in self.signals))
 
-    def init_at(self, y0: float, u0: float) -> None:
+    def init_at(self, y0: float, u0: float, *signals: float) -> None:
         """The state after an infinite run at y = y0, u = u0, r = y0 (bumpless start)."""
-        y0, u0 = float(y0), float(u0)
-        if not _finite(y0, u0):
-            self._settle(0.0, 0.0)
+        self._check_signals(signals)
+        values = (float(y0), float(u0)) + tuple(map(float, signals))
+        if not _finite(*values):
+            self.reset()
             self._status = STATUS_INPUT_FAULT
-        elif not self._settle(y0, u0):
-            self._settle(0.0, 0.0)
+        elif not self._settle(values[0], values[1], values[2:]):
+            self.reset()
             self._status = STATUS_NUMERIC_FAULT
 
     @property
@@ -291,29 +328,34 @@ class ReferenceController(ControllerBase):
         """Status flags of the last step, as ``NAME_status`` returns them."""
         return self._status
 
-    def _settle(self, y0: float, u0: float) -> bool:
-        self._y: list[float] = []
-        self._u: list[float] = []
-        self._before = {"y": y0, "u": u0}
-        fresh = [f(lambda name, lag: self._before[name]) for f in self._sdps]
+    def _settle(self, y0: float, u0: float, signals: tuple[float, ...]) -> bool:
+        self._series: dict[str, list[float]] = {name: [] for name in ("y", "u") + self.signals}
+        self._before = {"y": y0, "u": u0, **dict(zip(self.signals, signals))}
         self._sdp_history: list[list[float]] = [[] for _ in self._sdps]
-        self._sdp_before = fresh
-        gains = self._solve(lambda index, s: fresh[index])
-        self._previous = gains
+        self._sdp_before = [0.0 for _ in self._sdps]
+        self._design: list[float] = []  # y_d[t] for t = tau-1, tau, ... ("design" mode)
+        self._design_before = y0
         self._r = y0
+        fresh, _ = self._sample(y0, signals)  # first pass: the SDPs at the constant state
+        self._sdp_before = fresh
+        _, gains = self._sample(y0, signals)  # second pass: the gains there
+        self._previous = gains
         self._status = 0
         return _finite(*fresh, *gains[0], *gains[1], gains[2])
 
-    def _signal(self, name: str, lag: int) -> float:
-        """x[k-lag] relative to the sample being computed (y_k is already appended)."""
-        series = self._y if name == "y" else self._u
-        now = len(self._y) - 1
-        index = now - lag
+    def _past(self, name: str, lag: int) -> float:
+        """x[k-lag] before sample k is recorded."""
+        series = self._series[name]
+        index = len(series) - lag
         return series[index] if index >= 0 else self._before[name]
 
     def _stored_sdp(self, index: int, samples_ago: int) -> float:
         history = self._sdp_history[index]
         return history[-samples_ago] if samples_ago <= len(history) else self._sdp_before[index]
+
+    def _design_value(self, t: int) -> float:
+        offset = t - (self.delay - 1)
+        return self._design[offset] if 0 <= offset < len(self._design) else self._design_before
 
     # ---- one sample
 
@@ -334,38 +376,67 @@ class ReferenceController(ControllerBase):
             bg = np.array([sdp_at(n, tau - i) * v[n + i - 1] for i in range(1, tau)])
         return fbar, bg, b_tau
 
-    def _condition(self, y: float, r: float) -> tuple[float, float, int]:
+    def _condition(self, y: float, r: float, signals: tuple[float, ...]) -> tuple[float, float, tuple[float, ...], int]:
         status = 0
+        conditioned = []
+        for name, value in zip(self.signals, signals):
+            if not math.isfinite(value):
+                value = self._past(name, 1)
+                status |= STATUS_INPUT_FAULT
+            conditioned.append(value)
         if not math.isfinite(y):
-            # one-step prediction from the stored history: SDPs at shift 0 are tau samples old
+            # one-step prediction from the stored history: the SDPs at shift 0
             with np.errstate(all="ignore"):
-                predicted = -sum(self._stored_sdp(m - 1, self.delay) * self._past("y", m) for m in range(1, self.n + 1))
-                predicted += self._stored_sdp(self.n, self.delay) * self._past("u", self.delay)
+                predicted = -sum(self._stored_sdp(m - 1, self._shift[m - 1]) * self._past("y", m) for m in range(1, self.n + 1))
+                predicted += self._stored_sdp(self.n, self._shift[self.n]) * self._past("u", self.delay)
             y = predicted if math.isfinite(predicted) else self._past("y", 1)
             status |= STATUS_INPUT_FAULT
         if not math.isfinite(r):
             r = self._r
             status |= STATUS_INPUT_FAULT
-        return y, r, status
+        return y, r, tuple(conditioned), status
 
-    def _past(self, name: str, lag: int) -> float:
-        """x[k-lag] before y_k is appended."""
-        series = self._y if name == "y" else self._u
-        index = len(series) - lag
-        return series[index] if index >= 0 else self._before[name]
+    def _sample(self, y: float, signals: tuple[float, ...]):
+        """Fresh SDPs (at their measured shift), predictions, and this sample's gains."""
+        tau, n = self.delay, self.n
+        predicted: dict[int, float] = {}  # yhat_{k+j}
 
-    def _sample(self, y: float) -> tuple[list[float], tuple[np.ndarray, np.ndarray, float]]:
-        """Fresh SDPs at shift tau and this sample's gains (y_k appended meanwhile)."""
-        tau = self.delay
-        self._y.append(y)
-        try:
-            fresh = [f(lambda name, lag: self._signal(name, lag - tau)) for f in self._sdps]
-        finally:
-            self._y.pop()
+        def value_of(name: str, lag: int) -> float:
+            # x[k-lag] for the sample being computed; y ahead of k comes from predictions
+            if lag <= 0:
+                if name == "y":
+                    return y if lag == 0 else predicted[-lag]
+                return dict(zip(self.signals, signals))[name]
+            return self._past(name, lag)
+
+        fresh = [f(lambda name, lag, s=shift_: value_of(name, lag - s)) for f, shift_ in zip(self._sdps, self._shift)]
+        computed: dict[tuple[int, int], float] = {}
 
         def sdp_at(index: int, s: int) -> float:
-            return fresh[index] if s == tau else self._stored_sdp(index, tau - s)
+            shift_ = self._shift[index]
+            if s == shift_:
+                return fresh[index]
+            if s < shift_:
+                return self._stored_sdp(index, shift_ - s)
+            return computed[(index, s)]
 
+        design_new = math.nan
+        with np.errstate(all="ignore"):
+            if self._horizon and self.mode == "design":
+                k_plus = len(self._series["y"]) + tau - 1  # the time of the new design value
+                design_new = -sum(c * self._design_value(k_plus - i) for i, c in enumerate(self.d, start=1))
+                design_new += (1.0 + sum(self.d)) * self._r
+                for j in range(1, self._horizon + 1):
+                    predicted[j] = design_new if j == tau - 1 else self._design_value(len(self._series["y"]) + j)
+            for s in range(1, tau + 1):
+                for index, f in enumerate(self._sdps):
+                    if self._shift[index] < s:
+                        computed[(index, s)] = f(lambda name, lag, s=s: value_of(name, lag - s))
+                if self.mode == "model" and s <= self._horizon:
+                    past = lambda i: y if i == 0 else (predicted[i] if i > 0 else self._past("y", -i))  # noqa: E731
+                    estimate = -sum(sdp_at(m - 1, s) * past(s - m) for m in range(1, n + 1))
+                    predicted[s] = estimate + sdp_at(n, s) * self._past("u", tau - s)
+        self._design_new = design_new
         return fresh, self._solve(sdp_at)
 
     def _hold(self, gains: tuple[np.ndarray, np.ndarray, float]) -> tuple[tuple[np.ndarray, np.ndarray, float], int]:
@@ -373,7 +444,7 @@ class ReferenceController(ControllerBase):
             return gains, 0
         return self._previous, STATUS_GAINS_HELD
 
-    def _commit(self, fresh: list[float], gains: tuple[np.ndarray, np.ndarray, float], y: float, r: float, u: float) -> int:
+    def _commit(self, fresh, gains, y: float, r: float, u: float, signals: tuple[float, ...]) -> int:
         status = 0
         for index, value in enumerate(fresh):
             if math.isfinite(value):
@@ -385,15 +456,19 @@ class ReferenceController(ControllerBase):
             self._previous = gains
         else:
             status |= STATUS_NUMERIC_FAULT
-        self._y.append(y)
-        self._u.append(u)
+        if self._horizon and self.mode == "design":
+            self._design.append(self._design_new)
+        for name, value in zip(self.signals, signals):
+            self._series[name].append(value)
+        self._series["y"].append(y)
+        self._series["u"].append(u)
         self._r = r
         return status
 
-    def _step(self, y: float, r: float) -> float:
+    def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
         n, tau = self.n, self.delay
-        y, r, status = self._condition(y, r)
-        fresh, gains = self._sample(y)
+        y, r, signals, status = self._condition(y, r, signals)
+        fresh, gains = self._sample(y, signals)
         gains, held = self._hold(gains)
         status |= held
         fbar, bg, divisor = gains
@@ -422,25 +497,26 @@ class ReferenceController(ControllerBase):
             u, status = options.u_max, status | STATUS_U_LIMIT
         if options.u_min is not None and u < options.u_min:
             u, status = options.u_min, status | STATUS_U_LIMIT
-        status |= self._commit(fresh, gains, y, r, u)
+        status |= self._commit(fresh, gains, y, r, u, signals)
         self._status = status
         return u
 
-    def track(self, y: float, r: float, u_applied: float) -> None:
+    def track(self, y: float, r: float, u_applied: float, *signals: float) -> None:
         """One sample in manual mode: record ``u_applied`` instead of computing an input."""
-        y, r, status = self._condition(float(y), float(r))
-        fresh, gains = self._sample(y)
+        self._check_signals(signals)
+        y, r, conditioned, status = self._condition(float(y), float(r), tuple(map(float, signals)))
+        fresh, gains = self._sample(y, conditioned)
         gains, held = self._hold(gains)
         status |= held
         u_applied = float(u_applied)
         if not math.isfinite(u_applied):
             u_applied = self._past("u", 1)
             status |= STATUS_INPUT_FAULT
-        status |= self._commit(fresh, gains, y, r, u_applied)
+        status |= self._commit(fresh, gains, y, r, u_applied, conditioned)
         self._status = status
 
     def _overwrite_input(self, u_applied: float) -> None:
-        self._u[-1] = u_applied
+        self._series["u"][-1] = u_applied
 
     def __repr__(self) -> str:
         return f"<sdpgen reference controller {self.model.name} from {self.model.source}>"
@@ -466,6 +542,7 @@ class Trace:
     y_design: np.ndarray  # D(1)/D(z^-1) r_{k-tau}: what Theorem 2 says y should be
     sdp_names: tuple[str, ...]  # "a1" .. "an", "b"
     sdp_values: np.ndarray  # (steps, n + 1): each SDP at chi_k, from the controller's model
+    signals: dict[str, np.ndarray] = field(default_factory=dict)  # measured signals by name
 
     def sdp(self, name: str) -> np.ndarray:
         """The values of one SDP (``"a1"`` .. ``"b"``) over the run."""
@@ -473,8 +550,8 @@ class Trace:
 
     def columns(self) -> tuple[list[str], np.ndarray]:
         """Column names and a (steps, columns) array: k, r, y, y_design, u and every SDP."""
-        names = ["k", "r", "y", "y_design", "u", *self.sdp_names]
-        data = np.column_stack([self.k, self.r, self.y, self.y_design, self.u, self.sdp_values])
+        names = ["k", "r", "y", "y_design", "u", *self.signals, *self.sdp_names]
+        data = np.column_stack([self.k, self.r, self.y, self.y_design, self.u, *self.signals.values(), self.sdp_values])
         return names, data
 
     def to_csv(self, path: str | Path) -> Path:
@@ -488,6 +565,7 @@ def closed_loop(
     plant: PlantProtocol,
     reference: Any = None,
     steps: int | None = None,
+    signals: dict[str, Any] | None = None,
 ) -> Trace:
     """Run ``controller`` against ``plant`` in closed loop.
 
@@ -506,6 +584,11 @@ def closed_loop(
     steps : int, optional
         Number of samples. Default: the model file's ``[simulation] steps``
         (or the length of a reference array).
+    signals : dict, optional
+        The declared measured signals, name -> [sample, value] pairs or array,
+        passed to the controller each sample. Default: the model file's
+        ``[simulation] signals``. (A plant made by :meth:`Plant.from_model`
+        follows its own profiles, the same by default.)
 
     Returns
     -------
@@ -516,13 +599,16 @@ def closed_loop(
         reference = model.simulation.reference
     r = _as_reference(reference, steps, model.simulation.steps)
     count = len(r)
+    profiles = _signal_profiles(model, signals)
+    measured = {name: np.array([_profile_value(profiles[name], k) for k in range(count)]) for name in model.model.signals}
+    columns = [measured[name] for name in model.model.signals]
     controller.reset()
     plant.reset()
     y = np.zeros(count)
     u = np.zeros(count)
     for k in range(count):
         y[k] = plant.measure(k)
-        u[k] = controller.step(y[k], r[k])
+        u[k] = controller.step(y[k], r[k], *(column[k] for column in columns))
         plant.apply(k, u[k])
     d = characteristic_polynomial(model.design.poles)
     return Trace(
@@ -533,7 +619,8 @@ def closed_loop(
         u=u,
         y_design=design_response(d, model.model.delay, r),
         sdp_names=tuple(f"a{m}" for m in range(1, model.model.n + 1)) + ("b",),
-        sdp_values=sdp_series(model, y, u),
+        sdp_values=sdp_series(model, y, u, signals=measured),
+        signals=measured,
     )
 
 
@@ -569,14 +656,21 @@ class Verification:
     u_bound: float  # tolerance * max(1, max|u|)
     min_abs_b: float  # min |b_tau{chi_{k+tau}}| the controller divided by
     max_abs_u: float
+    theorem2: bool = True  # False when a [plant] differs from the model: y_d is then only a reference
 
     @property
     def passed(self) -> bool:
-        """Both errors finite and within their bounds (a non-finite run never passes)."""
-        figures = (self.max_y_error, self.y_bound, self.max_u_error, self.u_bound)
+        """The errors finite and within their bounds (a non-finite run never passes).
+
+        With a mismatched ``[plant]`` Theorem 2 does not apply: only the C
+        against the reference controller is judged, the deviation from the
+        design is reported."""
+        figures = (self.max_y_error, self.max_u_error, self.u_bound)
         if not all(math.isfinite(value) for value in figures):
             return False
-        return self.max_y_error <= self.y_bound and self.max_u_error <= self.u_bound
+        if self.max_u_error > self.u_bound:
+            return False
+        return not self.theorem2 or self.max_y_error <= self.y_bound
 
     def as_dict(self) -> dict[str, object]:
         """The figures as plain data; non-finite numbers become None (JSON null)."""
@@ -594,6 +688,7 @@ class Verification:
             "u_bound": plain(self.u_bound),
             "min_abs_b_tau": plain(self.min_abs_b),
             "max_abs_u": plain(self.max_abs_u),
+            "theorem2": self.theorem2,
             "passed": self.passed,
         }
 
@@ -603,7 +698,7 @@ def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
     model = trace.model
     bound = tolerance(model.codegen.real)
     max_u = _max_abs(trace.u)
-    b_tau = sdp_series(model, trace.y, trace.u, shift=model.model.delay)[:, -1]
+    b_tau = sdp_series(model, trace.y, trace.u, shift=model.model.delay, signals=trace.signals)[:, -1]
     return Verification(
         name=model.name,
         real=model.codegen.real,
@@ -614,4 +709,5 @@ def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
         u_bound=bound * max(1.0, max_u),
         min_abs_b=_min_abs_finite(b_tau),
         max_abs_u=max_u,
+        theorem2=model.plant is None,
     )

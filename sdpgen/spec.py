@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .errors import SpecError, located
-from .expr import Expr, compile_numeric, format_expression, number_expression, parse_expression, signals_in
+from .expr import FUNCTION_ARITY, Expr, compile_numeric, format_expression, number_expression, parse_expression, signals_in
 
 __all__ = [
     "REAL_TYPES",
@@ -45,6 +45,7 @@ __all__ = [
 ]
 
 REAL_TYPES = ("double", "float")
+FUTURE_OUTPUTS = ("error", "design", "model")
 FORMAT_VERSIONS = (1,)
 MAX_STEPS = 10_000_000
 
@@ -60,6 +61,11 @@ _C_HEADER_STEMS = frozenset(
     threads time uchar wchar wctype""".split()
 )
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+# Names a measured signal may not take: the built-in signals and symbols, the
+# functions, and the identifiers the generated step/track/init_at use.
+_RESERVED_SIGNALS = frozenset(
+    {"y", "u", "r", "k", "pi", "s", "table", "sample", "status", "u_applied", "y0", "u0"} | set(FUNCTION_ARITY)
+)
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+(\[\d+\])*\Z")
 
 
@@ -73,6 +79,7 @@ class ModelSection:
     b: Expr  # b_tau as an expression tree
     a_text: tuple[str, ...] = ()  # a_1 .. a_n as written, for messages and `show`
     b_text: str = ""  # b_tau as written
+    signals: tuple[str, ...] = ()  # declared measured scheduling signals, usable as name[k-L]
 
 
 @dataclass(frozen=True)
@@ -80,6 +87,7 @@ class DesignSection:
     """``[design]``: the closed-loop poles."""
 
     poles: tuple[complex, ...]  # exactly n + delay poles, |p| < 1, complex ones in conjugate pairs
+    future_outputs: str = "error"  # y lags < delay: "error", "design" (y_d as the paper) or "model" (SDP prediction)
 
 
 @dataclass(frozen=True)
@@ -99,6 +107,7 @@ class SimulationSection:
 
     steps: int = 200  # number of closed-loop samples, >= 1
     reference: tuple[tuple[int, float], ...] = ((0, 0.0), (10, 1.0))  # piecewise-constant r_k as (sample, value)
+    signals: tuple[tuple[str, tuple[tuple[int, float], ...]], ...] = ()  # (name, profile) per declared signal, in order
 
 
 @dataclass(frozen=True)
@@ -110,6 +119,7 @@ class Spec:
     design: DesignSection
     codegen: CodegenSection = field(default_factory=CodegenSection)
     simulation: SimulationSection = field(default_factory=SimulationSection)
+    plant: ModelSection | None = None  # [plant]: a different model simulated as the plant (mismatch studies)
     format: int = 1  # model-file format version; 1 is the only one so far
     source: str = "<memory>"  # where the spec came from, for messages
 
@@ -237,6 +247,20 @@ def _check_name(source: str, name: str) -> None:
         raise bad("starts with an underscore, reserved in C (expected a name starting with a letter")
 
 
+def _read_parameters(reader: _Reader) -> tuple[int, int, list[Any], Any]:
+    """n, delay, the a entries and b of a [model]-shaped table (types only)."""
+    n = reader.get("n", "an integer >= 1", lambda v: _is_int(v) and v >= 1)
+    delay = reader.get("delay", "an integer >= 1", lambda v: _is_int(v) and v >= 1)
+    a_raw = reader.get("a", f"an array of n = {n} expressions", lambda v: isinstance(v, list))
+    if len(a_raw) != n:
+        raise reader.error("a", f"wrong number of a-parameters (expected n = {n}, got {len(a_raw)})")
+    for index, entry in enumerate(a_raw):
+        if not _is_expression(entry):
+            raise reader.error(f"a[{index}]", f"wrong type (expected an expression string or a number, got {_describe(entry)})")
+    b_raw = reader.get("b", "an expression string or a number", _is_expression)
+    return n, delay, a_raw, b_raw
+
+
 def _parse_pole(source: str, field_name: str, value: Any) -> complex:
     if _is_number(value):
         try:
@@ -254,8 +278,11 @@ def _parse_pole(source: str, field_name: str, value: Any) -> complex:
 def _read_reference(reader: _Reader, default: tuple[tuple[int, float], ...]) -> tuple[tuple[int, float], ...]:
     if "reference" not in reader.table:
         return default
-    raw = reader.table["reference"]
-    key = "reference"
+    return _read_profile(reader, reader.table["reference"], "reference")
+
+
+def _read_profile(reader: _Reader, raw: Any, key: str) -> tuple[tuple[int, float], ...]:
+    """A piecewise-constant profile: [sample, value] pairs, samples strictly increasing from 0."""
     if not isinstance(raw, list) or not raw:
         raise reader.error(key, f"wrong value (expected a non-empty array of [sample, value] pairs, got {_describe(raw)})")
     pairs: list[tuple[int, float]] = []
@@ -265,9 +292,9 @@ def _read_reference(reader: _Reader, default: tuple[tuple[int, float], ...]) -> 
             raise reader.error(where, f"wrong value (expected a [sample, value] pair of an integer and a number, got {_describe(pair)})")
         sample, value = pair
         if not _is_finite(value):
-            raise reader.error(where, f"reference value is not finite (expected a finite number, got {value})")
+            raise reader.error(where, f"profile value is not finite (expected a finite number, got {value})")
         if index == 0 and sample != 0:
-            raise reader.error(where, f"reference must start at sample 0 (expected 0, got {sample})")
+            raise reader.error(where, f"profile must start at sample 0 (expected 0, got {sample})")
         if index > 0 and sample <= pairs[-1][0]:
             raise reader.error(where, f"samples must be strictly increasing (expected a sample > {pairs[-1][0]}, got {sample})")
         pairs.append((int(sample), float(value)))
@@ -294,26 +321,37 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
         On the first failure, in the order given in the module docstring.
     """
     # Phase 2: keys and types, for the whole file.
-    top = _Reader(source, data, "", ("format", "name", "model", "design", "codegen", "simulation"))
+    top = _Reader(source, data, "", ("format", "name", "model", "design", "codegen", "simulation", "plant"))
     version = top.get("format", f"one of {', '.join(map(str, FORMAT_VERSIONS))}", lambda v: _is_int(v) and v in FORMAT_VERSIONS, 1)
     name = top.get("name", "a string: the C prefix and file stem", lambda v: isinstance(v, str))
     _check_name(source, name)
 
     model_table = top.get("model", "a [model] table", lambda v: True)
-    model = _Reader(source, model_table, "model", ("n", "delay", "a", "b"))
-    n = model.get("n", "an integer >= 1", lambda v: _is_int(v) and v >= 1)
-    delay = model.get("delay", "an integer >= 1", lambda v: _is_int(v) and v >= 1)
-    a_raw = model.get("a", f"an array of n = {n} expressions", lambda v: isinstance(v, list))
-    if len(a_raw) != n:
-        raise model.error("a", f"wrong number of a-parameters (expected n = {n}, got {len(a_raw)})")
-    for index, entry in enumerate(a_raw):
-        if not _is_expression(entry):
-            raise model.error(f"a[{index}]", f"wrong type (expected an expression string or a number, got {_describe(entry)})")
-    b_raw = model.get("b", "an expression string or a number", _is_expression)
+    model = _Reader(source, model_table, "model", ("n", "delay", "a", "b", "signals"))
+    n, delay, a_raw, b_raw = _read_parameters(model)
+    signal_names = model.get("signals", "an array of signal names", lambda v: isinstance(v, list), [])
+    for index, signal_name in enumerate(signal_names):
+        where = f"signals[{index}]"
+        if not isinstance(signal_name, str) or not _IDENTIFIER.match(signal_name):
+            raise model.error(where, f"not a C identifier (expected a name of letters, digits and _, got {_describe(signal_name)})")
+        if signal_name in _RESERVED_SIGNALS or signal_name in _C_KEYWORDS or signal_name.startswith("_"):
+            raise model.error(where, (
+                f"reserved name (expected a name other than y, u, r, k, pi, the functions, C keywords "
+                f"and the generated code's own identifiers, got {signal_name!r})"
+            ))
+        if signal_name in signal_names[:index]:
+            raise model.error(where, f"declared twice (expected distinct names, got {signal_name!r} again)")
+    signal_names = tuple(signal_names)
+
+    plant = None
+    if "plant" in top.table:
+        plant_reader = _Reader(source, top.table["plant"], "plant", ("n", "delay", "a", "b"))
+        plant = (plant_reader, *_read_parameters(plant_reader))
 
     design_table = top.get("design", "a [design] table", lambda v: True)
-    design = _Reader(source, design_table, "design", ("poles",))
+    design = _Reader(source, design_table, "design", ("poles", "future_outputs"))
     poles_raw = design.get("poles", f"an array of n + delay = {n + delay} poles", lambda v: isinstance(v, list))
+    future = design.get("future_outputs", f"one of {', '.join(map(repr, FUTURE_OUTPUTS))}", lambda v: v in FUTURE_OUTPUTS, "error")
     poles = tuple(_parse_pole(source, f"design.poles[{i}]", p) for i, p in enumerate(poles_raw))
 
     codegen = _Reader(source, top.get("codegen", "a [codegen] table", lambda v: True, {}), "codegen", ("real", "u_min", "u_max", "du_max", "b_min"))
@@ -326,25 +364,36 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
     if u_min is not None and u_max is not None and not u_min < u_max:
         raise codegen.error("u_max", f"limits out of order (expected u_max > u_min = {u_min}, got {u_max})")
 
-    simulation = _Reader(source, top.get("simulation", "a [simulation] table", lambda v: True, {}), "simulation", ("steps", "reference"))
+    simulation = _Reader(source, top.get("simulation", "a [simulation] table", lambda v: True, {}), "simulation", ("steps", "reference", "signals"))
     steps = simulation.get("steps", f"an integer in 1..{MAX_STEPS}", lambda v: _is_int(v) and 1 <= v <= MAX_STEPS, SimulationSection.steps)
     reference = _read_reference(simulation, SimulationSection.reference)
+    profiles_raw = simulation.get("signals", "a table of signal profiles", lambda v: True, {})
+    profiles = _Reader(source, profiles_raw, "simulation.signals", signal_names)
+    signal_profiles = tuple(
+        (signal_name, _read_profile(profiles, profiles.table[signal_name], signal_name) if signal_name in profiles.table else ((0, 0.0),))
+        for signal_name in signal_names
+    )
 
     # Phase 3: expression syntax (table files are read here, relative to the model file).
     def expression(raw: Any, field_name: str) -> Expr:
         if isinstance(raw, str):
             reader = lambda file: _read_table_file(source, field_name, file)  # noqa: E731
-            return parse_expression(raw, source, field_name, read_table=reader)
+            return parse_expression(raw, source, field_name, ("y", "u") + signal_names, read_table=reader)
         return number_expression(raw, source, field_name)
 
     a = tuple(expression(entry, f"model.a[{i}]") for i, entry in enumerate(a_raw))
     b = expression(b_raw, "model.b")
     parameters = [(f"model.a[{i}]", expr) for i, expr in enumerate(a)] + [("model.b", b)]
+    plant_parameters = []
+    if plant is not None:
+        plant_a = tuple(expression(entry, f"plant.a[{i}]") for i, entry in enumerate(plant[3]))
+        plant_b = expression(plant[4], "plant.b")
+        plant_parameters = [(f"plant.a[{i}]", expr) for i, expr in enumerate(plant_a)] + [("plant.b", plant_b)]
 
-    # Phase 4: the plant must be explicit: every signal is a past value.
-    for field_name, expr in parameters:
+    # Phase 4: the plant must be explicit: every output and input is a past value.
+    for field_name, expr in parameters + plant_parameters:
         for signal in signals_in(expr):
-            if signal.lag < 1:
+            if signal.name in ("y", "u") and signal.lag < 1:
                 raise SpecError(located(source, field_name, (
                     f"term {format_expression(signal)} is not a past value, so the model is not explicit "
                     f"(expected {signal.name}[k-L] with L >= 1, got L = {signal.lag})"
@@ -354,11 +403,17 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
     for field_name, expr in parameters:
         for signal in signals_in(expr):
             needed = delay - signal.lag  # the term at shift tau is signal[k + needed]
-            if signal.name == "y" and signal.lag < delay:
+            if signal.name == "y" and signal.lag < delay and future == "error":
                 raise SpecError(located(source, field_name, (
                     f"term y[k-{signal.lag}] at shift delay = {delay} needs y[k+{needed}], "
                     f"which is not measured yet at sample k (expected y lag >= delay = {delay}, got {signal.lag}); "
-                    f"predicted outputs are a planned option"
+                    f'to use predicted outputs set [design] future_outputs = "design" or "model"'
+                )))
+            if signal.name not in ("y", "u") and signal.lag < delay:
+                future_value = f"{signal.name}[k]" if needed == 0 else f"{signal.name}[k+{needed}]"
+                raise SpecError(located(source, field_name, (
+                    f"term {format_expression(signal)} at shift delay = {delay} needs {future_value}, "
+                    f"which is not measured yet at sample k (expected {signal.name} lag >= delay = {delay}, got {signal.lag})"
                 )))
             if signal.name == "u" and signal.lag < delay + 1:
                 future = "u[k]" if needed == 0 else f"u[k+{needed}]"
@@ -402,6 +457,12 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
                 f"zero history is not defined (expected a finite value with all signals zero, got {a_at_zero!r})"
             )))
 
+    plant_section = None
+    if plant is not None:
+        plant_section = ModelSection(
+            n=plant[1], delay=plant[2], a=plant_a, b=plant_b,
+            a_text=tuple(str(entry) for entry in plant[3]), b_text=str(plant[4]), signals=signal_names,
+        )
     return Spec(
         name=name,
         model=ModelSection(
@@ -411,8 +472,10 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
             b=b,
             a_text=tuple(str(entry) for entry in a_raw),
             b_text=str(b_raw),
+            signals=signal_names,
         ),
-        design=DesignSection(poles=poles),
+        design=DesignSection(poles=poles, future_outputs=future),
+        plant=plant_section,
         codegen=CodegenSection(
             real=real,
             u_min=None if u_min is None else float(u_min),
@@ -420,7 +483,7 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
             du_max=None if du_max is None else float(du_max),
             b_min=float(b_min),
         ),
-        simulation=SimulationSection(steps=steps, reference=reference),
+        simulation=SimulationSection(steps=steps, reference=reference, signals=signal_profiles),
         format=version,
         source=source,
     )

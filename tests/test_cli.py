@@ -94,7 +94,7 @@ def test_verify_json(tmp_path):
     assert report["max_abs_y_error"] <= report["y_bound"] == pytest.approx(2e-4)
     assert report["min_abs_b_tau"] > 2.3
     assert set(report) == {
-        "name", "real", "steps", "max_abs_y_error", "y_bound", "max_abs_u_error", "u_bound", "min_abs_b_tau", "max_abs_u", "passed",
+        "name", "real", "steps", "max_abs_y_error", "y_bound", "max_abs_u_error", "u_bound", "min_abs_b_tau", "max_abs_u", "theorem2", "passed",
     }
 
 

@@ -129,7 +129,7 @@ def test_one_division_per_sample_and_no_matrix_inversion():
     sources = generate(load_spec(EXAMPLES / "paper_example.toml"))
     code = re.sub(r"/\*.*?\*/", "", sources.source, flags=re.S)
     assert code.count("/") == 1
-    assert ") / w.gains.divisor;" in code.split("paper_example_real paper_example_step(", 1)[1]
+    assert ") / sample.gains.divisor;" in code.split("paper_example_real paper_example_step(", 1)[1]
 
 
 def test_shift_reuse_evaluates_each_sdp_once():
