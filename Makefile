@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-EXAMPLES := examples/paper_example.toml examples/paper_deadbeat.toml examples/paper_example_float.toml
+EXAMPLES := examples/paper_example.toml examples/paper_deadbeat.toml examples/paper_example_float.toml examples/identified_tables.toml examples/short_lag_prediction.toml examples/scheduled_fan.toml
 # Debian packages the tests need: compilers and checkers for the generated C,
 # the Cortex-M cross toolchain and the emulator for the target run.
 DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm

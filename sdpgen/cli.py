@@ -64,10 +64,17 @@ def _parser() -> argparse.ArgumentParser:
 
 def _format_report(verification: Verification) -> str:
     verdict = "PASS" if verification.passed else "FAIL (out of tolerance)"
+    if verification.theorem2:
+        deviation = f"  max |y - y_d|    = {verification.max_y_error:.3e}   (bound {verification.y_bound:.3e})\n"
+    else:
+        deviation = (
+            f"  max |y - y_d|    = {verification.max_y_error:.3e}   "
+            "(deviation from the design: the [plant] differs from the model, Theorem 2 is not claimed)\n"
+        )
     return (
         f"{verification.name} ({verification.real}, {verification.steps} samples): {verdict}\n"
-        f"  max |y - y_d|    = {verification.max_y_error:.3e}   (bound {verification.y_bound:.3e})\n"
-        f"  max |u_C - u_Py| = {verification.max_u_error:.3e}   (bound {verification.u_bound:.3e})\n"
+        + deviation
+        + f"  max |u_C - u_Py| = {verification.max_u_error:.3e}   (bound {verification.u_bound:.3e})\n"
         f"  min |b_tau|      = {verification.min_abs_b:.6g}\n"
         f"  max |u|          = {verification.max_abs_u:.6g}\n"
     )
