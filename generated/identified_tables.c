@@ -244,13 +244,13 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
 
 void identified_tables_init(identified_tables_state *s)
 {
-    identified_tables_sample sample;
+    identified_tables_sample sample = {0}; /* every member defined before use */
     (void)identified_tables_settle(s, 0.0, 0.0, &sample);
 }
 
 void identified_tables_init_at(identified_tables_state *s, identified_tables_real y0, identified_tables_real u0)
 {
-    identified_tables_sample sample;
+    identified_tables_sample sample = {0}; /* every member defined before use */
     if (!(isfinite(y0) && isfinite(u0))) {
         identified_tables_init(s);
         s->status = IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
@@ -262,7 +262,7 @@ void identified_tables_init_at(identified_tables_state *s, identified_tables_rea
 
 identified_tables_real identified_tables_step(identified_tables_state *s, identified_tables_real y, identified_tables_real r)
 {
-    identified_tables_sample sample;
+    identified_tables_sample sample = {0}; /* every member defined before use */
     unsigned status;
     identified_tables_real u;
     status = identified_tables_prepare(s, &y, &r, &sample);
@@ -279,7 +279,7 @@ identified_tables_real identified_tables_step(identified_tables_state *s, identi
 
 void identified_tables_track(identified_tables_state *s, identified_tables_real y, identified_tables_real r, identified_tables_real u_applied)
 {
-    identified_tables_sample sample;
+    identified_tables_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = identified_tables_prepare(s, &y, &r, &sample);
     if (!isfinite(u_applied)) {

@@ -168,13 +168,13 @@ static int paper_deadbeat_settle(paper_deadbeat_state *s, paper_deadbeat_real y0
 
 void paper_deadbeat_init(paper_deadbeat_state *s)
 {
-    paper_deadbeat_sample sample;
+    paper_deadbeat_sample sample = {0}; /* every member defined before use */
     (void)paper_deadbeat_settle(s, 0.0, 0.0, &sample);
 }
 
 void paper_deadbeat_init_at(paper_deadbeat_state *s, paper_deadbeat_real y0, paper_deadbeat_real u0)
 {
-    paper_deadbeat_sample sample;
+    paper_deadbeat_sample sample = {0}; /* every member defined before use */
     if (!(isfinite(y0) && isfinite(u0))) {
         paper_deadbeat_init(s);
         s->status = PAPER_DEADBEAT_STATUS_INPUT_FAULT;
@@ -186,7 +186,7 @@ void paper_deadbeat_init_at(paper_deadbeat_state *s, paper_deadbeat_real y0, pap
 
 paper_deadbeat_real paper_deadbeat_step(paper_deadbeat_state *s, paper_deadbeat_real y, paper_deadbeat_real r)
 {
-    paper_deadbeat_sample sample;
+    paper_deadbeat_sample sample = {0}; /* every member defined before use */
     unsigned status;
     paper_deadbeat_real u;
     status = paper_deadbeat_prepare(s, &y, &r, &sample);
@@ -203,7 +203,7 @@ paper_deadbeat_real paper_deadbeat_step(paper_deadbeat_state *s, paper_deadbeat_
 
 void paper_deadbeat_track(paper_deadbeat_state *s, paper_deadbeat_real y, paper_deadbeat_real r, paper_deadbeat_real u_applied)
 {
-    paper_deadbeat_sample sample;
+    paper_deadbeat_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = paper_deadbeat_prepare(s, &y, &r, &sample);
     if (!isfinite(u_applied)) {

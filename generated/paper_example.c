@@ -168,13 +168,13 @@ static int paper_example_settle(paper_example_state *s, paper_example_real y0, p
 
 void paper_example_init(paper_example_state *s)
 {
-    paper_example_sample sample;
+    paper_example_sample sample = {0}; /* every member defined before use */
     (void)paper_example_settle(s, 0.0, 0.0, &sample);
 }
 
 void paper_example_init_at(paper_example_state *s, paper_example_real y0, paper_example_real u0)
 {
-    paper_example_sample sample;
+    paper_example_sample sample = {0}; /* every member defined before use */
     if (!(isfinite(y0) && isfinite(u0))) {
         paper_example_init(s);
         s->status = PAPER_EXAMPLE_STATUS_INPUT_FAULT;
@@ -186,7 +186,7 @@ void paper_example_init_at(paper_example_state *s, paper_example_real y0, paper_
 
 paper_example_real paper_example_step(paper_example_state *s, paper_example_real y, paper_example_real r)
 {
-    paper_example_sample sample;
+    paper_example_sample sample = {0}; /* every member defined before use */
     unsigned status;
     paper_example_real u;
     status = paper_example_prepare(s, &y, &r, &sample);
@@ -203,7 +203,7 @@ paper_example_real paper_example_step(paper_example_state *s, paper_example_real
 
 void paper_example_track(paper_example_state *s, paper_example_real y, paper_example_real r, paper_example_real u_applied)
 {
-    paper_example_sample sample;
+    paper_example_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = paper_example_prepare(s, &y, &r, &sample);
     if (!isfinite(u_applied)) {

@@ -168,13 +168,13 @@ static int paper_example_float_settle(paper_example_float_state *s, paper_exampl
 
 void paper_example_float_init(paper_example_float_state *s)
 {
-    paper_example_float_sample sample;
+    paper_example_float_sample sample = {0}; /* every member defined before use */
     (void)paper_example_float_settle(s, 0.0f, 0.0f, &sample);
 }
 
 void paper_example_float_init_at(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0)
 {
-    paper_example_float_sample sample;
+    paper_example_float_sample sample = {0}; /* every member defined before use */
     if (!(isfinite(y0) && isfinite(u0))) {
         paper_example_float_init(s);
         s->status = PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
@@ -186,7 +186,7 @@ void paper_example_float_init_at(paper_example_float_state *s, paper_example_flo
 
 paper_example_float_real paper_example_float_step(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r)
 {
-    paper_example_float_sample sample;
+    paper_example_float_sample sample = {0}; /* every member defined before use */
     unsigned status;
     paper_example_float_real u;
     status = paper_example_float_prepare(s, &y, &r, &sample);
@@ -203,7 +203,7 @@ paper_example_float_real paper_example_float_step(paper_example_float_state *s, 
 
 void paper_example_float_track(paper_example_float_state *s, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u_applied)
 {
-    paper_example_float_sample sample;
+    paper_example_float_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = paper_example_float_prepare(s, &y, &r, &sample);
     if (!isfinite(u_applied)) {

@@ -161,14 +161,14 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
 
 void scheduled_fan_init(scheduled_fan_state *s)
 {
-    scheduled_fan_sample sample;
+    scheduled_fan_sample sample = {0}; /* every member defined before use */
     sample.signal[0] = 0.0;
     (void)scheduled_fan_settle(s, 0.0, 0.0, &sample);
 }
 
 void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, scheduled_fan_real u0, scheduled_fan_real w)
 {
-    scheduled_fan_sample sample;
+    scheduled_fan_sample sample = {0}; /* every member defined before use */
     sample.signal[0] = w;
     if (!(isfinite(y0) && isfinite(u0) && isfinite(w))) {
         scheduled_fan_init(s);
@@ -181,7 +181,7 @@ void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, schedu
 
 scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real w)
 {
-    scheduled_fan_sample sample;
+    scheduled_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     scheduled_fan_real u;
     sample.signal[0] = w;
@@ -199,7 +199,7 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
 
 void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real w, scheduled_fan_real u_applied)
 {
-    scheduled_fan_sample sample;
+    scheduled_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);

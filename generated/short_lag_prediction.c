@@ -171,13 +171,13 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
 
 void short_lag_prediction_init(short_lag_prediction_state *s)
 {
-    short_lag_prediction_sample sample;
+    short_lag_prediction_sample sample = {0}; /* every member defined before use */
     (void)short_lag_prediction_settle(s, 0.0, 0.0, &sample);
 }
 
 void short_lag_prediction_init_at(short_lag_prediction_state *s, short_lag_prediction_real y0, short_lag_prediction_real u0)
 {
-    short_lag_prediction_sample sample;
+    short_lag_prediction_sample sample = {0}; /* every member defined before use */
     if (!(isfinite(y0) && isfinite(u0))) {
         short_lag_prediction_init(s);
         s->status = SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
@@ -189,7 +189,7 @@ void short_lag_prediction_init_at(short_lag_prediction_state *s, short_lag_predi
 
 short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_real r)
 {
-    short_lag_prediction_sample sample;
+    short_lag_prediction_sample sample = {0}; /* every member defined before use */
     unsigned status;
     short_lag_prediction_real u;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
@@ -206,7 +206,7 @@ short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *
 
 void short_lag_prediction_track(short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u_applied)
 {
-    short_lag_prediction_sample sample;
+    short_lag_prediction_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
     if (!isfinite(u_applied)) {

@@ -39,6 +39,9 @@ def models():
     yield sdpgen.load_model(EXAMPLES / "paper_deadbeat.toml")
     yield spec_from_mapping(B_CROSSING)
     yield spec_from_mapping(SEVERAL_FUNCTIONS)
+    # lookup tables, predicted outputs and a measured signal
+    for name in ("identified_tables", "short_lag_prediction", "scheduled_fan"):
+        yield sdpgen.load_model(EXAMPLES / f"{name}.toml")
 
 
 def write(model, folder: Path, real: str) -> Path:
@@ -106,12 +109,14 @@ def test_sanitizers_replay_a_recorded_closed_loop(real, tmp_path):
 
 
 @pytest.mark.parametrize("real", ["double", "float"])
-@pytest.mark.parametrize("model_name", ["b_crosses_zero", "paper_example", "several"])
+@pytest.mark.parametrize("model_name", ["b_crosses_zero", "paper_example", "several", "identified_tables", "short_lag_prediction"])
 def test_sanitizers_fuzz_100k_steps(real, model_name, tmp_path):
     model = {
         "b_crosses_zero": lambda: spec_from_mapping(B_CROSSING),
         "paper_example": lambda: sdpgen.load_model(EXAMPLES / "paper_example.toml"),
         "several": lambda: spec_from_mapping(SEVERAL_FUNCTIONS),
+        "identified_tables": lambda: sdpgen.load_model(EXAMPLES / "identified_tables.toml"),
+        "short_lag_prediction": lambda: sdpgen.load_model(EXAMPLES / "short_lag_prediction.toml"),
     }[model_name]()
     limits = []
     if model.codegen.u_min is not None:
