@@ -46,6 +46,11 @@ def explain(model: SymbolicModel, poles: tuple[complex, ...]) -> str:
     )
     lines += [_line(a.target.name, a.value) for a in substituted.assignments]
     lines.append(f"  b(tau) = b{{chi_(k+{tau})}} = {sp.sstr(substituted.divisor)}")
+    if model.future_outputs != "error":
+        source = "the design response y_d" if model.future_outputs == "design" else "the SDP model's prediction"
+        lines.append(f"  (y[k+j], j >= 1, are not measured yet: future_outputs = {model.future_outputs!r} uses {source})")
+    for index, table in enumerate(model.tables):
+        lines.append(f"  table{index}: piecewise linear on {len(table.x)} breakpoints [{table.x[0]!r} .. {table.x[-1]!r}], clamped outside")
 
     d = characteristic_polynomial(poles)
     lines += ["", "Design polynomial D(z^-1) = 1 + d_1 z^-1 + ... from the poles " + ", ".join(_pole_text(p) for p in poles) + ":"]
