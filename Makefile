@@ -4,13 +4,13 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-EXAMPLES := examples/paper_example.toml examples/paper_deadbeat.toml examples/paper_example_float.toml examples/identified_tables.toml examples/short_lag_prediction.toml examples/scheduled_fan.toml
+EXAMPLES := $(wildcard examples/*.toml)
 # Debian packages the tests need: compilers and checkers for the generated C,
 # the Cortex-M cross toolchain and the emulator for the target run.
 DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
 TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm
 
-.PHONY: demo test generate firmware toolchains clean venv
+.PHONY: demo test generate firmware figures toolchains clean venv
 
 venv: $(STAMP)
 
@@ -41,6 +41,10 @@ toolchains:
 
 generate: $(STAMP)
 	for spec in $(EXAMPLES); do $(BIN)/sdpgen generate $$spec -o generated || exit $$?; done
+
+# docs/figures/: the paper's Figs. 5 and 6, the linear-PIP claim, Monte Carlo, the examples.
+figures: $(STAMP)
+	$(BIN)/python examples/figures.py
 
 # Cortex-M builds of the examples and their size report.
 firmware: $(STAMP) toolchains

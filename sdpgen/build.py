@@ -78,6 +78,10 @@ class Controller(ControllerBase):
         self._status = getattr(compiled.lib, f"{compiled.name}_status")
         self.reset()
 
+    def clone(self) -> "Controller":
+        """Another controller of the same compiled model, with its own state (zero history)."""
+        return Controller(self.model, self.compiled)
+
     @property
     def real(self) -> str:
         """The C real type, "double" or "float"."""

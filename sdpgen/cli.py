@@ -9,17 +9,22 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import Sequence
 
+import numpy as np
+
 from . import __version__
-from .errors import BuildError, SdpgenError
+from .analysis import linearize, model_file_text, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from .errors import BuildError, SdpgenError, UsageError
 from .explain import explain
 from .model import build_model
-from .pipeline import generate, verify
-from .simulate import Verification
+from .pipeline import build, generate, verify
+from .simulate import Plant, Verification, closed_loop
 from .spec import REAL_TYPES, load_spec, with_real
-from .writer import write_sources
+from .writer import write_sources, write_text
+
 
 __all__ = ["main"]
 
@@ -59,7 +64,101 @@ def _parser() -> argparse.ArgumentParser:
 
     show = commands.add_parser("show", help="print the algebraic solution as equations", description="Print the algebraic solution of the pole assignment, like the paper's eqs. (16)-(19).")
     show.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+
+    sim = commands.add_parser(
+        "simulate",
+        help="closed loop through the generated C, with plots and CSV",
+        description="Run the closed loop through the generated C against the model's plant; plot like the paper's Figs. 5 and 6.",
+    )
+    sim.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    sim.add_argument("--plot", metavar="FILE.png", help="output, command and design response above, input below (Fig. 5)")
+    sim.add_argument("--csv", metavar="FILE.csv", help="one row per sample: k, r, y, y_design, u, signals, every SDP")
+    sim.add_argument("--compare", metavar="SPEC2", nargs="+", default=[], help="further designs overlaid in the plot (thin traces)")
+    sim.add_argument("--sdp-plot", metavar="FILE.png", help="each SDP over time (Fig. 6)")
+    sim.add_argument("--real", choices=REAL_TYPES, help=real_help)
+
+    lin = commands.add_parser(
+        "linearize",
+        help="write a constant-parameter model at an operating point",
+        description=(
+            "Evaluate every SDP at y = Y, u = U and write a model file with those constant parameters; the original "
+            "model becomes its [plant], so verify and simulate run the linear design against the nonlinear plant."
+        ),
+    )
+    lin.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    lin.add_argument("--at", required=True, metavar="y=Y,u=U", help="the operating point")
+    lin.add_argument("-o", "--output", metavar="FILE", help="model file to write (default: print it)")
+
+    mc = commands.add_parser(
+        "montecarlo",
+        help="robustness: perturbed plants and measurement noise",
+        description="Closed loops of the nominal controller against plants with every coefficient perturbed, plus measurement noise.",
+    )
+    mc.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    mc.add_argument("--runs", type=int, required=True, help="number of runs")
+    mc.add_argument("--param-spread", default="10%", help="uniform relative spread of each coefficient (default 10%%)")
+    mc.add_argument("--noise", type=float, default=0.0, help="standard deviation of Gaussian measurement noise")
+    mc.add_argument("--seed", type=int, default=0, help="random seed (same seed, same result)")
+    mc.add_argument("--plot", metavar="FILE.png", help="envelope of the outputs")
+    mc.add_argument("--json", action="store_true", help="print the statistics as one JSON object")
+
+    sc = commands.add_parser(
+        "scan",
+        help="problem regions: where pole assignability nearly fails",
+        description="Over the simulated trajectory (and optionally a grid of operating points) report min |b_tau|, where it nearly vanishes, and max |u|.",
+    )
+    sc.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    sc.add_argument("--grid", metavar="y=A:B:N,u=C:D:M", help="also evaluate b at constant operating points")
     return parser
+
+
+def _operating_point(text: str, option: str) -> dict[str, str]:
+    values = {}
+    for part in text.split(","):
+        key, _, value = part.partition("=")
+        if not value:
+            raise UsageError(f"{option}: expected name=value pairs separated by commas, got {text!r}")
+        values[key.strip()] = value.strip()
+    return values
+
+
+def _number(text: str, option: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f"{option}: not a number (got {text!r})") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{option}: not finite (got {text!r})")
+    return value
+
+
+def _spread(text: str) -> float:
+    value = _number(text.rstrip("%"), "--param-spread") / (100.0 if text.endswith("%") else 1.0)
+    if not 0.0 <= value < 1.0:
+        raise UsageError(f"--param-spread: expected 0 <= spread < 100%, got {text!r}")
+    return value
+
+
+def _grid(text: str | None) -> tuple[list[float], list[float]]:
+    if not text:
+        return [], []
+    values = _operating_point(text, "--grid")
+    axes = []
+    for key in ("y", "u"):
+        if key not in values:
+            raise UsageError(f"--grid: expected y=A:B:N,u=C:D:M, got {text!r}")
+        parts = values[key].split(":")
+        if len(parts) != 3:
+            raise UsageError(f"--grid: {key} needs start:stop:count, got {values[key]!r}")
+        start, stop = _number(parts[0], "--grid"), _number(parts[1], "--grid")
+        try:
+            count = int(parts[2])
+        except ValueError:
+            raise UsageError(f"--grid: count must be an integer, got {parts[2]!r}") from None
+        if not 1 <= count <= 1000:
+            raise UsageError(f"--grid: count must be 1 .. 1000, got {count}")
+        axes.append(list(np.linspace(start, stop, count)))
+    return axes[0], axes[1]
 
 
 def _format_report(verification: Verification) -> str:
@@ -94,7 +193,66 @@ def _run(arguments: argparse.Namespace) -> int:
         else:
             sys.stdout.write(_format_report(verification))
         return EXIT_OK if verification.passed else EXIT_OUT_OF_TOLERANCE
-    sys.stdout.write(explain(build_model(spec), spec.design.poles))
+    if arguments.command == "show":
+        sys.stdout.write(explain(build_model(spec), spec.design.poles))
+        return EXIT_OK
+    if arguments.command == "simulate":
+        return _simulate(arguments, spec)
+    if arguments.command == "linearize":
+        point = _operating_point(arguments.at, "--at")
+        if set(point) != {"y", "u"}:
+            raise UsageError(f"--at: expected y=Y,u=U, got {arguments.at!r}")
+        linear = linearize(spec, _number(point["y"], "--at"), _number(point["u"], "--at"))
+        text = model_file_text(linear)
+        if arguments.output:
+            print(f"wrote {write_text(arguments.output, text)}")
+        else:
+            sys.stdout.write(text)
+        return EXIT_OK
+    if arguments.command == "montecarlo":
+        if arguments.runs < 1:
+            raise UsageError(f"--runs: expected an integer >= 1, got {arguments.runs}")
+        if not (math.isfinite(arguments.noise) and arguments.noise >= 0):
+            raise UsageError(f"--noise: expected a finite number >= 0, got {arguments.noise}")
+        nominal = build(spec)
+        result = monte_carlo(spec, nominal.clone, arguments.runs, _spread(arguments.param_spread), arguments.noise, arguments.seed)
+        summary = result.summary()
+        if arguments.plot:
+            plot_envelope(result, arguments.plot, f"{spec.name}: Monte Carlo envelope")
+        if arguments.json:
+            print(json.dumps({key: (value if math.isfinite(value) else None) for key, value in summary.items()}, sort_keys=True))
+        else:
+            for key, value in summary.items():
+                print(f"  {key:26s} {value:.6g}")
+        return EXIT_OK
+    grid_y, grid_u = _grid(arguments.grid)
+    trace = closed_loop(build(spec), Plant.from_model(spec))
+    report = scan(spec, trace, grid_y, grid_u)
+    print(f"{spec.name}: {len(trace.k)} samples")
+    print(f"  min |b_tau| = {report.min_abs_b:.6g} at k = {report.min_abs_b_sample} (margin {report.margin:.3g})")
+    print(f"  max |u|     = {report.max_abs_u:.6g} at k = {report.max_abs_u_sample}")
+    for y0, u0, value in report.grid:
+        print(f"  b at y = {y0:g}, u = {u0:g}: {value:.6g}")
+    for warning in report.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _simulate(arguments: argparse.Namespace, spec) -> int:
+    spec = with_real(spec, arguments.real)
+    trace = closed_loop(build(spec), Plant.from_model(spec))
+    traces = [(spec.name, trace)]
+    for other in arguments.compare:
+        compared = with_real(load_spec(other), arguments.real)
+        traces.append((compared.name, closed_loop(build(compared), Plant.from_model(compared))))
+    if arguments.plot:
+        plot_response(traces, arguments.plot, f"{spec.name}: closed loop through the generated C")
+    if arguments.sdp_plot:
+        plot_sdps(trace, arguments.sdp_plot, f"{spec.name}: state dependent parameters")
+    if arguments.csv:
+        trace.to_csv(arguments.csv)
+    deviation = float(np.max(np.abs(trace.y - trace.y_design)))
+    print(f"{spec.name}: {len(trace.k)} samples, max |y - y_d| = {deviation:.3e}, max |u| = {float(np.max(np.abs(trace.u))):.6g}")
     return EXIT_OK
 
 

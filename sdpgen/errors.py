@@ -8,7 +8,7 @@ Messages follow one shape: ``FILE: FIELD: what is wrong (expected ..., got ...)`
 
 from __future__ import annotations
 
-__all__ = ["SdpgenError", "SpecError", "DesignError", "BuildError", "OutputError"]
+__all__ = ["SdpgenError", "SpecError", "DesignError", "BuildError", "OutputError", "UsageError"]
 
 
 class SdpgenError(Exception):
@@ -29,6 +29,10 @@ class BuildError(SdpgenError, RuntimeError):
 
 class OutputError(SdpgenError, OSError):
     """Generated files could not be written where the user asked."""
+
+
+class UsageError(SdpgenError, ValueError):
+    """A command-line option is malformed."""
 
 
 def located(source: str, field: str, what: str) -> str:

@@ -12,7 +12,7 @@ import numpy as np
 from .codegen import GeneratedSources
 from .errors import OutputError
 
-__all__ = ["write_sources", "write_csv"]
+__all__ = ["write_sources", "write_csv", "write_text"]
 
 
 def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Path, Path]:
@@ -94,6 +94,24 @@ def write_csv(path: str | Path, names: Sequence[str], rows: np.ndarray) -> Path:
         os.replace(temporary, target)
     except OSError as exc:
         raise OutputError(f"{target}: cannot write the CSV file ({exc.strerror or exc})") from None
+    finally:
+        if temporary is not None and temporary.exists():
+            temporary.unlink()
+    return target
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write a text file atomically (a model file from ``sdpgen linearize``)."""
+    target = Path(path)
+    temporary = None
+    try:
+        handle, name = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent if str(target.parent) else ".")
+        temporary = Path(name)
+        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
+            stream.write(text)
+        os.replace(temporary, target)
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot write the file ({exc.strerror or exc})") from None
     finally:
         if temporary is not None and temporary.exists():
             temporary.unlink()

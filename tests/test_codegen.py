@@ -21,7 +21,7 @@ from sdpgen.spec import load_spec, spec_from_mapping, with_real
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 GENERATED = ROOT / "generated"
-GOLDEN = ["paper_example", "paper_deadbeat", "paper_example_float", "identified_tables", "short_lag_prediction", "scheduled_fan"]
+GOLDEN = sorted(path.stem for path in EXAMPLES.glob("*.toml"))  # every example has its output in generated/
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 
 MIXED = {

@@ -1,0 +1,140 @@
+"""Regenerates docs/figures/ (``make figures``): the paper's Figs. 5 and 6, the
+linear-PIP claim, a Monte Carlo envelope, and a response figure per example.
+
+Every figure comes from closed loops through the generated C. The linear-PIP
+findings are written to docs/figures/linear_pip.md from the runs themselves.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import sdpgen
+from sdpgen.analysis import linearize, monte_carlo, plot_envelope, plot_response, plot_sdps
+from sdpgen.linear import pip
+from sdpgen.simulate import Plant, closed_loop
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+FIGURES = ROOT / "docs" / "figures"
+LIBRARY = ["identified_tables", "short_lag_prediction", "scheduled_fan", "hydraulic_manipulator", "ventilation_fan", "higher_order"]
+
+
+def paper_equilibrium(y0: float) -> float:
+    """u0 with y0 = -sum a_m(y0, u0) y0 + b(u0) u0 for the paper's model (bisection on [-10, 10])."""
+
+    def residual(u0: float) -> float:
+        a = (0.2 * y0 - 0.7) + 0.3 * y0 * u0 + (-1.2 * y0 - 0.8)
+        return (1 + a) * y0 - (0.1 * math.atan(u0) + 2.5) * u0
+
+    low, high = -10.0, 10.0
+    for _ in range(200):
+        middle = 0.5 * (low + high)
+        if (residual(low) > 0) == (residual(middle) > 0):
+            low = middle
+        else:
+            high = middle
+    return 0.5 * (low + high)
+
+
+def run(model):
+    return closed_loop(sdpgen.build(model), Plant.from_model(model))
+
+
+def linear_pip_study(paper) -> list[str]:
+    """The paper's claim: a linear PIP design at y = 1 is not stable for this command and these poles."""
+    lines = [
+        "# Linear PIP against the nonlinear paper example",
+        "",
+        "Written by `make figures` (`examples/figures.py`). Each linear design freezes the SDPs at an",
+        "operating point (y0, u0), with u0 the equilibrium input there, and places the same six poles;",
+        "it then runs against the nonlinear model with the paper's command (`sdpgen linearize` + `[plant]`).",
+        "",
+        "| operating point | u0 | linear gains v (CAPTAIN order) | outcome | max \\|y\\| |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    traces = []
+    for y0 in (1.0, 0.0, 2.0):
+        u0 = paper_equilibrium(y0)
+        linear = linearize(paper, y0, u0)
+        a = [number.value for number in linear.model.a]
+        b = [0.0] * (paper.model.delay - 1) + [linear.model.b.value]
+        v = pip(a, b, paper.design.poles)
+        trace = run(linear)
+        with np.errstate(all="ignore"):
+            peak = float(np.nanmax(np.abs(trace.y))) if np.any(np.isfinite(trace.y)) else math.inf
+        finite = bool(np.all(np.isfinite(trace.y)))
+        tail = np.abs(trace.y[-20:] - trace.r[-20:])
+        settled = finite and float(np.max(tail)) < 1e-3
+        outcome = "settles on the command" if settled else ("diverges" if not finite or peak > 1e3 else "does not settle")
+        lines.append(f"| y0 = {y0:g} | {u0:.6g} | {', '.join(f'{value:.4g}' for value in v)} | {outcome} | {peak:.3g} |")
+        traces.append((f"linear PIP at y0 = {y0:g}", trace, outcome))
+    lines += ["", "Figure: `linear_pip.png` (the first 100 samples, |y| > 10 not drawn, against the nonlinear design)."]
+    return lines, traces
+
+
+def main() -> int:
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    paper = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+    deadbeat = sdpgen.load_model(EXAMPLES / "paper_deadbeat.toml")
+    slow, fast = run(paper), run(deadbeat)
+    plot_response([("slower design", slow), ("deadbeat", fast)], FIGURES / "fig5_paper.png", "Fig. 5: slower design (thick) and deadbeat (thin)")
+    plot_sdps(slow, FIGURES / "fig6_paper_sdps.png", "Fig. 6: state dependent parameters of the slower design")
+
+    lines, traces = linear_pip_study(paper)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(8, 4))
+    axes.plot(slow.k[:100], slow.y[:100], linewidth=2.2, label="nonlinear SDP/PIP design")
+    for label, trace, outcome in traces:
+        shown = np.where(np.abs(trace.y[:100]) < 10, trace.y[:100], np.nan)
+        axes.plot(trace.k[:100], shown, linewidth=1.0, label=f"{label}: {outcome}")
+    axes.plot(slow.k[:100], slow.r[:100], "k--", linewidth=1.0, label="command r_k")
+    axes.set_ylim(-3, 5)
+    axes.set_xlabel("sample k")
+    axes.set_ylabel("output y_k (|y| > 10 not drawn)")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    axes.set_title("Linear PIP designs against the nonlinear plant")
+    figure.tight_layout()
+    figure.savefig(FIGURES / "linear_pip.png", dpi=110)
+    plt.close(figure)
+    (FIGURES / "linear_pip.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+    studies = [
+        ("paper_example", 1000, 0.002, 0.0005, "montecarlo_paper"),
+        ("paper_example", 1000, 0.01, 0.0, "montecarlo_paper_1pct"),
+        ("ventilation_fan", 1000, 0.10, 0.01, "montecarlo_fan"),
+    ]
+    report = ["# Monte Carlo studies", "", "Written by `make figures` (`examples/figures.py`) from the runs themselves.", ""]
+    for name, runs, spread, noise, stem in studies:
+        model = sdpgen.load_model(EXAMPLES / f"{name}.toml")
+        mc = monte_carlo(model, sdpgen.build(model).clone, runs=runs, spread=spread, noise=noise, seed=1, progress=None)
+        plot_envelope(mc, FIGURES / f"{stem}.png", f"{name}: {runs} runs, {100 * spread:g} % parameter spread, noise {noise:g}")
+        report += [
+            f"## {name}: {100 * spread:g} % spread, noise {noise:g} (`{stem}.png`)",
+            "",
+            f"`sdpgen montecarlo examples/{name}.toml --runs {runs} --param-spread {100 * spread:g}% --noise {noise:g} --seed 1`",
+            "",
+        ]
+        report += [f"- {key}: {value:.6g}" for key, value in mc.summary().items()] + [""]
+    (FIGURES / "montecarlo.md").write_text("\n".join(report), encoding="utf-8")
+
+    for name in LIBRARY:
+        model = sdpgen.load_model(EXAMPLES / f"{name}.toml")
+        trace = run(model)
+        plot_response([(name, trace)], FIGURES / f"{name}.png", f"{name}: closed loop through the generated C")
+        plot_sdps(trace, FIGURES / f"{name}_sdps.png", f"{name}: state dependent parameters")
+    print(f"wrote {FIGURES}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,439 @@
+"""Analysis on top of the closed loop: plots, Monte Carlo robustness, problem regions, linearisation.
+
+Every run goes through :func:`sdpgen.closed_loop` and the generated C (no
+second simulator). Plots use matplotlib's non-interactive Agg backend.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from dataclasses import dataclass, replace
+from typing import Any, Callable, Sequence, TextIO
+
+import numpy as np
+
+from . import expr as ex
+from .simulate import Plant, Trace, _profile_value, sdp_series
+from .spec import ModelSection, Spec
+
+__all__ = [
+    "plot_response",
+    "plot_sdps",
+    "plot_envelope",
+    "MonteCarlo",
+    "monte_carlo",
+    "Scan",
+    "scan",
+    "linearize",
+    "model_file_text",
+    "perturbable_constants",
+]
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | None = None) -> Any:
+    """The paper's Fig. 5: output with command (dashed) and design response above, input below.
+
+    The first trace is drawn thick, further (compared) traces thin.
+    """
+    plt = _pyplot()
+    figure, (upper, lower) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    for index, (label, trace) in enumerate(traces):
+        width = 2.2 if index == 0 else 1.0
+        upper.plot(trace.k, trace.y, linewidth=width, label=f"y_k, {label}")
+        upper.plot(trace.k, trace.y_design, ":", linewidth=1.0, label=f"design response, {label}")
+        lower.plot(trace.k, trace.u, linewidth=width, label=f"u_k, {label}")
+    upper.plot(traces[0][1].k, traces[0][1].r, "k--", linewidth=1.0, label="command r_k")
+    upper.set_ylabel("output y_k")
+    lower.set_ylabel("control input u_k")
+    lower.set_xlabel("sample k")
+    upper.legend(fontsize=8)
+    lower.legend(fontsize=8)
+    upper.grid(alpha=0.3)
+    lower.grid(alpha=0.3)
+    upper.set_title(title or "SDP/PIP closed loop")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return figure  # closed, but its axes and lines can still be inspected
+
+
+def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
+    """The paper's Fig. 6: each state dependent parameter over time."""
+    plt = _pyplot()
+    figure, axes = plt.subplots(figsize=(8, 4))
+    for index, name in enumerate(trace.sdp_names):
+        symbol = f"a_{name[1:]}" if name.startswith("a") else "b_tau"
+        axes.plot(trace.k, trace.sdp_values[:, index], label=f"{symbol}{{chi_k}}")
+    axes.set_xlabel("sample k")
+    axes.set_ylabel("SDP value")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    axes.set_title(title or "State dependent parameters")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return figure  # closed, but its axes and lines can still be inspected
+
+
+# ---------------------------------------------------------------- Monte Carlo
+
+
+def perturbable_constants(tree: ex.Expr) -> list[ex.Number]:
+    """The floating-point coefficients of an expression, in traversal order.
+
+    Integer literals and exponents are not coefficients; lags and table
+    breakpoints are not numbers here at all. Table values are (see
+    :func:`_vector_numeric`)."""
+    found: list[ex.Number] = []
+
+    def visit(node: ex.Expr, exponent: bool = False) -> None:
+        if isinstance(node, ex.Number):
+            if not node.integer and not exponent:
+                found.append(node)
+        elif isinstance(node, ex.Unary):
+            visit(node.operand, exponent)
+        elif isinstance(node, ex.Binary):
+            visit(node.left, exponent)
+            visit(node.right, exponent or node.op == "**")
+        elif isinstance(node, ex.Call):
+            for arg in node.args:
+                visit(arg, exponent)
+        elif isinstance(node, ex.Table):
+            visit(node.arg, exponent)
+
+    visit(tree)
+    return found
+
+
+_VECTOR_FUNCTIONS: dict[str, Callable[..., Any]] = {
+    "sin": np.sin, "cos": np.cos, "tan": np.tan, "asin": np.arcsin, "acos": np.arccos, "atan": np.arctan,
+    "atan2": np.arctan2, "sinh": np.sinh, "cosh": np.cosh, "tanh": np.tanh, "exp": np.exp, "log": np.log,
+    "sqrt": np.sqrt, "abs": np.abs, "min": lambda *v: np.fmin.reduce(np.broadcast_arrays(*v)),
+    "max": lambda *v: np.fmax.reduce(np.broadcast_arrays(*v)),
+}
+
+
+def _vector_numeric(tree: ex.Expr, factor: Callable[[], np.ndarray]) -> Callable[[Callable[[str, int], np.ndarray]], np.ndarray]:
+    """Compile ``tree`` to a function over arrays of runs, each coefficient scaled by ``factor()``.
+
+    ``factor`` is called once per perturbable coefficient (and table value),
+    in traversal order, and returns that coefficient's per-run factor.
+    """
+
+    def build(node: ex.Expr, exponent: bool = False):
+        if isinstance(node, ex.Number):
+            value = node.value * (factor() if not node.integer and not exponent else 1.0)
+            return lambda lookup: value
+        if isinstance(node, ex.NamedConstant):
+            return lambda lookup: math.pi
+        if isinstance(node, ex.Signal):
+            name, lag = node.name, node.lag
+            return lambda lookup: lookup(name, lag)
+        if isinstance(node, ex.Unary):
+            operand = build(node.operand, exponent)
+            return (lambda lookup: -operand(lookup)) if node.op == "-" else operand
+        if isinstance(node, ex.Binary):
+            left = build(node.left, exponent)
+            right = build(node.right, exponent or node.op == "**")
+            operation = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide, "**": np.power}[node.op]
+            return lambda lookup: operation(left(lookup), right(lookup))
+        if isinstance(node, ex.Call):
+            function = _VECTOR_FUNCTIONS[node.func]
+            args = [build(arg, exponent) for arg in node.args]
+            return lambda lookup: function(*(arg(lookup) for arg in args))
+        if isinstance(node, ex.Table):
+            arg = build(node.arg, exponent)
+            x = np.asarray(node.x)
+            values = np.stack([value * factor() for value in node.v], axis=-1)  # (runs, points)
+
+            def lookup_table(lookup):
+                a = np.asarray(arg(lookup), dtype=float)
+                clipped = np.clip(a, x[0], x[-1])
+                index = np.clip(np.searchsorted(x, clipped, side="right") - 1, 0, len(x) - 2)
+                fraction = (clipped - x[index]) / (x[index + 1] - x[index])
+                rows = np.arange(values.shape[0])
+                result = values[rows, index] + fraction * (values[rows, index + 1] - values[rows, index])
+                return np.where(np.isnan(a), np.nan, result)
+
+            return lookup_table
+        raise TypeError(f"not an expression node: {node!r}")
+
+    return build(tree)
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """Results of :func:`monte_carlo`; per-run figures over the runs that did not diverge."""
+
+    runs: int
+    spread: float
+    noise: float
+    seed: int
+    k: np.ndarray
+    r: np.ndarray
+    y_design: np.ndarray
+    y: np.ndarray  # (runs, steps): true plant outputs
+    diverged: np.ndarray  # (runs,) bool
+    rms_error: np.ndarray  # (runs,) RMS of r - y
+    max_error: np.ndarray  # (runs,) max |r - y|
+    rms_design_deviation: np.ndarray  # (runs,) RMS of y - y_d
+
+    @property
+    def diverged_fraction(self) -> float:
+        return float(np.mean(self.diverged))
+
+    def summary(self) -> dict[str, float]:
+        ok = ~self.diverged
+        rms, worst = self.rms_error[ok], self.max_error[ok]
+
+        def pick(values: np.ndarray, function) -> float:
+            return float(function(values)) if len(values) else math.nan
+
+        return {
+            "runs": self.runs,
+            "diverged_fraction": self.diverged_fraction,
+            "rms_error_mean": pick(rms, np.mean),
+            "rms_error_p5": pick(rms, lambda v: np.percentile(v, 5)),
+            "rms_error_p50": pick(rms, np.median),
+            "rms_error_p95": pick(rms, lambda v: np.percentile(v, 95)),
+            "max_error_max": pick(worst, np.max),
+            "rms_design_deviation_p95": pick(self.rms_design_deviation[ok], lambda v: np.percentile(v, 95)),
+        }
+
+
+def monte_carlo(
+    model: Spec,
+    controller_factory: Callable[[], Any],
+    runs: int,
+    spread: float = 0.1,
+    noise: float = 0.0,
+    seed: int = 0,
+    progress: TextIO | None = sys.stderr,
+) -> MonteCarlo:
+    """Closed loops of the nominal controller against perturbed plants, batched over runs.
+
+    Each run scales every floating-point coefficient of the plant's a and b
+    (and every table value) by an independent factor uniform in
+    [1 - spread, 1 + spread], and adds Gaussian measurement noise of standard
+    deviation ``noise``. The plant is simulated for all runs at once (numpy);
+    each run has its own controller (``controller_factory()``, e.g. the
+    generated C). The same seed gives the same result.
+    """
+    rng = np.random.default_rng(seed)
+    section = model.plant or model.model
+    steps = model.simulation.steps
+    r = np.array([_profile_value(model.simulation.reference, k) for k in range(steps)])
+    signals = {name: np.array([_profile_value(profile, k) for k in range(steps)]) for name, profile in model.simulation.signals}
+
+    def factor() -> np.ndarray:
+        return 1.0 + spread * rng.uniform(-1.0, 1.0, runs)
+
+    a_functions = [_vector_numeric(tree, factor) for tree in section.a]
+    b_function = _vector_numeric(section.b, factor)
+    noise_samples = rng.normal(0.0, noise, (runs, steps)) if noise > 0 else np.zeros((runs, steps))
+    controllers = [controller_factory() for _ in range(runs)]
+    for controller in controllers:
+        controller.reset()
+    y = np.zeros((runs, steps))
+    u = np.zeros((runs, steps))
+    ticks = max(1, steps // 20)
+    for k in range(steps):
+
+        def lookup(name: str, lag: int, k: int = k) -> np.ndarray:
+            index = k - lag
+            if index < 0:
+                return np.zeros(runs)
+            if name == "y":
+                return y[:, index]
+            if name == "u":
+                return u[:, index]
+            return np.full(runs, signals[name][index])
+
+        with np.errstate(all="ignore"):
+            y_k = -sum(f(lookup) * lookup("y", m) for m, f in enumerate(a_functions, start=1))
+            y_k = y_k + b_function(lookup) * lookup("u", section.delay)
+        y[:, k] = y_k
+        measured = y_k + noise_samples[:, k]
+        extra = [signals[name][k] for name in model.model.signals]
+        for run, controller in enumerate(controllers):
+            u[run, k] = controller.step(measured[run], r[k], *extra)
+        if progress is not None and (k % ticks == 0 or k == steps - 1):
+            done = (k + 1) / steps
+            progress.write(f"\rmontecarlo {runs} runs [{'#' * int(30 * done):<30}] {100 * done:5.1f}%")
+            progress.flush()
+    if progress is not None:
+        progress.write("\n")
+    from .design import characteristic_polynomial
+    from .simulate import design_response
+
+    y_design = design_response(characteristic_polynomial(model.design.poles), model.model.delay, r)
+    scale = max(1.0, float(np.max(np.abs(r))))
+    with np.errstate(all="ignore"):
+        error = r[None, :] - y
+        diverged = ~np.all(np.isfinite(y), axis=1) | (np.nanmax(np.abs(y - y_design[None, :]), axis=1) > 10.0 * scale)
+        rms = np.sqrt(np.mean(error**2, axis=1))
+        worst = np.max(np.abs(error), axis=1)
+        deviation = np.sqrt(np.mean((y - y_design[None, :]) ** 2, axis=1))
+    return MonteCarlo(runs, spread, noise, seed, np.arange(steps), r, y_design, y, diverged, rms, worst, deviation)
+
+
+def plot_envelope(result: MonteCarlo, path: str, title: str | None = None) -> Any:
+    """The spread of the outputs over the runs: min-max and 5-95 % bands, the design response, r."""
+    plt = _pyplot()
+    ok = result.y[~result.diverged] if np.any(~result.diverged) else result.y
+    figure, axes = plt.subplots(figsize=(8, 4))
+    with np.errstate(all="ignore"):
+        axes.fill_between(result.k, np.nanmin(ok, axis=0), np.nanmax(ok, axis=0), alpha=0.2, label="min - max of the runs")
+        axes.fill_between(result.k, np.nanpercentile(ok, 5, axis=0), np.nanpercentile(ok, 95, axis=0), alpha=0.4, label="5 - 95 % of the runs")
+    axes.plot(result.k, result.y_design, linewidth=1.5, label="design response")
+    axes.plot(result.k, result.r, "k--", linewidth=1.0, label="command r_k")
+    axes.set_xlabel("sample k")
+    axes.set_ylabel("output y_k")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    axes.set_title(title or f"Monte Carlo: {result.runs} runs, spread {100 * result.spread:g} %, noise {result.noise:g}")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return figure  # closed, but its axes and lines can still be inspected
+
+
+# ---------------------------------------------------------------- problem regions
+
+
+@dataclass(frozen=True)
+class Scan:
+    """Where pole assignability nearly fails, and how large u gets (section 3.1)."""
+
+    min_abs_b: float  # over the trajectory, b_tau{chi_{k+tau}}
+    min_abs_b_sample: int
+    near_samples: tuple[int, ...]  # samples with |b_tau| below the margin
+    margin: float
+    max_abs_u: float
+    max_abs_u_sample: int
+    grid: tuple[tuple[float, float, float], ...]  # (y0, u0, b) at constant operating points
+    warnings: tuple[str, ...]
+
+
+def scan(model: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequence[float] = ()) -> Scan:
+    """Off-line investigation of problem regions over a closed-loop trajectory (and a grid)."""
+    tau = model.model.delay
+    b_tau = sdp_series(model, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
+    b_zero = ex.compile_numeric(model.model.b)(lambda name, lag: 0.0)
+    margin = max(10.0 * model.codegen.b_min, 0.1 * abs(b_zero))
+    magnitude = np.abs(b_tau)
+    finite = np.where(np.isfinite(magnitude), magnitude, np.inf)
+    weakest = int(np.argmin(finite))
+    near = tuple(int(k) for k in np.nonzero(finite < margin)[0])
+    u_abs = np.where(np.isfinite(trace.u), np.abs(trace.u), np.inf)
+    largest = int(np.argmax(u_abs))
+    warnings = []
+    if near:
+        warnings.append(
+            f"|b_tau| below {margin:.3g} (10 b_min or 10 % of |b| at zero) at {len(near)} samples, first at k = {near[0]}: "
+            "pole assignability nearly fails; gains are held below b_min"
+        )
+    if not np.all(np.isfinite(trace.u)):
+        warnings.append("u is not finite somewhere on the trajectory")
+    b_function = ex.compile_numeric(model.model.b)
+    grid = []
+    for y0 in grid_y:
+        for u0 in grid_u:
+            value = b_function(lambda name, lag, y0=y0, u0=u0: y0 if name == "y" else (u0 if name == "u" else 0.0))
+            grid.append((float(y0), float(u0), float(value)))
+            if not math.isfinite(value) or abs(value) < margin:
+                warnings.append(f"operating point y = {y0:g}, u = {u0:g}: |b| = {abs(value):.3g} below {margin:.3g}")
+    return Scan(
+        min_abs_b=float(finite[weakest]),
+        min_abs_b_sample=weakest,
+        near_samples=near,
+        margin=margin,
+        max_abs_u=float(u_abs[largest]),
+        max_abs_u_sample=largest,
+        grid=tuple(grid),
+        warnings=tuple(warnings),
+    )
+
+
+# ---------------------------------------------------------------- linearisation
+
+
+def linearize(model: Spec, y0: float, u0: float) -> Spec:
+    """A model with constant parameters: every SDP evaluated at y = y0, u = u0 (signals 0).
+
+    The nonlinear model becomes the ``[plant]`` of the result (unless the file
+    already had one), so the linear design is verified and simulated against
+    the nonlinear plant.
+    """
+
+    def at(tree: ex.Expr) -> ex.Number:
+        value = ex.compile_numeric(tree)(lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0))
+        if not math.isfinite(value):
+            from .errors import DesignError
+
+            raise DesignError(f"{model.source}: model: an SDP is not finite at y = {y0}, u = {u0} (got {value})")
+        return ex.Number(value)
+
+    section = model.model
+    linear = ModelSection(
+        n=section.n,
+        delay=section.delay,
+        a=tuple(at(tree) for tree in section.a),
+        b=at(section.b),
+        a_text=tuple(repr(at(tree).value) for tree in section.a),
+        b_text=repr(at(section.b).value),
+        signals=section.signals,
+    )
+    return replace(model, name=f"{model.name}_linear", model=linear, plant=model.plant or section)
+
+
+def _toml_string(text: str) -> str:
+    return json.dumps(text)  # a JSON string is a valid TOML basic string
+
+
+def _pole_text(pole: complex) -> str:
+    return repr(pole.real) if pole.imag == 0 else _toml_string(f"{pole.real!r}{pole.imag:+}j")
+
+
+def model_file_text(model: Spec) -> str:
+    """The model file of ``model`` as TOML text (what ``sdpgen linearize`` writes)."""
+
+    def section(label: str, part: ModelSection) -> list[str]:
+        lines = [f"[{label}]", f"n = {part.n}", f"delay = {part.delay}"]
+        lines.append("a = [" + ", ".join(_toml_string(text) for text in part.a_text) + "]")
+        lines.append(f"b = {_toml_string(part.b_text)}")
+        if label == "model" and part.signals:
+            lines.append("signals = [" + ", ".join(_toml_string(name) for name in part.signals) + "]")
+        return lines + [""]
+
+    options = model.codegen
+    lines = [f"# written by sdpgen linearize from {model.source}", "format = 1", f"name = {_toml_string(model.name)}", ""]
+    lines += section("model", model.model)
+    lines += ["[design]", "poles = [" + ", ".join(_pole_text(pole) for pole in model.design.poles) + "]"]
+    if model.design.future_outputs != "error":
+        lines.append(f"future_outputs = {_toml_string(model.design.future_outputs)}")
+    lines += ["", "[codegen]", f"real = {_toml_string(options.real)}", f"b_min = {options.b_min!r}"]
+    for key in ("u_min", "u_max", "du_max"):
+        if getattr(options, key) is not None:
+            lines.append(f"{key} = {getattr(options, key)!r}")
+    simulation = model.simulation
+    lines += ["", "[simulation]", f"steps = {simulation.steps}"]
+    lines.append("reference = [" + ", ".join(f"[{sample}, {value!r}]" for sample, value in simulation.reference) + "]")
+    if simulation.signals:
+        profiles = ", ".join(f"{name} = [" + ", ".join(f"[{k}, {v!r}]" for k, v in profile) + "]" for name, profile in simulation.signals)
+        lines.append(f"signals = {{ {profiles} }}")
+    lines.append("")
+    if model.plant is not None:
+        lines += section("plant", model.plant)
+    return "\n".join(lines)

@@ -1,0 +1,237 @@
+"""Analysis: simulate with plots and CSV, linear PIP (CAPTAIN), linearize, Monte Carlo, scan, the example library."""
+
+from __future__ import annotations
+
+import csv
+import json
+import random
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import sdpgen
+from sdpgen.analysis import linearize, model_file_text, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from sdpgen.design import characteristic_polynomial, pole_assignment
+from sdpgen.expr import compile_numeric, signals_in
+from sdpgen.linear import nmss, pip, pipcl
+from sdpgen.pipeline import verify
+from sdpgen.spec import load_spec, spec_from_mapping
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+FIGURES = ROOT / "docs" / "figures"
+
+
+def sdpgen_cli(*arguments, cwd=None):
+    return subprocess.run([sys.executable, "-m", "sdpgen.cli", *arguments], capture_output=True, text=True, cwd=cwd)
+
+
+# ---------------------------------------------------------------- simulate
+
+
+def test_simulate_writes_plots_and_csv(tmp_path):
+    result = sdpgen_cli(
+        "simulate", str(EXAMPLES / "paper_example.toml"), "--plot", str(tmp_path / "fig5.png"),
+        "--compare", str(EXAMPLES / "paper_deadbeat.toml"), "--sdp-plot", str(tmp_path / "fig6.png"), "--csv", str(tmp_path / "run.csv"),
+    )
+    assert result.returncode == 0, result.stderr
+    for name in ("fig5.png", "fig6.png"):
+        data = (tmp_path / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    rows = list(csv.reader((tmp_path / "run.csv").open()))
+    assert rows[0] == ["k", "r", "y", "y_design", "u", "a1", "a2", "a3", "b"] and len(rows) == 201
+
+
+def test_response_plot_has_the_papers_axes_and_lines(tmp_path):
+    model = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+    deadbeat = sdpgen.load_model(EXAMPLES / "paper_deadbeat.toml")
+    slow = sdpgen.closed_loop(sdpgen.build(model), sdpgen.Plant.from_model(model))
+    fast = sdpgen.closed_loop(sdpgen.build(deadbeat), sdpgen.Plant.from_model(deadbeat))
+    figure = plot_response([("slower", slow), ("deadbeat", fast)], str(tmp_path / "f.png"))
+    upper, lower = figure.axes
+    assert upper.get_ylabel() == "output y_k" and lower.get_ylabel() == "control input u_k" and lower.get_xlabel() == "sample k"
+    labels = [line.get_label() for line in upper.get_lines()]
+    assert labels == ["y_k, slower", "design response, slower", "y_k, deadbeat", "design response, deadbeat", "command r_k"]
+    assert upper.get_lines()[-1].get_linestyle() == "--"  # the command is dashed
+    widths = [line.get_linewidth() for line in lower.get_lines()]
+    assert widths[0] > widths[1]  # thick first design, thin compared one
+    assert np.array_equal(lower.get_lines()[0].get_ydata(), slow.u)
+    sdp_figure = plot_sdps(slow, str(tmp_path / "s.png"))
+    assert [line.get_label() for line in sdp_figure.axes[0].get_lines()] == ["a_1{chi_k}", "a_2{chi_k}", "a_3{chi_k}", "b_tau{chi_k}"]
+
+
+# ---------------------------------------------------------------- linear PIP
+
+
+def test_pipdemo1():
+    v = pip([-0.8], [0, 2], [0.6, 0.7, 0.7])
+    assert v == pytest.approx([0.067, -0.2, -0.018], abs=1e-12)
+    numerator, denominator = pipcl([-0.8], [0, 2], v)
+    assert np.sort(np.roots(denominator).real) == pytest.approx([0.6, 0.7, 0.7], abs=1e-6)
+    assert numerator == pytest.approx([0, 0, 0.036, 0], abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pip_places_the_nmss_eigenvalues_including_zeros(seed):
+    rng = random.Random(seed)
+    n, m = rng.randint(1, 3), rng.randint(1, 4)
+    a = [rng.uniform(-1, 1) for _ in range(n)]
+    b = [rng.uniform(0.2, 1.0) for _ in range(m)]  # several numerator terms: zeros
+    poles = [rng.uniform(-0.8, 0.8) for _ in range(n + m - 2)] + [0.3 + 0.2j, 0.3 - 0.2j] if n + m >= 2 else [0.5]
+    v = pip(a, b, poles)
+    F, g = nmss(a, b)
+    eigenvalues = np.linalg.eigvals(F - np.outer(g, v))
+    assert np.sort_complex(eigenvalues) == pytest.approx(np.sort_complex(np.array(poles, dtype=complex)), abs=1e-6)
+    # pipcl's denominator has the same roots
+    _, denominator = pipcl(a, b, v)
+    assert denominator == pytest.approx(np.r_[1.0, characteristic_polynomial(poles)], abs=1e-10)
+
+
+@pytest.mark.parametrize("n, tau", [(1, 1), (2, 3), (3, 3), (4, 2)])
+def test_constant_sdps_give_the_linear_pip_gains(n, tau):
+    rng = random.Random(10 * n + tau)
+    a = [rng.uniform(-1, 1) for _ in range(n)]
+    b = rng.uniform(0.5, 2)
+    poles = [rng.uniform(-0.8, 0.8) for _ in range(n + tau)]
+    v = pip(a, [0.0] * (tau - 1) + [b], poles)
+    d = [sp.Float(c) for c in characteristic_polynomial(poles)]
+    solution = pole_assignment(n, tau, lambda m, s: sp.Float(a[m - 1]), lambda s: sp.Float(b), d)
+    values = {}
+    for assignment in solution.assignments:
+        values[assignment.target] = assignment.value.xreplace(values)
+    f = [float(values[symbol]) / b for symbol in solution.fbar]
+    g = [float(values[symbol]) / b for symbol in solution.bg]
+    assert list(v) == pytest.approx(f + g + [-float(solution.dc_gain) / b], rel=1e-9, abs=1e-12)
+
+
+# ---------------------------------------------------------------- linearize
+
+
+def test_linearize_writes_a_linear_model_verified_against_the_nonlinear_plant(tmp_path):
+    output = tmp_path / "linear.toml"
+    result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=1,u=0.5", "-o", str(output))
+    assert result.returncode == 0, result.stderr
+    linear = load_spec(output)
+    assert all(not signals_in(tree) for tree in linear.model.a + (linear.model.b,))
+    assert linear.plant is not None and linear.plant.a_text == ("-0.9 + 0.3*y[k-1]/(1 + y[k-1]**2)",)
+    assert compile_numeric(linear.model.a[0])(lambda name, lag: 0.0) == pytest.approx(-0.9 + 0.3 * 1 / 2)
+    report = sdpgen_cli("verify", str(output), "--json")
+    figures = json.loads(report.stdout)
+    assert figures["theorem2"] is False and figures["passed"] is True
+    assert figures["max_abs_y_error"] > 1e-3  # the linear design does not give the design response on the nonlinear plant
+
+
+def test_linearize_errors_are_one_line(tmp_path):
+    result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=1")
+    assert result.returncode == 2 and "--at: expected y=Y,u=U" in result.stderr and "Traceback" not in result.stderr
+    result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=abc,u=1")
+    assert result.returncode == 2 and "not a number" in result.stderr
+
+
+def test_model_file_text_round_trips():
+    model = sdpgen.load_model(EXAMPLES / "scheduled_fan.toml")
+    again = spec_from_mapping(tomllib.loads(model_file_text(model)), "again.toml")
+    assert again.model == model.model and again.design == model.design and again.simulation == model.simulation
+
+
+# ---------------------------------------------------------------- Monte Carlo
+
+
+def hand_model(**extra):
+    # y_k = 0.5 y_{k-1} + 1.0 u_{k-1}, deadbeat: y_k = r_{k-1} exactly
+    return spec_from_mapping({
+        "name": "hand", "model": {"n": 1, "delay": 1, "a": [-0.5], "b": 1.0},
+        "design": {"poles": [0, 0]}, "simulation": {"steps": 20, "reference": [[0, 0.0], [10, 1.0]]}, **extra,
+    })
+
+
+def test_monte_carlo_statistics_on_a_hand_computable_case():
+    model = hand_model()
+    result = monte_carlo(model, sdpgen.build(model).clone, runs=5, spread=0.0, noise=0.0, seed=3, progress=None)
+    # y_k = r_{k-1}: the only tracking error is r_10 - y_10 = 1, so RMS = sqrt(1/20), max = 1
+    assert result.rms_error == pytest.approx(np.full(5, np.sqrt(1 / 20)), rel=1e-12)
+    assert result.max_error == pytest.approx(np.ones(5), rel=1e-12)
+    assert result.diverged_fraction == 0.0
+    summary = result.summary()
+    assert summary["rms_error_p50"] == pytest.approx(np.sqrt(0.05)) and summary["runs"] == 5
+
+
+def test_monte_carlo_perturbs_coefficients_and_reproduces_with_its_seed(tmp_path):
+    model = hand_model()
+    nominal = sdpgen.build(model)
+    first = monte_carlo(model, nominal.clone, runs=50, spread=0.2, noise=0.01, seed=7, progress=None)
+    again = monte_carlo(model, nominal.clone, runs=50, spread=0.2, noise=0.01, seed=7, progress=None)
+    other = monte_carlo(model, nominal.clone, runs=50, spread=0.2, noise=0.01, seed=8, progress=None)
+    assert np.array_equal(first.y, again.y) and not np.array_equal(first.y, other.y)
+    assert np.std(first.rms_design_deviation) > 0  # the runs differ
+    figure = plot_envelope(first, str(tmp_path / "mc.png"))
+    assert (tmp_path / "mc.png").stat().st_size > 10_000
+    assert figure.axes[0].get_xlabel() == "sample k" and len(figure.axes[0].collections) == 2
+
+
+def test_montecarlo_cli(tmp_path):
+    result = sdpgen_cli("montecarlo", str(EXAMPLES / "ventilation_fan.toml"), "--runs", "40", "--param-spread", "10%",
+                        "--noise", "0.01", "--seed", "2", "--json", "--plot", str(tmp_path / "mc.png"))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["runs"] == 40 and summary["diverged_fraction"] == 0.0
+    assert "montecarlo 40 runs [" in result.stderr  # the progress bar
+    assert (tmp_path / "mc.png").exists()
+    bad = sdpgen_cli("montecarlo", str(EXAMPLES / "ventilation_fan.toml"), "--runs", "4", "--param-spread", "150%")
+    assert bad.returncode == 2 and "--param-spread" in bad.stderr and "Traceback" not in bad.stderr
+
+
+# ---------------------------------------------------------------- scan
+
+
+def test_scan_finds_where_assignability_nearly_fails():
+    model = spec_from_mapping({
+        "name": "crossing", "model": {"n": 1, "delay": 1, "a": ["-0.5"], "b": "0.2 + 0.6*sin(u[k-2])"},
+        "design": {"poles": [0.5, 0.4]}, "codegen": {"b_min": 0.05, "u_min": -3.0, "u_max": 3.0},
+        "simulation": {"steps": 120, "reference": [[0, 0.0], [5, 0.5], [40, -0.3], [80, 0.4]]},
+    })
+    trace = sdpgen.closed_loop(sdpgen.build(model), sdpgen.Plant.from_model(model))
+    report = scan(model, trace, grid_y=[0.0], grid_u=[-1.0, 0.0, 1.0])
+    assert report.min_abs_b < 0.05 and report.near_samples and report.warnings
+    assert report.max_abs_u == 3.0
+    assert [(u0, round(b, 6)) for _, u0, b in report.grid] == [(-1.0, round(0.2 + 0.6 * np.sin(-1.0), 6)), (0.0, 0.2), (1.0, round(0.2 + 0.6 * np.sin(1.0), 6))]
+    paper = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+    quiet = scan(paper, sdpgen.closed_loop(sdpgen.build(paper), sdpgen.Plant.from_model(paper)))
+    assert not quiet.warnings and quiet.min_abs_b > 2.3
+
+
+def test_scan_cli():
+    result = sdpgen_cli("scan", str(EXAMPLES / "paper_example.toml"), "--grid", "y=-1:2:4,u=-5:1:3")
+    assert result.returncode == 0, result.stderr
+    assert "min |b_tau| = 2.36" in result.stdout and result.stdout.count("b at y =") == 12
+
+
+# ---------------------------------------------------------------- example library
+
+
+@pytest.mark.parametrize("name", ["hydraulic_manipulator", "ventilation_fan", "higher_order"])
+def test_library_examples_pass_verify_and_have_figures(name):
+    model = sdpgen.load_model(EXAMPLES / f"{name}.toml")
+    verification, _ = verify(model)
+    assert verification.passed, verification
+    text = (EXAMPLES / f"{name}.toml").read_text()
+    assert text.startswith("#") and len([line for line in text.splitlines() if line.startswith("#")]) >= 3
+    for figure in (f"{name}.png", f"{name}_sdps.png"):
+        assert (FIGURES / figure).stat().st_size > 10_000
+
+
+def test_higher_order_example_is_large_enough():
+    model = sdpgen.load_model(EXAMPLES / "higher_order.toml")
+    assert model.model.n >= 4 and model.model.delay >= 4
+
+
+def test_paper_figures_and_linear_pip_findings_exist():
+    for name in ("fig5_paper.png", "fig6_paper_sdps.png", "linear_pip.png", "montecarlo_paper.png"):
+        assert (FIGURES / name).stat().st_size > 10_000
+    findings = (FIGURES / "linear_pip.md").read_text()
+    assert "| y0 = 1 |" in findings
