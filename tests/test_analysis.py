@@ -235,3 +235,32 @@ def test_paper_figures_and_linear_pip_findings_exist():
         assert (FIGURES / name).stat().st_size > 10_000
     findings = (FIGURES / "linear_pip.md").read_text()
     assert "| y0 = 1 |" in findings
+
+
+def test_the_papers_linear_pip_claim_at_y_1():
+    # "a linear PIP algorithm based on an operating condition of y_k = 1 does not yield a
+    # stable solution in response to the command input and poles shown here"
+    import math
+
+    paper = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+
+    def residual(u0, y0=1.0):
+        a = (0.2 * y0 - 0.7) + 0.3 * y0 * u0 + (-1.2 * y0 - 0.8)
+        return (1 + a) * y0 - (0.1 * math.atan(u0) + 2.5) * u0
+
+    low, high = -10.0, 10.0
+    for _ in range(200):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if (residual(low) > 0) == (residual(middle) > 0) else (low, middle)
+    linear = linearize(paper, 1.0, 0.5 * (low + high))
+    # the generated linear controller is CAPTAIN's PIP law for these frozen parameters
+    a = [compile_numeric(tree)(lambda name, lag: 0.0) for tree in linear.model.a]
+    b = compile_numeric(linear.model.b)(lambda name, lag: 0.0)
+    v = pip(a, [0.0, 0.0, b], paper.design.poles)
+    F, g = nmss(a, [0.0, 0.0, b])
+    assert np.sort_complex(np.linalg.eigvals(F - np.outer(g, v))) == pytest.approx(np.sort_complex(np.array(paper.design.poles)), abs=1e-6)
+    trace = sdpgen.closed_loop(sdpgen.build(linear), sdpgen.Plant.from_model(linear))
+    with np.errstate(all="ignore"):
+        assert not np.all(np.isfinite(trace.y)) or np.nanmax(np.abs(trace.y)) > 1e3  # not stable
+    nonlinear = sdpgen.closed_loop(sdpgen.build(paper), sdpgen.Plant.from_model(paper))
+    assert np.max(np.abs(nonlinear.y - nonlinear.y_design)) < 1e-9  # while the SDP design follows its design
