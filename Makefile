@@ -7,10 +7,10 @@ STAMP := $(VENV)/.installed
 EXAMPLES := $(wildcard examples/*.toml)
 # Debian packages the tests need: compilers and checkers for the generated C,
 # the Cortex-M cross toolchain and the emulator for the target run.
-DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
-TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm
+DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind
+TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind
 
-.PHONY: demo test generate firmware figures toolchains clean venv
+.PHONY: demo test generate firmware figures bench toolchains clean venv
 
 venv: $(STAMP)
 
@@ -45,6 +45,10 @@ generate: $(STAMP)
 # docs/figures/: the paper's Figs. 5 and 6, the linear-PIP claim, Monte Carlo, the examples.
 figures: $(STAMP)
 	$(BIN)/python examples/figures.py
+
+# Instructions per step (callgrind) against the online solve and a hand-written controller.
+bench: $(STAMP) toolchains
+	$(BIN)/python bench/run.py
 
 # Cortex-M builds of the examples and their size report.
 firmware: $(STAMP) toolchains

@@ -105,28 +105,38 @@ static unsigned higher_order_prepare(const higher_order_state *s, higher_order_r
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state. */
-static unsigned higher_order_commit(higher_order_state *s, const higher_order_sample *w, higher_order_real y, higher_order_real r, higher_order_real u)
+ * A non-finite value never enters the state; "trusted" says the step already proved
+ * every new value finite. */
+static unsigned higher_order_commit(higher_order_state *s, const higher_order_sample *w, higher_order_real y, higher_order_real r, higher_order_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
     int j;
-    /* SDP histories: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 5; ++j) {
-        for (i = 3; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        if (isfinite(w->sdp[j])) {
+    /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    if (trusted) {
+        for (j = 0; j < 5; ++j) {
+            for (i = 3; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
             s->sdp[j][0] = w->sdp[j];
+        }
+        s->previous = w->gains;
+    } else {
+        for (j = 0; j < 5; ++j) {
+            for (i = 3; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
+            if (isfinite(w->sdp[j])) {
+                s->sdp[j][0] = w->sdp[j];
+            } else {
+                status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
+            }
+        }
+        if (higher_order_finite(&w->gains)) {
+            s->previous = w->gains;
         } else {
             status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
         }
-    }
-    /* this sample's gains become the previous ones */
-    if (higher_order_finite(&w->gains)) {
-        s->previous = w->gains;
-    } else {
-        status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
     for (i = 3; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -198,14 +208,16 @@ higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, 
     higher_order_sample sample = {0}; /* every member defined before use */
     unsigned status;
     higher_order_real u;
+    int trusted;
     status = higher_order_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
     u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - sample.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] - sample.gains.bg[2]*s->u[2] + s->previous.bg[2]*s->u[3] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - sample.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] - sample.gains.fbar[2]*s->y[1] + s->previous.fbar[2]*s->y[2] - sample.gains.fbar[3]*s->y[2] + s->previous.fbar[3]*s->y[3] + 0.0088200000000007162*r - 0.0088200000000007162*y) / sample.gains.divisor;
+    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & HIGHER_ORDER_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
-    status |= higher_order_commit(s, &sample, y, r, u);
+    status |= higher_order_commit(s, &sample, y, r, u, trusted);
     s->status = status;
     return u;
 }
@@ -219,7 +231,7 @@ void higher_order_track(higher_order_state *s, higher_order_real y, higher_order
         u_applied = s->u[0];
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
-    status |= higher_order_commit(s, &sample, y, r, u_applied);
+    status |= higher_order_commit(s, &sample, y, r, u_applied, 0);
     s->status = status;
 }
 

@@ -78,28 +78,38 @@ static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state 
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state. */
-static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, const hydraulic_manipulator_sample *w, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u)
+ * A non-finite value never enters the state; "trusted" says the step already proved
+ * every new value finite. */
+static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, const hydraulic_manipulator_sample *w, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
     int j;
-    /* SDP histories: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 1; ++j) {
-        for (i = 1; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        if (isfinite(w->sdp[j])) {
+    /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    if (trusted) {
+        for (j = 0; j < 1; ++j) {
+            for (i = 1; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
             s->sdp[j][0] = w->sdp[j];
+        }
+        s->previous = w->gains;
+    } else {
+        for (j = 0; j < 1; ++j) {
+            for (i = 1; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
+            if (isfinite(w->sdp[j])) {
+                s->sdp[j][0] = w->sdp[j];
+            } else {
+                status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
+            }
+        }
+        if (hydraulic_manipulator_finite(&w->gains)) {
+            s->previous = w->gains;
         } else {
             status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
         }
-    }
-    /* this sample's gains become the previous ones */
-    if (hydraulic_manipulator_finite(&w->gains)) {
-        s->previous = w->gains;
-    } else {
-        status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
     for (i = 1; i > 0; --i) {
@@ -168,16 +178,18 @@ hydraulic_manipulator_real hydraulic_manipulator_step(hydraulic_manipulator_stat
     hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
     unsigned status;
     hydraulic_manipulator_real u;
+    int trusted;
     status = hydraulic_manipulator_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
     u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] + s->previous.divisor*s->u[0] + s->previous.fbar[0]*s->y[0] + 0.080000000000000071*r - 0.56000000000000005*y) / sample.gains.divisor;
+    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
     }
     if (u > 20.0) { u = 20.0; status |= HYDRAULIC_MANIPULATOR_STATUS_U_LIMIT; }
     if (u < -20.0) { u = -20.0; status |= HYDRAULIC_MANIPULATOR_STATUS_U_LIMIT; }
-    status |= hydraulic_manipulator_commit(s, &sample, y, r, u);
+    status |= hydraulic_manipulator_commit(s, &sample, y, r, u, trusted);
     s->status = status;
     return u;
 }
@@ -191,7 +203,7 @@ void hydraulic_manipulator_track(hydraulic_manipulator_state *s, hydraulic_manip
         u_applied = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
-    status |= hydraulic_manipulator_commit(s, &sample, y, r, u_applied);
+    status |= hydraulic_manipulator_commit(s, &sample, y, r, u_applied, 0);
     s->status = status;
 }
 

@@ -172,28 +172,38 @@ static unsigned identified_tables_prepare(const identified_tables_state *s, iden
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state. */
-static unsigned identified_tables_commit(identified_tables_state *s, const identified_tables_sample *w, identified_tables_real y, identified_tables_real r, identified_tables_real u)
+ * A non-finite value never enters the state; "trusted" says the step already proved
+ * every new value finite. */
+static unsigned identified_tables_commit(identified_tables_state *s, const identified_tables_sample *w, identified_tables_real y, identified_tables_real r, identified_tables_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
     int j;
-    /* SDP histories: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 3; ++j) {
-        for (i = 1; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        if (isfinite(w->sdp[j])) {
+    /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    if (trusted) {
+        for (j = 0; j < 3; ++j) {
+            for (i = 1; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
             s->sdp[j][0] = w->sdp[j];
+        }
+        s->previous = w->gains;
+    } else {
+        for (j = 0; j < 3; ++j) {
+            for (i = 1; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
+            if (isfinite(w->sdp[j])) {
+                s->sdp[j][0] = w->sdp[j];
+            } else {
+                status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
+            }
+        }
+        if (identified_tables_finite(&w->gains)) {
+            s->previous = w->gains;
         } else {
             status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
         }
-    }
-    /* this sample's gains become the previous ones */
-    if (identified_tables_finite(&w->gains)) {
-        s->previous = w->gains;
-    } else {
-        status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
     for (i = 1; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -265,14 +275,16 @@ identified_tables_real identified_tables_step(identified_tables_state *s, identi
     identified_tables_sample sample = {0}; /* every member defined before use */
     unsigned status;
     identified_tables_real u;
+    int trusted;
     status = identified_tables_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
     u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - sample.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] + 0.099999999999999978*r - 0.099999999999999978*y) / sample.gains.divisor;
+    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & IDENTIFIED_TABLES_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
-    status |= identified_tables_commit(s, &sample, y, r, u);
+    status |= identified_tables_commit(s, &sample, y, r, u, trusted);
     s->status = status;
     return u;
 }
@@ -286,7 +298,7 @@ void identified_tables_track(identified_tables_state *s, identified_tables_real 
         u_applied = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
-    status |= identified_tables_commit(s, &sample, y, r, u_applied);
+    status |= identified_tables_commit(s, &sample, y, r, u_applied, 0);
     s->status = status;
 }
 

@@ -96,28 +96,38 @@ static unsigned paper_example_prepare(const paper_example_state *s, paper_exampl
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state. */
-static unsigned paper_example_commit(paper_example_state *s, const paper_example_sample *w, paper_example_real y, paper_example_real r, paper_example_real u)
+ * A non-finite value never enters the state; "trusted" says the step already proved
+ * every new value finite. */
+static unsigned paper_example_commit(paper_example_state *s, const paper_example_sample *w, paper_example_real y, paper_example_real r, paper_example_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
     int j;
-    /* SDP histories: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 4; ++j) {
-        for (i = 2; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        if (isfinite(w->sdp[j])) {
+    /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    if (trusted) {
+        for (j = 0; j < 4; ++j) {
+            for (i = 2; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
             s->sdp[j][0] = w->sdp[j];
+        }
+        s->previous = w->gains;
+    } else {
+        for (j = 0; j < 4; ++j) {
+            for (i = 2; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
+            if (isfinite(w->sdp[j])) {
+                s->sdp[j][0] = w->sdp[j];
+            } else {
+                status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
+            }
+        }
+        if (paper_example_finite(&w->gains)) {
+            s->previous = w->gains;
         } else {
             status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
         }
-    }
-    /* this sample's gains become the previous ones */
-    if (paper_example_finite(&w->gains)) {
-        s->previous = w->gains;
-    } else {
-        status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
     }
     for (i = 2; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -189,14 +199,16 @@ paper_example_real paper_example_step(paper_example_state *s, paper_example_real
     paper_example_sample sample = {0}; /* every member defined before use */
     unsigned status;
     paper_example_real u;
+    int trusted;
     status = paper_example_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
     u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - sample.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - sample.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] - sample.gains.fbar[2]*s->y[1] + s->previous.fbar[2]*s->y[2] + 0.02361599999999997*r - 0.02361599999999997*y) / sample.gains.divisor;
+    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & PAPER_EXAMPLE_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];
         status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
     }
-    status |= paper_example_commit(s, &sample, y, r, u);
+    status |= paper_example_commit(s, &sample, y, r, u, trusted);
     s->status = status;
     return u;
 }
@@ -210,7 +222,7 @@ void paper_example_track(paper_example_state *s, paper_example_real y, paper_exa
         u_applied = s->u[0];
         status |= PAPER_EXAMPLE_STATUS_INPUT_FAULT;
     }
-    status |= paper_example_commit(s, &sample, y, r, u_applied);
+    status |= paper_example_commit(s, &sample, y, r, u_applied, 0);
     s->status = status;
 }
 

@@ -88,28 +88,38 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state. */
-static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *w, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u)
+ * A non-finite value never enters the state; "trusted" says the step already proved
+ * every new value finite. */
+static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *w, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
     int j;
-    /* SDP histories: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 2; ++j) {
-        for (i = 1; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        if (isfinite(w->sdp[j])) {
+    /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    if (trusted) {
+        for (j = 0; j < 2; ++j) {
+            for (i = 1; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
             s->sdp[j][0] = w->sdp[j];
+        }
+        s->previous = w->gains;
+    } else {
+        for (j = 0; j < 2; ++j) {
+            for (i = 1; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
+            if (isfinite(w->sdp[j])) {
+                s->sdp[j][0] = w->sdp[j];
+            } else {
+                status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
+            }
+        }
+        if (scheduled_fan_finite(&w->gains)) {
+            s->previous = w->gains;
         } else {
             status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
         }
-    }
-    /* this sample's gains become the previous ones */
-    if (scheduled_fan_finite(&w->gains)) {
-        s->previous = w->gains;
-    } else {
-        status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
     for (i = 1; i > 0; --i) {
@@ -184,15 +194,17 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
     scheduled_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     scheduled_fan_real u;
+    int trusted;
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
     u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] + 0.15000000000000013*r - 0.15000000000000013*y) / sample.gains.divisor;
+    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & SCHEDULED_FAN_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];
         status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
-    status |= scheduled_fan_commit(s, &sample, y, r, u);
+    status |= scheduled_fan_commit(s, &sample, y, r, u, trusted);
     s->status = status;
     return u;
 }
@@ -207,7 +219,7 @@ void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled
         u_applied = s->u[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    status |= scheduled_fan_commit(s, &sample, y, r, u_applied);
+    status |= scheduled_fan_commit(s, &sample, y, r, u_applied, 0);
     s->status = status;
 }
 

@@ -99,28 +99,38 @@ static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state. */
-static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const short_lag_prediction_sample *w, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u)
+ * A non-finite value never enters the state; "trusted" says the step already proved
+ * every new value finite. */
+static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const short_lag_prediction_sample *w, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
     int j;
-    /* SDP histories: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 3; ++j) {
-        for (i = 2; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        if (isfinite(w->sdp[j])) {
+    /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    if (trusted) {
+        for (j = 0; j < 3; ++j) {
+            for (i = 2; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
             s->sdp[j][0] = w->sdp[j];
+        }
+        s->previous = w->gains;
+    } else {
+        for (j = 0; j < 3; ++j) {
+            for (i = 2; i > 0; --i) {
+                s->sdp[j][i] = s->sdp[j][i - 1];
+            }
+            if (isfinite(w->sdp[j])) {
+                s->sdp[j][0] = w->sdp[j];
+            } else {
+                status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
+            }
+        }
+        if (short_lag_prediction_finite(&w->gains)) {
+            s->previous = w->gains;
         } else {
             status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
         }
-    }
-    /* this sample's gains become the previous ones */
-    if (short_lag_prediction_finite(&w->gains)) {
-        s->previous = w->gains;
-    } else {
-        status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
     for (i = 1; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -192,14 +202,16 @@ short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *
     short_lag_prediction_sample sample = {0}; /* every member defined before use */
     unsigned status;
     short_lag_prediction_real u;
+    int trusted;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
     u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - sample.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - sample.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] + 0.1512*r - 0.1512*y) / sample.gains.divisor;
+    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & SHORT_LAG_PREDICTION_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
-    status |= short_lag_prediction_commit(s, &sample, y, r, u);
+    status |= short_lag_prediction_commit(s, &sample, y, r, u, trusted);
     s->status = status;
     return u;
 }
@@ -213,7 +225,7 @@ void short_lag_prediction_track(short_lag_prediction_state *s, short_lag_predict
         u_applied = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
-    status |= short_lag_prediction_commit(s, &sample, y, r, u_applied);
+    status |= short_lag_prediction_commit(s, &sample, y, r, u_applied, 0);
     s->status = status;
 }
 

@@ -75,24 +75,31 @@ static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilat
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state. */
-static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilation_fan_sample *w, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u)
+ * A non-finite value never enters the state; "trusted" says the step already proved
+ * every new value finite. */
+static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilation_fan_sample *w, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u, int trusted)
 {
     unsigned status = 0u;
     int j;
-    /* SDP histories: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 2; ++j) {
-        if (isfinite(w->sdp[j])) {
+    /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    if (trusted) {
+        for (j = 0; j < 2; ++j) {
             s->sdp[j][0] = w->sdp[j];
+        }
+        s->previous = w->gains;
+    } else {
+        for (j = 0; j < 2; ++j) {
+            if (isfinite(w->sdp[j])) {
+                s->sdp[j][0] = w->sdp[j];
+            } else {
+                status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
+            }
+        }
+        if (ventilation_fan_finite(&w->gains)) {
+            s->previous = w->gains;
         } else {
             status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
         }
-    }
-    /* this sample's gains become the previous ones */
-    if (ventilation_fan_finite(&w->gains)) {
-        s->previous = w->gains;
-    } else {
-        status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
     s->u[0] = u;
@@ -158,14 +165,16 @@ ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_
     ventilation_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     ventilation_fan_real u;
+    int trusted;
     status = ventilation_fan_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
     u = (s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] + 0.12000000000000011*r - 0.12000000000000011*y) / sample.gains.divisor;
+    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & VENTILATION_FAN_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];
         status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
-    status |= ventilation_fan_commit(s, &sample, y, r, u);
+    status |= ventilation_fan_commit(s, &sample, y, r, u, trusted);
     s->status = status;
     return u;
 }
@@ -179,7 +188,7 @@ void ventilation_fan_track(ventilation_fan_state *s, ventilation_fan_real y, ven
         u_applied = s->u[0];
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
-    status |= ventilation_fan_commit(s, &sample, y, r, u_applied);
+    status |= ventilation_fan_commit(s, &sample, y, r, u_applied, 0);
     s->status = status;
 }
 

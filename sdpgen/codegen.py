@@ -30,7 +30,10 @@ from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
 from .expr import format_expression
 from .model import signal_symbol
 
-__all__ = ["CPrinter", "Field", "Statement", "StatusFlag", "Routine", "GeneratedSources", "STATUS_FLAGS", "controller_routine", "generate_sources"]
+__all__ = [
+    "CPrinter", "Field", "Statement", "StatusFlag", "Routine", "GeneratedSources", "STATUS_FLAGS",
+    "controller_routine", "generate_sources", "render_routine",
+]
 
 # Integer constants up to this magnitude print as integers; larger ones as reals
 # (a C integer literal could overflow, and a float cannot hold them exactly).
@@ -374,11 +377,16 @@ def controller_routine(design: Design) -> Routine:
         limits.append(Statement(f"if (u < {literal(options.u_min)}) {{ u = {literal(options.u_min)}; status |= {macro}_STATUS_U_LIMIT; }}"))
 
     # ---- commit: histories shift; a non-finite value never enters the state
-    commit: list[str] = []
+    # A finite u computed from this sample's own gains (not held) and a finite
+    # divisor prove every new SDP value and gain finite (IEEE arithmetic carries a
+    # NaN or an infinity through to u), so that common case skips the checks.
+    trusted: list[str] = []
+    careful: list[str] = []
     if count:
-        commit += ["/* SDP histories: a non-finite new value keeps the newest stored one */", f"for (j = 0; j < {count}; ++j) {{"]
-        commit += ["    " + line for line in _shift_loop("s->sdp[j][{index}]", tau)]
-        commit += [
+        trusted += [f"for (j = 0; j < {count}; ++j) {{"] + ["    " + line for line in _shift_loop("s->sdp[j][{index}]", tau)]
+        trusted += ["    s->sdp[j][0] = w->sdp[j];", "}"]
+        careful += [f"for (j = 0; j < {count}; ++j) {{"] + ["    " + line for line in _shift_loop("s->sdp[j][{index}]", tau)]
+        careful += [
             "    if (isfinite(w->sdp[j])) {",
             "        s->sdp[j][0] = w->sdp[j];",
             "    } else {",
@@ -386,14 +394,16 @@ def controller_routine(design: Design) -> Routine:
             "    }",
             "}",
         ]
-    commit += [
-        "/* this sample's gains become the previous ones */",
+    trusted.append("s->previous = w->gains;")
+    careful += [
         f"if ({model.name}_finite(&w->gains)) {{",
         "    s->previous = w->gains;",
         "} else {",
         f"    status |= {macro}_STATUS_NUMERIC_FAULT;",
         "}",
     ]
+    commit = ["/* SDP histories and gains: a non-finite new value keeps the newest stored one */", "if (trusted) {"]
+    commit += ["    " + line for line in trusted] + ["} else {"] + ["    " + line for line in careful] + ["}"]
     for member, size in (("y", design.y_history), ("u", design.u_history)):
         commit += _shift_loop(f"s->{member}[{{index}}]", size)
         commit.append(f"s->{member}[0] = {member};")
@@ -402,7 +412,13 @@ def controller_routine(design: Design) -> Routine:
         commit.append(f"s->signal_{name}[0] = w->signal[{index}];")
     if design.design_filter is not None:
         commit += _shift_loop("s->yd[{index}]", design.total_order)
-        commit.append("s->yd[0] = w->yd;")
+        commit += [
+            "if (isfinite(w->yd)) {",
+            "    s->yd[0] = w->yd;",
+            "} else {",
+            f"    status |= {macro}_STATUS_NUMERIC_FAULT;",
+            "}",
+        ]
     commit.append("s->r = r;")
 
     # ---- settle: the state after an infinite run at y = y0, u = u0, r = y0
@@ -579,7 +595,11 @@ def _load_template(name: str) -> str:
 
 def generate_sources(design: Design) -> GeneratedSources:
     """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of ``design``."""
-    routine = controller_routine(design)
+    return render_routine(controller_routine(design))
+
+
+def render_routine(routine: Routine) -> GeneratedSources:
+    """Lay a routine out through the templates."""
     environment = _environment()
     context = {"routine": routine}
     header = environment.get_template("controller.h.j2").render(context)
