@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import sdpgen
-from sdpgen.analysis import linearize, monte_carlo, plot_envelope, plot_response, plot_sdps
+from sdpgen.analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps
 from sdpgen.linear import pip
 from sdpgen.simulate import Plant, closed_loop
 
@@ -22,23 +22,6 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 FIGURES = ROOT / "docs" / "figures"
 LIBRARY = ["identified_tables", "short_lag_prediction", "scheduled_fan", "hydraulic_manipulator", "ventilation_fan", "higher_order"]
-
-
-def paper_equilibrium(y0: float) -> float:
-    """u0 with y0 = -sum a_m(y0, u0) y0 + b(u0) u0 for the paper's model (bisection on [-10, 10])."""
-
-    def residual(u0: float) -> float:
-        a = (0.2 * y0 - 0.7) + 0.3 * y0 * u0 + (-1.2 * y0 - 0.8)
-        return (1 + a) * y0 - (0.1 * math.atan(u0) + 2.5) * u0
-
-    low, high = -10.0, 10.0
-    for _ in range(200):
-        middle = 0.5 * (low + high)
-        if (residual(low) > 0) == (residual(middle) > 0):
-            low = middle
-        else:
-            high = middle
-    return 0.5 * (low + high)
 
 
 def run(model):
@@ -59,7 +42,7 @@ def linear_pip_study(paper) -> list[str]:
     ]
     traces = []
     for y0 in (1.0, 0.0, 2.0):
-        u0 = paper_equilibrium(y0)
+        u0 = equilibrium_input(paper, y0)
         linear = linearize(paper, y0, u0)
         a = [number.value for number in linear.model.a]
         b = [0.0] * (paper.model.delay - 1) + [linear.model.b.value]

@@ -27,6 +27,7 @@ __all__ = [
     "Scan",
     "scan",
     "linearize",
+    "equilibrium_input",
     "model_file_text",
     "perturbable_constants",
 ]
@@ -367,6 +368,43 @@ def scan(model: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequen
 
 
 # ---------------------------------------------------------------- linearisation
+
+
+def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float = 100.0) -> float:
+    """The input u0 that holds the model at rest at y = y0 (all signals constant, measured signals 0).
+
+    Solves y0 = -sum a_m(y0, u0) y0 + b(y0, u0) u0 for u0 in [low, high]: a
+    scan for a sign change, then bisection to full precision.
+
+    Raises
+    ------
+    DesignError
+        If no equilibrium input lies in the interval.
+    """
+    a = [ex.compile_numeric(tree) for tree in model.model.a]
+    b = ex.compile_numeric(model.model.b)
+
+    def residual(u0: float) -> float:
+        lookup = lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0)  # noqa: E731
+        return -sum(f(lookup) for f in a) * y0 + b(lookup) * u0 - y0
+
+    grid = np.linspace(low, high, 2001)
+    values = [residual(float(u)) for u in grid]
+    for left, right, f_left, f_right in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+        if f_left == 0.0:
+            return float(left)
+        if math.isfinite(f_left) and math.isfinite(f_right) and (f_left < 0) != (f_right < 0):
+            left, right = float(left), float(right)
+            for _ in range(200):
+                middle = 0.5 * (left + right)
+                if (residual(middle) < 0) == (f_left < 0):
+                    left = middle
+                else:
+                    right = middle
+            return 0.5 * (left + right)
+    from .errors import DesignError
+
+    raise DesignError(f"{model.source}: model: no input in [{low}, {high}] holds the model at y = {y0}")
 
 
 def linearize(model: Spec, y0: float, u0: float) -> Spec:

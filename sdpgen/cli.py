@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from . import __version__
-from .analysis import linearize, model_file_text, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from .analysis import equilibrium_input, linearize, model_file_text, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
 from .errors import BuildError, SdpgenError, UsageError
 from .explain import explain
 from .model import build_model
@@ -86,7 +86,7 @@ def _parser() -> argparse.ArgumentParser:
         ),
     )
     lin.add_argument("spec", metavar="SPEC", help="model file (TOML)")
-    lin.add_argument("--at", required=True, metavar="y=Y,u=U", help="the operating point")
+    lin.add_argument("--at", required=True, metavar="y=Y[,u=U]", help="the operating point (without u: the input that holds the model at rest at y)")
     lin.add_argument("-o", "--output", metavar="FILE", help="model file to write (default: print it)")
 
     mc = commands.add_parser(
@@ -200,9 +200,11 @@ def _run(arguments: argparse.Namespace) -> int:
         return _simulate(arguments, spec)
     if arguments.command == "linearize":
         point = _operating_point(arguments.at, "--at")
-        if set(point) != {"y", "u"}:
-            raise UsageError(f"--at: expected y=Y,u=U, got {arguments.at!r}")
-        linear = linearize(spec, _number(point["y"], "--at"), _number(point["u"], "--at"))
+        if set(point) not in ({"y", "u"}, {"y"}):
+            raise UsageError(f"--at: expected y=Y[,u=U], got {arguments.at!r}")
+        y0 = _number(point["y"], "--at")
+        u0 = _number(point["u"], "--at") if "u" in point else equilibrium_input(spec, y0)
+        linear = linearize(spec, y0, u0)
         text = model_file_text(linear)
         if arguments.output:
             print(f"wrote {write_text(arguments.output, text)}")

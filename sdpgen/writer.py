@@ -82,26 +82,19 @@ def write_csv(path: str | Path, names: Sequence[str], rows: np.ndarray) -> Path:
     OutputError
         If the file cannot be written.
     """
-    target = Path(path)
     lines = [",".join(names)]
     lines += [",".join(f"{value:.17g}" for value in row) for row in np.asarray(rows, dtype=float)]
-    temporary = None
-    try:
-        handle, name = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent if str(target.parent) else ".")
-        temporary = Path(name)
-        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
-            stream.write("\n".join(lines) + "\n")
-        os.replace(temporary, target)
-    except OSError as exc:
-        raise OutputError(f"{target}: cannot write the CSV file ({exc.strerror or exc})") from None
-    finally:
-        if temporary is not None and temporary.exists():
-            temporary.unlink()
-    return target
+    return write_text(path, "\n".join(lines) + "\n")
 
 
 def write_text(path: str | Path, text: str) -> Path:
-    """Write a text file atomically (a model file from ``sdpgen linearize``)."""
+    """Write a text file atomically (a CSV trace, a model file from ``sdpgen linearize``).
+
+    Raises
+    ------
+    OutputError
+        If the file cannot be written.
+    """
     target = Path(path)
     temporary = None
     try:

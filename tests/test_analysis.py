@@ -15,7 +15,7 @@ import pytest
 import sympy as sp
 
 import sdpgen
-from sdpgen.analysis import linearize, model_file_text, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from sdpgen.analysis import equilibrium_input, linearize, model_file_text, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
 from sdpgen.design import characteristic_polynomial, pole_assignment
 from sdpgen.expr import compile_numeric, signals_in
 from sdpgen.linear import nmss, pip, pipcl
@@ -127,8 +127,8 @@ def test_linearize_writes_a_linear_model_verified_against_the_nonlinear_plant(tm
 
 
 def test_linearize_errors_are_one_line(tmp_path):
-    result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=1")
-    assert result.returncode == 2 and "--at: expected y=Y,u=U" in result.stderr and "Traceback" not in result.stderr
+    result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "u=1")
+    assert result.returncode == 2 and "--at: expected y=Y[,u=U]" in result.stderr and "Traceback" not in result.stderr
     result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=abc,u=1")
     assert result.returncode == 2 and "not a number" in result.stderr
 
@@ -240,19 +240,10 @@ def test_paper_figures_and_linear_pip_findings_exist():
 def test_the_papers_linear_pip_claim_at_y_1():
     # "a linear PIP algorithm based on an operating condition of y_k = 1 does not yield a
     # stable solution in response to the command input and poles shown here"
-    import math
-
     paper = sdpgen.load_model(EXAMPLES / "paper_example.toml")
-
-    def residual(u0, y0=1.0):
-        a = (0.2 * y0 - 0.7) + 0.3 * y0 * u0 + (-1.2 * y0 - 0.8)
-        return (1 + a) * y0 - (0.1 * math.atan(u0) + 2.5) * u0
-
-    low, high = -10.0, 10.0
-    for _ in range(200):
-        middle = 0.5 * (low + high)
-        low, high = (middle, high) if (residual(low) > 0) == (residual(middle) > 0) else (low, middle)
-    linear = linearize(paper, 1.0, 0.5 * (low + high))
+    u0 = equilibrium_input(paper, 1.0)
+    assert u0 == pytest.approx(-0.701315, abs=1e-6)
+    linear = linearize(paper, 1.0, u0)
     # the generated linear controller is CAPTAIN's PIP law for these frozen parameters
     a = [compile_numeric(tree)(lambda name, lag: 0.0) for tree in linear.model.a]
     b = compile_numeric(linear.model.b)(lambda name, lag: 0.0)
@@ -264,3 +255,11 @@ def test_the_papers_linear_pip_claim_at_y_1():
         assert not np.all(np.isfinite(trace.y)) or np.nanmax(np.abs(trace.y)) > 1e3  # not stable
     nonlinear = sdpgen.closed_loop(sdpgen.build(paper), sdpgen.Plant.from_model(paper))
     assert np.max(np.abs(nonlinear.y - nonlinear.y_design)) < 1e-9  # while the SDP design follows its design
+
+
+def test_linearize_finds_the_equilibrium_input_when_u_is_not_given(tmp_path):
+    result = sdpgen_cli("linearize", str(EXAMPLES / "paper_example.toml"), "--at", "y=1")
+    assert result.returncode == 0, result.stderr
+    linear = spec_from_mapping(tomllib.loads(result.stdout), "linear.toml")
+    # a_2 = 0.3 y0 u0 at the equilibrium input u0 = -0.7013149925...
+    assert compile_numeric(linear.model.a[1])(lambda name, lag: 0.0) == pytest.approx(0.3 * -0.7013149925043745, rel=1e-12)

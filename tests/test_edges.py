@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import sdpgen
+from sdpgen.analysis import equilibrium_input
 from sdpgen.spec import spec_from_mapping
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -218,20 +219,7 @@ def test_status_is_not_sticky_and_init_clears_it():
 
 
 def paper_equilibrium(y0):
-    """u0 with y0 = -sum a_m(y0, u0) y0 + b(u0) u0 for the paper's model (bisection)."""
-
-    def residual(u0):
-        a = (0.2 * y0 - 0.7) + 0.3 * y0 * u0 + (-1.2 * y0 - 0.8)
-        return (1 + a) * y0 - (0.1 * math.atan(u0) + 2.5) * u0
-
-    low, high = -10.0, 10.0
-    for _ in range(200):
-        middle = 0.5 * (low + high)
-        if (residual(low) > 0) == (residual(middle) > 0):
-            low = middle
-        else:
-            high = middle
-    return 0.5 * (low + high)
+    return equilibrium_input(sdpgen.load_model(EXAMPLES / "paper_example.toml"), y0)
 
 
 class PlantAt:
