@@ -15,7 +15,7 @@ The public API for closed-loop testing in Python::
 
 __version__ = "0.1.0"
 
-from . import testing  # noqa: E402
+from . import linear, testing  # noqa: E402
 from .build import Controller  # noqa: E402
 from .errors import BuildError, DesignError, OutputError, SdpgenError, SpecError  # noqa: E402
 from .pipeline import build  # noqa: E402
@@ -35,6 +35,7 @@ __all__ = [
     "closed_loop",
     "Trace",
     "testing",
+    "linear",
     "SdpgenError",
     "SpecError",
     "DesignError",
