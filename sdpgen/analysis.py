@@ -15,7 +15,9 @@ from typing import Any, Callable, Sequence, TextIO
 import numpy as np
 
 from . import expr as ex
-from .simulate import Plant, Trace, _profile_value, sdp_series
+from .design import characteristic_polynomial
+from .errors import DesignError
+from .simulate import Trace, profile_value, design_response, sdp_series
 from .spec import ModelSection, Spec
 
 __all__ = [
@@ -234,8 +236,8 @@ def monte_carlo(
     rng = np.random.default_rng(seed)
     section = model.plant or model.model
     steps = model.simulation.steps
-    r = np.array([_profile_value(model.simulation.reference, k) for k in range(steps)])
-    signals = {name: np.array([_profile_value(profile, k) for k in range(steps)]) for name, profile in model.simulation.signals}
+    r = np.array([profile_value(model.simulation.reference, k) for k in range(steps)])
+    signals = {name: np.array([profile_value(profile, k) for k in range(steps)]) for name, profile in model.simulation.signals}
 
     def factor() -> np.ndarray:
         return 1.0 + spread * rng.uniform(-1.0, 1.0, runs)
@@ -275,9 +277,6 @@ def monte_carlo(
             progress.flush()
     if progress is not None:
         progress.write("\n")
-    from .design import characteristic_polynomial
-    from .simulate import design_response
-
     y_design = design_response(characteristic_polynomial(model.design.poles), model.model.delay, r)
     scale = max(1.0, float(np.max(np.abs(r))))
     with np.errstate(all="ignore"):
@@ -402,8 +401,6 @@ def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float =
                 else:
                     right = middle
             return 0.5 * (left + right)
-    from .errors import DesignError
-
     raise DesignError(f"{model.source}: model: no input in [{low}, {high}] holds the model at y = {y0}")
 
 
@@ -418,8 +415,6 @@ def linearize(model: Spec, y0: float, u0: float) -> Spec:
     def at(tree: ex.Expr) -> ex.Number:
         value = ex.compile_numeric(tree)(lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0))
         if not math.isfinite(value):
-            from .errors import DesignError
-
             raise DesignError(f"{model.source}: model: an SDP is not finite at y = {y0}, u = {u0} (got {value})")
         return ex.Number(value)
 

@@ -17,6 +17,7 @@ from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
+from .codegen import STATUS_FLAGS
 from .controller import ControllerBase
 from .design import characteristic_polynomial, sigma_system
 from .expr import compile_numeric, signals_in
@@ -25,6 +26,7 @@ from .writer import write_csv
 
 __all__ = [
     "reference_signal",
+    "profile_value",
     "design_response",
     "PlantProtocol",
     "Plant",
@@ -66,7 +68,7 @@ def _as_reference(reference: Any, steps: int | None, default_steps: int) -> np.n
     raise ValueError(f"reference must be [sample, value] pairs or a 1-D array, got shape {values.shape}")
 
 
-def _profile_value(profile: Any, k: int) -> float:
+def profile_value(profile: Any, k: int) -> float:
     """Value at sample k of [sample, value] pairs (piecewise constant) or of an array (last value held)."""
     values = np.asarray(profile, dtype=float)
     if values.ndim == 2:
@@ -234,7 +236,7 @@ class ModelPlant(Plant):
         def lookup(name: str, lag: int) -> float:
             if name in ("y", "u"):
                 return history.at(name, k - lag)
-            return _profile_value(self._profiles[name], k - lag) if k - lag >= 0 else 0.0
+            return profile_value(self._profiles[name], k - lag) if k - lag >= 0 else 0.0
 
         y = -sum(f(lookup) * history.at("y", k - m) for m, f in enumerate(self._a, start=1))
         y += self._b(lookup) * history.at("u", k - self.section.delay)
@@ -268,12 +270,13 @@ class FunctionPlant(Plant):
 # ---------------------------------------------------------------- the reference controller
 
 
-# Status bits, as in the generated C (NAME_STATUS_*).
-STATUS_U_LIMIT = 1
-STATUS_RATE_LIMIT = 2
-STATUS_GAINS_HELD = 4
-STATUS_INPUT_FAULT = 8
-STATUS_NUMERIC_FAULT = 16
+# Status bits, the same as the generated C's NAME_STATUS_* (one definition, in codegen).
+_FLAGS = {name: value for name, value, _ in STATUS_FLAGS}
+STATUS_U_LIMIT = _FLAGS["U_LIMIT"]
+STATUS_RATE_LIMIT = _FLAGS["RATE_LIMIT"]
+STATUS_GAINS_HELD = _FLAGS["GAINS_HELD"]
+STATUS_INPUT_FAULT = _FLAGS["INPUT_FAULT"]
+STATUS_NUMERIC_FAULT = _FLAGS["NUMERIC_FAULT"]
 
 
 def _finite(*values: float) -> bool:
@@ -600,7 +603,7 @@ def closed_loop(
     r = _as_reference(reference, steps, model.simulation.steps)
     count = len(r)
     profiles = _signal_profiles(model, signals)
-    measured = {name: np.array([_profile_value(profiles[name], k) for k in range(count)]) for name in model.model.signals}
+    measured = {name: np.array([profile_value(profiles[name], k) for k in range(count)]) for name in model.model.signals}
     columns = [measured[name] for name in model.model.signals]
     controller.reset()
     plant.reset()
