@@ -167,6 +167,7 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     higher_order_gains(s, y0, w);
     for (j = 0; j < 5; ++j) {
@@ -180,7 +181,6 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
     /* second pass: the gains with every shift at the constant state */
     higher_order_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && higher_order_finite(&w->gains);
 }

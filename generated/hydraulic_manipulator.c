@@ -137,6 +137,7 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     hydraulic_manipulator_gains(s, y0, w);
     for (j = 0; j < 1; ++j) {
@@ -150,7 +151,6 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
     /* second pass: the gains with every shift at the constant state */
     hydraulic_manipulator_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && hydraulic_manipulator_finite(&w->gains);
 }

@@ -234,6 +234,7 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     identified_tables_gains(s, y0, w);
     for (j = 0; j < 3; ++j) {
@@ -247,7 +248,6 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
     /* second pass: the gains with every shift at the constant state */
     identified_tables_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && identified_tables_finite(&w->gains);
 }

@@ -158,6 +158,7 @@ static int paper_deadbeat_settle(paper_deadbeat_state *s, paper_deadbeat_real y0
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     paper_deadbeat_gains(s, y0, w);
     for (j = 0; j < 4; ++j) {
@@ -171,7 +172,6 @@ static int paper_deadbeat_settle(paper_deadbeat_state *s, paper_deadbeat_real y0
     /* second pass: the gains with every shift at the constant state */
     paper_deadbeat_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && paper_deadbeat_finite(&w->gains);
 }

@@ -158,6 +158,7 @@ static int paper_example_settle(paper_example_state *s, paper_example_real y0, p
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     paper_example_gains(s, y0, w);
     for (j = 0; j < 4; ++j) {
@@ -171,7 +172,6 @@ static int paper_example_settle(paper_example_state *s, paper_example_real y0, p
     /* second pass: the gains with every shift at the constant state */
     paper_example_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && paper_example_finite(&w->gains);
 }

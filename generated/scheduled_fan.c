@@ -151,6 +151,7 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     scheduled_fan_gains(s, y0, w);
     for (j = 0; j < 2; ++j) {
@@ -164,7 +165,6 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
     /* second pass: the gains with every shift at the constant state */
     scheduled_fan_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && scheduled_fan_finite(&w->gains);
 }

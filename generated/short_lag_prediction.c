@@ -161,6 +161,7 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     short_lag_prediction_gains(s, y0, w);
     for (j = 0; j < 3; ++j) {
@@ -174,7 +175,6 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
     /* second pass: the gains with every shift at the constant state */
     short_lag_prediction_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && short_lag_prediction_finite(&w->gains);
 }

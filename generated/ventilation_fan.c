@@ -124,6 +124,7 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
             s->sdp[j][i] = 0.0;
         }
     }
+    s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
     ventilation_fan_gains(s, y0, w);
     for (j = 0; j < 2; ++j) {
@@ -137,7 +138,6 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
     /* second pass: the gains with every shift at the constant state */
     ventilation_fan_gains(s, y0, w);
     s->previous = w->gains;
-    s->r = y0;
     s->status = 0u;
     return finite && ventilation_fan_finite(&w->gains);
 }

@@ -308,3 +308,18 @@ def test_plant_section_is_validated_like_the_model():
     mapping["plant"]["extra"] = 1
     with pytest.raises(sdpgen.SpecError, match=re.escape("mem.toml: plant.extra: unknown key")):
         spec_from_mapping(mapping, "mem.toml")
+
+
+def test_design_mode_init_at_matches_the_twin_from_any_prior_state():
+    # The design response reads the last command while settling: it must be y0, not stale state.
+    mapping = short_lag_mapping("design")
+    model = spec_from_mapping(mapping)
+    controller = sdpgen.build(model)
+    twin = sdpgen.reference_controller(model)
+    for _ in range(5):
+        controller.step(0.3, 7.0)  # leave a stale last command in the state
+    controller.init_at(0.5, 0.2)
+    twin.init_at(0.5, 0.2)
+    for k in range(20):
+        y = 0.5 + 0.01 * k
+        assert controller.step(y, 0.5) == pytest.approx(twin.step(y, 0.5), rel=1e-12, abs=1e-14)
