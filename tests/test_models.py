@@ -181,7 +181,9 @@ def short_lag_models(draw):
         a.append(f"{constant} + {coefficient}*{body}")
     b_lag = draw(st.integers(1, tau))
     b = f"{round(draw(st.floats(1.0, 2.0)), 3)} + 0.2*atan(y[k-{b_lag}])"
-    poles = [round(draw(st.floats(-0.8, 0.8)), 3) for _ in range(n + tau)]
+    # Non-oscillatory designs (real poles in [0, 0.8]): with negative poles and large input
+    # swings the "design" mode amplifies round-off beyond the bound (see the test below).
+    poles = [round(draw(st.floats(0.0, 0.8)), 3) for _ in range(n + tau)]
     mode = draw(st.sampled_from(["design", "model"]))
     return {
         "name": "short_lag_random",
@@ -196,6 +198,27 @@ def short_lag_models(draw):
 def test_random_short_lag_models_meet_the_double_bounds(mapping):
     verification, _ = verify(spec_from_mapping(mapping, "random.toml"))
     assert verification.passed, (mapping, verification)
+
+
+def test_design_mode_amplifies_round_off_where_model_mode_does_not():
+    # Found by the property test with poles down to -0.8: the design response is an open-loop
+    # guess of the future outputs, so round-off in y is not corrected by the prediction, and on
+    # this oscillatory design with large inputs it grows during the transient before it decays.
+    mapping = {
+        "name": "round_off",
+        "model": {"n": 3, "delay": 2, "a": ["0.0", "0.25*sin(y[k-1])", "0.0"], "b": "1.0 + 0.2*atan(y[k-1])"},
+        "design": {"poles": [0.0, 0.0, -0.5, -0.75, -0.75]},
+        "simulation": {"steps": 200, "reference": [[0, 0.0], [5, 1.0], [35, -0.5]]},
+    }
+    results = {}
+    for mode in ("design", "model"):
+        mapping["design"]["future_outputs"] = mode
+        verification, trace = verify(spec_from_mapping(mapping))
+        assert verification.max_u_error <= verification.u_bound  # the C matches its twin either way
+        results[mode] = np.abs(trace.y - trace.y_design)
+    assert np.max(results["model"]) < 1e-12
+    assert 1e-9 < np.max(results["design"]) < 1e-5  # beyond the double bound, but bounded
+    assert np.max(results["design"][-50:]) < 1e-12  # and it decays again
 
 
 def test_mismatched_plant_both_modes_still_control():
