@@ -6,6 +6,7 @@ second simulator). Plots use matplotlib's non-interactive Agg backend.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import sys
@@ -17,7 +18,8 @@ import numpy as np
 from . import expr as ex
 from .design import characteristic_polynomial
 from .errors import DesignError
-from .simulate import Trace, profile_value, design_response, sdp_series
+from .simulate import Trace, design_response, profile_value, sdp_series
+from .writer import write_bytes
 from .spec import ModelSection, Spec
 
 __all__ = [
@@ -44,6 +46,13 @@ def _pyplot():
     return plt
 
 
+def _save(figure: Any, path: str) -> None:
+    """Render to PNG in memory; the writer puts it on disk."""
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    write_bytes(path, buffer.getvalue())
+
+
 def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | None = None) -> Any:
     """The paper's Fig. 5: output with command (dashed) and design response above, input below.
 
@@ -66,7 +75,7 @@ def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | N
     lower.grid(alpha=0.3)
     upper.set_title(title or "SDP/PIP closed loop")
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    _save(figure, path)
     plt.close(figure)
     return figure  # closed, but its axes and lines can still be inspected
 
@@ -84,7 +93,7 @@ def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
     axes.legend(fontsize=8)
     axes.set_title(title or "State dependent parameters")
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    _save(figure, path)
     plt.close(figure)
     return figure  # closed, but its axes and lines can still be inspected
 
@@ -304,7 +313,7 @@ def plot_envelope(result: MonteCarlo, path: str, title: str | None = None) -> An
     axes.legend(fontsize=8)
     axes.set_title(title or f"Monte Carlo: {result.runs} runs, spread {100 * result.spread:g} %, noise {result.noise:g}")
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    _save(figure, path)
     plt.close(figure)
     return figure  # closed, but its axes and lines can still be inspected
 

@@ -12,7 +12,14 @@ import numpy as np
 from .codegen import GeneratedSources
 from .errors import OutputError
 
-__all__ = ["write_sources", "write_csv", "write_text"]
+__all__ = ["write_sources", "write_csv", "write_text", "write_bytes"]
+
+
+def _file_mode() -> int:
+    """What a plain open() would give: 0o666 less the umask (mkstemp makes 0o600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 
 def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Path, Path]:
@@ -49,6 +56,7 @@ def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Pat
             temporaries.append(Path(name))
             with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
                 stream.write(text)
+            os.chmod(name, _file_mode())
         for (target, _), temporary in zip(targets, temporaries):
             backup = None
             if target.exists():
@@ -95,13 +103,25 @@ def write_text(path: str | Path, text: str) -> Path:
     OutputError
         If the file cannot be written.
     """
+    return write_bytes(path, text.encode("utf-8"))
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write a file atomically (text, or a PNG figure).
+
+    Raises
+    ------
+    OutputError
+        If the file cannot be written.
+    """
     target = Path(path)
     temporary = None
     try:
         handle, name = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent if str(target.parent) else ".")
         temporary = Path(name)
-        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
-            stream.write(text)
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.chmod(temporary, _file_mode())
         os.replace(temporary, target)
     except OSError as exc:
         raise OutputError(f"{target}: cannot write the file ({exc.strerror or exc})") from None

@@ -160,3 +160,13 @@ def test_writer_rolls_back_when_the_second_rename_fails(tmp_path, monkeypatch):
     assert (tmp_path / "paper_example.h").read_text() == "old header"
     assert (tmp_path / "paper_example.c").read_text() == "old source"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper_example.c", "paper_example.h"]
+
+
+def test_outputs_get_ordinary_permissions_and_unwritable_plots_exit_2(tmp_path):
+    result = sdpgen("generate", str(EXAMPLES / "paper_example.toml"), "-o", str(tmp_path))
+    assert result.returncode == 0
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (tmp_path / "paper_example.c").stat().st_mode & 0o777 == 0o666 & ~mask
+    result = sdpgen("simulate", str(EXAMPLES / "paper_example.toml"), "--plot", str(tmp_path / "missing" / "fig.png"))
+    assert_one_line_error(result, 2, "fig.png", "cannot write")
