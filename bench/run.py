@@ -12,7 +12,6 @@ every sample) and, for the paper example, a hand-written controller
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import shutil
@@ -21,7 +20,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -100,7 +98,7 @@ def instructions(binary: Path, trace: Path, function: str, steps: int) -> tuple[
     return (total - libm) / steps, libm / steps
 
 
-def measure(model, folder: Path, label: str) -> dict[str, float]:
+def measure(model, folder: Path) -> dict[str, float]:
     folder.mkdir(parents=True, exist_ok=True)
     trace = record(model, folder)
     steps = len(trace.read_text().splitlines())
@@ -158,7 +156,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="sdpgen-bench-") as scratch:
         work = Path(scratch)
         paper = sdpgen.load_model(ROOT / "examples" / "paper_example.toml")
-        counts = measure(paper, work / "paper", "paper")
+        counts = measure(paper, work / "paper")
         hand_dir = work / "paper" / "hand"
         hand_dir.mkdir(parents=True)
         binary = driver(ROOT / "bench" / "handwritten" / "paper_example_hand.h", ROOT / "bench" / "handwritten" / "paper_example_hand.c", "paper_example_hand", hand_dir)
@@ -199,11 +197,11 @@ def main() -> int:
             "the hand-written floor shares, so it is reported as missed rather than met by dropping them.",
             "",
         ]
-        rows, sizes = [], {}
+        rows = []
         for total in (4, 8, 16, 32):
             for n, tau in sorted({(total // 2, total - total // 2), (max(1, total // 4), total - max(1, total // 4)), (total - max(1, total // 4), max(1, total // 4))}):
                 model = synthetic(n, tau, f"scale_{n}_{tau}")
-                result = measure(model, work / f"scale_{n}_{tau}", f"{n}/{tau}")
+                result = measure(model, work / f"scale_{n}_{tau}")
                 rows.append((total, n, tau, result["generated"], result["online"]))
         lines += [
             "## Scaling in N = n + τ",

@@ -19,7 +19,6 @@ general eq. 18) multiplied through by b(tau).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 

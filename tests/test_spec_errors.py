@@ -9,7 +9,6 @@ also checked to be a single line.
 from __future__ import annotations
 
 import json
-import math
 import re
 import tomllib
 
