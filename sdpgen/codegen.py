@@ -24,9 +24,11 @@ import jinja2
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
+from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from . import __version__
 from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
+from .errors import DesignError
 from .expr import format_expression
 from .model import signal_symbol
 
@@ -594,8 +596,21 @@ def _load_template(name: str) -> str:
 
 
 def generate_sources(design: Design) -> GeneratedSources:
-    """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of ``design``."""
-    return render_routine(controller_routine(design))
+    """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of ``design``.
+
+    Raises
+    ------
+    DesignError
+        If SymPy turned an SDP into something C99 cannot express.
+    """
+    try:
+        routine = controller_routine(design)
+    except PrintMethodNotImplementedError as exc:
+        raise DesignError(
+            f"{design.model.source}: model: an SDP has no C99 form after simplification "
+            f"(expected sums, products, powers and the whitelisted functions, got {str(exc).splitlines()[0]})"
+        ) from None
+    return render_routine(routine)
 
 
 def render_routine(routine: Routine) -> GeneratedSources:
