@@ -50,15 +50,19 @@ def test_generated_folder_is_what_the_generator_makes_today(name):
 
 
 def test_output_is_identical_across_hash_seeds(tmp_path):
+    # Every example (tables, signals, predictions included), generated under three hash seeds.
+    script = (
+        "import sys; from pathlib import Path; from sdpgen.cli import main\n"
+        "for spec in sorted(Path(sys.argv[1]).glob('*.toml')):\n"
+        "    assert main(['generate', str(spec), '-o', sys.argv[2]]) == 0\n"
+    )
     outputs = []
     for seed in ("0", "1", "4242"):
         folder = tmp_path / seed
         environment = dict(os.environ, PYTHONHASHSEED=seed)
-        subprocess.run(
-            [sys.executable, "-m", "sdpgen.cli", "generate", str(EXAMPLES / "paper_example.toml"), "-o", str(folder)],
-            check=True, env=environment, capture_output=True,
-        )
-        outputs.append(((folder / "paper_example.h").read_bytes(), (folder / "paper_example.c").read_bytes()))
+        subprocess.run([sys.executable, "-c", script, str(EXAMPLES), str(folder)], check=True, env=environment, capture_output=True)
+        outputs.append({path.name: path.read_bytes() for path in sorted(folder.iterdir())})
+    assert len(outputs[0]) == 2 * len(GOLDEN)
     assert outputs[0] == outputs[1] == outputs[2]
 
 
