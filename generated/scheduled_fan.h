@@ -12,7 +12,7 @@
  * Usage (one state per controller instance; the functions are reentrant):
  *     scheduled_fan_state s;
  *     scheduled_fan_init(&s);                 zero history
- *     u = scheduled_fan_step(&s, y_k, r_k);   once per sample, u_k applied before y_k+1
+ *     u = scheduled_fan_step(&s, y_k, r_k, w_k);   once per sample, u_k applied before y_k+1
  */
 #ifndef SCHEDULED_FAN_H
 #define SCHEDULED_FAN_H

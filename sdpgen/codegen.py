@@ -188,6 +188,7 @@ class Routine:
     signals_finite: str  # " && isfinite(w) ..." for NAME_init_at
     zero_signals: tuple[str, ...]  # the signals of zero history
     signal_names: str  # "w, ..." for comments
+    usage_arguments: str  # "y_k, r_k, w_k, ..." for the header's usage comment
     zero: str  # the literal 0 of the real type
 
 
@@ -495,6 +496,7 @@ def controller_routine(design: Design) -> Routine:
         signals_finite=signals_finite,
         zero_signals=zero_signals,
         signal_names=", ".join(name for name, _ in signals),
+        usage_arguments=", ".join(["y_k", "r_k"] + [f"{name}_k" for name, _ in signals]),
         zero=literal(0.0),
     )
 
