@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import sympy as sp
 
-from sdpgen.codegen import CPrinter, GeneratedSources, Statement, _signal_names, _table_names, controller_routine, render_routine
+from sdpgen.codegen import CPrinter, GeneratedSources, Statement, _signal_names, _table_names, controller_routine, gains_locals, render_routine
 from sdpgen.design import characteristic_polynomial, sigma_system
 from sdpgen.pipeline import design_spec
 from sdpgen.spec import Spec
@@ -37,11 +37,7 @@ def online_sources(spec: Spec) -> GeneratedSources:
     local_names = [s.code.split(" = ")[0].split()[-1] for s in kept if s.code.startswith("const ")]
     kept += [Statement(f"(void){name};") for name in local_names]
 
-    names = _signal_names(design)
-    for stored in design.sdps:
-        names[stored.fresh] = stored.fresh.name
-    for assignment in design.future:
-        names[assignment.target] = assignment.target.name
+    names = _signal_names(design) | gains_locals(design)
     printer = CPrinter(model.real, names, _table_names(model))
 
     def value(sdp, s):

@@ -18,7 +18,7 @@ import numpy as np
 from . import expr as ex
 from .design import characteristic_polynomial
 from .errors import DesignError
-from .simulate import Trace, design_response, profile_value, sdp_series
+from .simulate import Trace, design_response, reference_signal, sdp_series
 from .writer import write_bytes
 from .spec import ModelSection, Spec
 
@@ -245,8 +245,8 @@ def monte_carlo(
     rng = np.random.default_rng(seed)
     section = model.plant or model.model
     steps = model.simulation.steps
-    r = np.array([profile_value(model.simulation.reference, k) for k in range(steps)])
-    signals = {name: np.array([profile_value(profile, k) for k in range(steps)]) for name, profile in model.simulation.signals}
+    r = reference_signal(model.simulation.reference, steps)
+    signals = {name: reference_signal(profile, steps) for name, profile in model.simulation.signals}
 
     def factor() -> np.ndarray:
         return 1.0 + spread * rng.uniform(-1.0, 1.0, runs)
@@ -359,7 +359,7 @@ def scan(model: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequen
     grid = []
     for y0 in grid_y:
         for u0 in grid_u:
-            value = b_function(lambda name, lag, y0=y0, u0=u0: y0 if name == "y" else (u0 if name == "u" else 0.0))
+            value = b_function(_at_rest(y0, u0))
             grid.append((float(y0), float(u0), float(value)))
             if not math.isfinite(value) or abs(value) < margin:
                 warnings.append(f"operating point y = {y0:g}, u = {u0:g}: |b| = {abs(value):.3g} below {margin:.3g}")
@@ -378,6 +378,11 @@ def scan(model: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequen
 # ---------------------------------------------------------------- linearisation
 
 
+def _at_rest(y0: float, u0: float) -> Callable[[str, int], float]:
+    """Signal lookup of a constant operating point: every y is y0, every u is u0, measured signals 0."""
+    return lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0)
+
+
 def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float = 100.0) -> float:
     """The input u0 that holds the model at rest at y = y0 (all signals constant, measured signals 0).
 
@@ -393,7 +398,7 @@ def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float =
     b = ex.compile_numeric(model.model.b)
 
     def residual(u0: float) -> float:
-        lookup = lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0)  # noqa: E731
+        lookup = _at_rest(y0, u0)
         return -sum(f(lookup) for f in a) * y0 + b(lookup) * u0 - y0
 
     grid = np.linspace(low, high, 2001)
@@ -422,7 +427,7 @@ def linearize(model: Spec, y0: float, u0: float) -> Spec:
     """
 
     def at(tree: ex.Expr) -> ex.Number:
-        value = ex.compile_numeric(tree)(lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0))
+        value = ex.compile_numeric(tree)(_at_rest(y0, u0))
         if not math.isfinite(value):
             raise DesignError(f"{model.source}: model: an SDP is not finite at y = {y0}, u = {u0} (got {value})")
         return ex.Number(value)

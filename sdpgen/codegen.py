@@ -248,20 +248,25 @@ def _signal_names(design: Design) -> dict[sp.Symbol, str]:
     return names
 
 
+def gains_locals(design: Design) -> dict[sp.Symbol, str]:
+    """C names of the locals NAME_gains declares for SDP values and predictions."""
+    names = {stored.fresh: stored.fresh.name for stored in design.sdps}
+    names.update({assignment.target: assignment.target.name for assignment in design.future})
+    return names
+
+
 def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: str) -> list[Statement]:
     """Fresh SDPs and the algebraic solution, after CSE, then the results into ``w``."""
     model = design.model
     tau = model.delay
-    names = dict(printer_names)
+    names = dict(printer_names) | gains_locals(design)
     program: list[tuple[sp.Symbol, sp.Expr, str]] = []
     for stored in design.sdps:
-        names[stored.fresh] = stored.fresh.name
         comment = f"{stored.sdp.label} at chi[k+{stored.shift}]: {_comment_safe(format_expression(stored.sdp.tree))} shifted by {stored.shift}"
         program.append((stored.fresh, stored.fresh_value, comment))
     if design.design_filter is not None:
         program.append((DESIGN_NEW, design.design_filter, "the design response y_d[k+tau-1] (future_outputs = design)"))
     for assignment in design.future:
-        names[assignment.target] = assignment.target.name
         program.append((assignment.target, assignment.value, ""))
     for assignment in design.assignments:
         names[assignment.target] = assignment.target.name
@@ -304,7 +309,7 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
         statements.append(Statement(f"w->gains.fbar[{index}] = {printer.doprint(current)};"))
     for index, (_, current) in enumerate(design.previous[n : n + tau - 1]):
         statements.append(Statement(f"w->gains.bg[{index}] = {printer.doprint(current)};"))
-    statements.append(Statement(f"w->gains.divisor = {printer.doprint(design.divisor)};"))
+    statements.append(Statement(f"w->gains.divisor = {printer.doprint(design.solution.divisor)};"))
     return statements
 
 

@@ -217,7 +217,6 @@ class Design:
     assignments: tuple[Assignment, ...]  # the solution's assignments after constant folding
     sdps: tuple[StoredSdp, ...]  # non-constant SDPs, in model order (a1 .. an, b)
     numerator: sp.Expr  # b(tau) u_k by the incremental law
-    divisor: sp.Expr  # b(tau) this sample
     previous: tuple[tuple[sp.Symbol, sp.Expr], ...]  # (stored previous value, this sample's value)
     prediction: sp.Expr  # the model's one-step prediction of y_k from the stored history
     future: tuple[Assignment, ...]  # ordered: predicted SDP values and outputs yhat_j (y lags < tau)
@@ -373,7 +372,6 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         assignments=tuple(kept),
         sdps=sdps,
         numerator=numerator,
-        divisor=solution.divisor,
         previous=previous,
         prediction=prediction,
         future=tuple(future),

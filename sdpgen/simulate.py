@@ -44,11 +44,7 @@ __all__ = [
 
 def reference_signal(pairs: Sequence[tuple[int, float]], steps: int) -> np.ndarray:
     """Piecewise-constant r_0 .. r_{steps-1} from (sample, value) pairs starting at sample 0."""
-    r = np.zeros(steps)
-    for index, (sample, value) in enumerate(pairs):
-        end = pairs[index + 1][0] if index + 1 < len(pairs) else steps
-        r[min(sample, steps) : min(end, steps)] = value
-    return r
+    return np.array([profile_value(pairs, k) for k in range(steps)])
 
 
 def _as_reference(reference: Any, steps: int | None, default_steps: int) -> np.ndarray:
