@@ -26,7 +26,7 @@ from .controller import ControllerBase
 from .errors import BuildError
 from .spec import Spec
 
-__all__ = ["STRICT_FLAGS", "CompiledController", "Controller", "compile_controller", "compiler_command"]
+__all__ = ["STRICT_FLAGS", "CompiledController", "Controller", "FixedController", "compile_controller", "compiler_command"]
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 # Lines of compiler output quoted in a BuildError.
@@ -40,7 +40,7 @@ class CompiledController:
     """A generated controller compiled into an importable cffi module."""
 
     name: str  # model name (C prefix)
-    real: str  # "double" or "float"
+    real: str  # "double", "float" or "fixed"
     module: ModuleType  # the cffi extension module (has .ffi and .lib)
     directory: Path  # the build directory
 
@@ -117,6 +117,77 @@ class Controller(ControllerBase):
         return f"<sdpgen.Controller {self.model.name} ({self.real}) from {self.model.source}>"
 
 
+class FixedController(ControllerBase):
+    """The generated integer controller (``real = "fixed"``), compiled and ready to drive.
+
+    ``step`` takes and returns reals, converted by the generated
+    ``NAME_*_from_real`` and ``NAME_u_to_real``; :meth:`step_integer` calls
+    ``NAME_step`` on the integers themselves. ``program`` is the fixed-point
+    program both the C and :class:`sdpgen.fixedpoint.FixedTwin` were made from.
+    """
+
+    def __init__(self, model: Spec, compiled: CompiledController, program: Any):
+        self.model = model
+        self.compiled = compiled
+        self.program = program
+        lib, name = compiled.lib, compiled.name
+        self._state = compiled.ffi.new(f"{name}_state *")
+        self._init = getattr(lib, f"{name}_init")
+        self._init_at = getattr(lib, f"{name}_init_at")
+        self._c_step = getattr(lib, f"{name}_step")
+        self._track = getattr(lib, f"{name}_track")
+        self._status = getattr(lib, f"{name}_status")
+        self._from_real = {signal: getattr(lib, f"{name}_{signal}_from_real") for signal in ("y", "r", "u") + model.model.signals}
+        self._u_to_real = getattr(lib, f"{name}_u_to_real")
+        self.reset()
+
+    def clone(self) -> "FixedController":
+        """Another controller of the same compiled model, with its own state (zero history)."""
+        return FixedController(self.model, self.compiled, self.program)
+
+    @property
+    def real(self) -> str:
+        """Always "fixed"."""
+        return "fixed"
+
+    def _integers(self, signals: tuple[float, ...]) -> list[int]:
+        return [self._from_real[name](value) for name, value in zip(self.signals, signals)]
+
+    def reset(self) -> None:
+        """``NAME_init``: zero history."""
+        self._init(self._state)
+
+    def init_at(self, y0: float, u0: float, *signals: float) -> None:
+        """``NAME_init_at`` at reals converted to their formats."""
+        self._check_signals(signals)
+        self._init_at(self._state, self._from_real["y"](y0), self._from_real["u"](u0), *self._integers(signals))
+
+    def track(self, y: float, r: float, u_applied: float, *signals: float) -> None:
+        """``NAME_track`` at reals converted to their formats."""
+        self._check_signals(signals)
+        self._track(self._state, self._from_real["y"](y), self._from_real["r"](r), *self._integers(signals), self._from_real["u"](u_applied))
+
+    def step_integer(self, y: int, r: int, *signals: int) -> int:
+        """``NAME_step`` on integers in their Q formats; returns u_k's integer."""
+        self._check_signals(signals)
+        return int(self._c_step(self._state, y, r, *signals))
+
+    @property
+    def status(self) -> int:
+        """``NAME_status``: the flags of the last step (SATURATED is 32)."""
+        return int(self._status(self._state))
+
+    def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
+        u = self._c_step(self._state, self._from_real["y"](y), self._from_real["r"](r), *self._integers(signals))
+        return float(self._u_to_real(u))
+
+    def _overwrite_input(self, u_applied: float) -> None:
+        self._state.u[0] = self._from_real["u"](u_applied)
+
+    def __repr__(self) -> str:
+        return f"<sdpgen.FixedController {self.model.name} (Q, {self.program.word}-bit) from {self.model.source}>"
+
+
 def compiler_command() -> list[str]:
     """The C compiler to use: ``$CC`` (split like a shell would) or ``cc``."""
     return shlex.split(os.environ.get("CC", "cc")) or ["cc"]
@@ -162,6 +233,8 @@ def compile_controller(sources: GeneratedSources, workdir: str | Path) -> Compil
     ).hexdigest()[:16]
     module_name = f"_sdpgen_{sources.name}_{digest}"
     real = "float" if f"typedef float {sources.name}_real;" in sources.cdef else "double"
+    if f" {sources.name}_int;" in sources.cdef:
+        real = "fixed"
     directory = Path(workdir) / module_name
     if module_name in _LOADED:
         return CompiledController(sources.name, real, _LOADED[module_name], directory)

@@ -176,6 +176,17 @@ def _format_report(verification: Verification) -> str:
         + f"  max |u_C - u_Py| = {verification.max_u_error:.3e}   (bound {verification.u_bound:.3e})\n"
         f"  min |b_tau|      = {verification.min_abs_b:.6g}\n"
         f"  max |u|          = {verification.max_abs_u:.6g}\n"
+        + _format_fixed(verification)
+    )
+
+
+def _format_fixed(verification: Verification) -> str:
+    if verification.min_headroom_bits is None:
+        return ""
+    return (
+        f"  C = Python twin  : {'bit for bit' if verification.max_u_error == 0.0 else 'NO (see max |u_C - u_Py|)'}\n"
+        f"  min headroom     = {verification.min_headroom_bits:.2f} bits ({verification.tightest})\n"
+        f"  saturated        = {'yes: a value reached its format limit' if verification.saturated else 'no'}\n"
     )
 
 

@@ -11,14 +11,20 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .build import Controller, compile_controller
+import dataclasses
+
+import numpy as np
+
+from .build import Controller, FixedController, compile_controller
 from .codegen import GeneratedSources, generate_sources
+from .codegen_fixed import generate_fixed_sources
 from .design import Design, design_controller
+from .fixedpoint import FixedProgram, fixed_program, headroom_report, watching_twin
 from .model import build_model
 from .simulate import Plant, Trace, Verification, closed_loop, reference_controller, verify_trace
 from .spec import Spec, with_real
 
-__all__ = ["design_spec", "generate", "build", "verify"]
+__all__ = ["design_spec", "fixed_spec", "generate", "build", "verify"]
 
 _session_directory: Path | None = None
 
@@ -37,19 +43,26 @@ def design_spec(spec: Spec) -> Design:
     return design_controller(build_model(spec), spec.design.poles)
 
 
+def fixed_spec(spec: Spec) -> FixedProgram:
+    """Model, design and fixed-point stages (``real = "fixed"``): the integer program."""
+    return fixed_program(spec, design_spec(spec))
+
+
 def generate(spec: Spec) -> GeneratedSources:
     """The generated C of ``spec``, in memory."""
+    if spec.codegen.real == "fixed":
+        return generate_fixed_sources(fixed_spec(spec))
     return generate_sources(design_spec(spec))
 
 
-def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = None) -> Controller:
+def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = None) -> Controller | FixedController:
     """Generate the controller's C, compile it with cffi (API mode) and import it.
 
     Parameters
     ----------
     model : Model
         A validated model file, from :func:`sdpgen.load_model`.
-    real : {"double", "float"}, optional
+    real : {"double", "float", "fixed"}, optional
         Override the model file's ``[codegen] real``.
     workdir : str or pathlib.Path, optional
         Build directory. Builds are cached by the hash of the generated
@@ -59,7 +72,7 @@ def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = 
 
     Returns
     -------
-    Controller
+    Controller, or FixedController for ``real = "fixed"``
 
     Raises
     ------
@@ -69,6 +82,9 @@ def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = 
     """
     spec = with_real(model, real)
     directory = _session_cache() if workdir is None else Path(workdir)
+    if spec.codegen.real == "fixed":
+        program = fixed_spec(spec)
+        return FixedController(spec, compile_controller(generate_fixed_sources(program), directory), program)
     return Controller(spec, compile_controller(generate(spec), directory))
 
 
@@ -79,5 +95,32 @@ def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification,
     """
     controller = build(spec, workdir=workdir)
     trace = closed_loop(controller, Plant.from_model(spec))
+    if isinstance(controller, FixedController):
+        return _verify_fixed(controller, trace), trace
     u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u, signals=trace.signals)
     return verify_trace(trace, u_reference), trace
+
+
+def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
+    """The integer C against its bit-exact Python twin on the C run's own history.
+
+    Both replay the run from zero history; u and the status flags must agree
+    exactly (u_bound is 0). The twin also measures each variable's headroom.
+    """
+    spec = controller.model
+    u_c, flags_c = controller.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
+    twin = watching_twin(spec, controller.program)
+    u_twin, flags_twin = twin.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
+    mismatch = float(np.max(np.abs(u_c - u_twin))) if len(u_c) else 0.0
+    if not np.array_equal(flags_c, flags_twin) or not np.array_equal(u_c, trace.u):
+        mismatch = max(mismatch, np.inf if not np.array_equal(flags_c, flags_twin) else float(np.max(np.abs(u_c - trace.u))))
+    report = headroom_report(twin)
+    verification = verify_trace(trace, u_twin)
+    return dataclasses.replace(
+        verification,
+        max_u_error=mismatch,
+        u_bound=0.0,
+        min_headroom_bits=report.min_headroom_bits,
+        tightest=report.tightest,
+        saturated=bool(np.any(flags_c & 32)),
+    )

@@ -627,7 +627,7 @@ def closed_loop(
 
 
 def tolerance(real: str) -> float:
-    """Relative bound of verification: 1e-9 for double, 1e-4 for float."""
+    """Relative bound of verification: 1e-9 for double, 1e-4 for float (fixed point: ``[codegen.fixed] tolerance``)."""
     return 1e-9 if real == "double" else 1e-4
 
 
@@ -656,6 +656,9 @@ class Verification:
     min_abs_b: float  # min |b_tau{chi_{k+tau}}| the controller divided by
     max_abs_u: float
     theorem2: bool = True  # False when a [plant] differs from the model: y_d is then only a reference
+    min_headroom_bits: float | None = None  # fixed point: smallest log2(format limit / largest |value|) over the run
+    tightest: str = ""  # fixed point: the variable with that headroom
+    saturated: bool = False  # fixed point: some value saturated in the run (the run then fails)
 
     @property
     def passed(self) -> bool:
@@ -667,7 +670,7 @@ class Verification:
         figures = (self.max_y_error, self.max_u_error, self.u_bound)
         if not all(math.isfinite(value) for value in figures):
             return False
-        if self.max_u_error > self.u_bound:
+        if self.max_u_error > self.u_bound or self.saturated:
             return False
         return not self.theorem2 or self.max_y_error <= self.y_bound
 
@@ -688,6 +691,8 @@ class Verification:
             "min_abs_b_tau": plain(self.min_abs_b),
             "max_abs_u": plain(self.max_abs_u),
             "theorem2": self.theorem2,
+            "min_headroom_bits": None if self.min_headroom_bits is None else plain(self.min_headroom_bits),
+            "saturated": self.saturated,
             "passed": self.passed,
         }
 
@@ -695,7 +700,7 @@ class Verification:
 def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
     """Judge a closed-loop run by Theorem 2 and by the reference controller's u on the same history."""
     model = trace.model
-    bound = tolerance(model.codegen.real)
+    bound = model.codegen.fixed.tolerance if model.codegen.real == "fixed" else tolerance(model.codegen.real)
     max_u = _max_abs(trace.u)
     b_tau = sdp_series(model, trace.y, trace.u, shift=model.model.delay, signals=trace.signals)[:, -1]
     return Verification(

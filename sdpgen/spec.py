@@ -37,6 +37,7 @@ __all__ = [
     "ModelSection",
     "DesignSection",
     "CodegenSection",
+    "FixedSection",
     "SimulationSection",
     "Spec",
     "load_spec",
@@ -44,7 +45,10 @@ __all__ = [
     "with_real",
 ]
 
-REAL_TYPES = ("double", "float")
+REAL_TYPES = ("double", "float", "fixed")
+FIXED_WORDS = (16, 32)
+ROUNDING_MODES = ("nearest", "floor")
+MIN_TABLE_SIZE, MAX_TABLE_SIZE = 9, 65537
 FUTURE_OUTPUTS = ("error", "design", "model")
 FORMAT_VERSIONS = (1,)
 MAX_STEPS = 10_000_000
@@ -91,14 +95,31 @@ class DesignSection:
 
 
 @dataclass(frozen=True)
+class FixedSection:
+    """``[codegen.fixed]``: the integer controller of ``real = "fixed"``."""
+
+    word: int = 32  # bits of every stored value and result (16 or 32); intermediates use twice as many
+    rounding: str = "nearest"  # "nearest" (shifts round half up, divisions half away from zero) or "floor"
+    headroom: float = 2.0  # factor >= 1 on the ranges observed in the verification run
+    ranges: tuple[tuple[str, tuple[float, float]], ...] = ()  # explicit (signal, (min, max)) for y, r, u and measured signals
+    table_size: int = 257  # entries of each lookup table replacing a transcendental function
+    tolerance: float = 1e-3  # verify passes when max |y - y_d| <= tolerance * max(1, max|r|)
+
+    def range_of(self, signal: str) -> tuple[float, float] | None:
+        """The explicit range of ``signal``, or None to use the observed one."""
+        return dict(self.ranges).get(signal)
+
+
+@dataclass(frozen=True)
 class CodegenSection:
     """``[codegen]``: options of the generated C."""
 
-    real: str = "double"  # C floating type of NAME_real: "double" or "float"
+    real: str = "double"  # NAME_real: "double" or "float", or "fixed" for the integer controller
     u_min: float | None = None  # lower limit of the applied input (None: no limit)
     u_max: float | None = None  # upper limit of the applied input (None: no limit)
     du_max: float | None = None  # largest change of u per sample, > 0 (None: no rate limit)
     b_min: float = 1e-6  # hold the previous gains when |b_tau{chi_{k+tau}}| < b_min (section 3.1)
+    fixed: FixedSection = field(default_factory=FixedSection)  # used when real = "fixed"
 
 
 @dataclass(frozen=True)
@@ -354,7 +375,7 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
     future = design.get("future_outputs", f"one of {', '.join(map(repr, FUTURE_OUTPUTS))}", lambda v: v in FUTURE_OUTPUTS, "error")
     poles = tuple(_parse_pole(source, f"design.poles[{i}]", p) for i, p in enumerate(poles_raw))
 
-    codegen = _Reader(source, top.get("codegen", "a [codegen] table", lambda v: True, {}), "codegen", ("real", "u_min", "u_max", "du_max", "b_min"))
+    codegen = _Reader(source, top.get("codegen", "a [codegen] table", lambda v: True, {}), "codegen", ("real", "u_min", "u_max", "du_max", "b_min", "fixed"))
     real = codegen.get("real", f"one of {', '.join(map(repr, REAL_TYPES))}", lambda v: v in REAL_TYPES, CodegenSection.real)
     finite = lambda v: _is_number(v) and _is_finite(v)  # noqa: E731
     u_min = codegen.get("u_min", "a finite number", finite, None)
@@ -363,6 +384,7 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
     b_min = codegen.get("b_min", "a finite number >= 0", lambda v: finite(v) and v >= 0, CodegenSection.b_min)
     if u_min is not None and u_max is not None and not u_min < u_max:
         raise codegen.error("u_max", f"limits out of order (expected u_max > u_min = {u_min}, got {u_max})")
+    fixed = _read_fixed(codegen, real, signal_names)
 
     simulation = _Reader(source, top.get("simulation", "a [simulation] table", lambda v: True, {}), "simulation", ("steps", "reference", "signals"))
     steps = simulation.get("steps", f"an integer in 1..{MAX_STEPS}", lambda v: _is_int(v) and 1 <= v <= MAX_STEPS, SimulationSection.steps)
@@ -482,10 +504,46 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
             u_max=None if u_max is None else float(u_max),
             du_max=None if du_max is None else float(du_max),
             b_min=float(b_min),
+            fixed=fixed,
         ),
         simulation=SimulationSection(steps=steps, reference=reference, signals=signal_profiles),
         format=version,
         source=source,
+    )
+
+
+def _read_fixed(codegen: _Reader, real: str, signal_names: tuple[str, ...]) -> FixedSection:
+    """``[codegen.fixed]``: only with ``real = "fixed"``; ranges only of y, r, u and declared signals."""
+    if "fixed" not in codegen.table:
+        return FixedSection()
+    if real != "fixed":
+        raise codegen.error("fixed", f'options of the fixed-point controller without it (expected real = "fixed", got real = {real!r})')
+    allowed_ranges = ("y", "r", "u") + signal_names
+    keys = ("word", "rounding", "headroom", "table_size", "tolerance") + tuple(f"range_{name}" for name in allowed_ranges)
+    fixed = _Reader(codegen.source, codegen.table["fixed"], "codegen.fixed", keys)
+    default = FixedSection()
+    word = fixed.get("word", f"one of {', '.join(map(str, FIXED_WORDS))}", lambda v: _is_int(v) and v in FIXED_WORDS, default.word)
+    rounding = fixed.get("rounding", f"one of {', '.join(map(repr, ROUNDING_MODES))}", lambda v: v in ROUNDING_MODES, default.rounding)
+    headroom = fixed.get("headroom", "a finite number in 1..1e6", lambda v: _is_number(v) and _is_finite(v) and 1 <= v <= 1e6, default.headroom)
+    size = fixed.get(
+        "table_size", f"an integer in {MIN_TABLE_SIZE}..{MAX_TABLE_SIZE}",
+        lambda v: _is_int(v) and MIN_TABLE_SIZE <= v <= MAX_TABLE_SIZE, default.table_size,
+    )
+    tolerance = fixed.get("tolerance", "a finite number > 0", lambda v: _is_number(v) and _is_finite(v) and v > 0, default.tolerance)
+    ranges = []
+    for name in allowed_ranges:
+        key = f"range_{name}"
+        pair = fixed.get(
+            key, "[min, max], two finite numbers",
+            lambda v: isinstance(v, list) and len(v) == 2 and all(_is_number(x) and _is_finite(x) for x in v), None,
+        )
+        if pair is None:
+            continue
+        if not pair[0] < pair[1]:
+            raise fixed.error(key, f"range out of order (expected min < max, got [{pair[0]}, {pair[1]}])")
+        ranges.append((name, (float(pair[0]), float(pair[1]))))
+    return FixedSection(
+        word=word, rounding=rounding, headroom=float(headroom), ranges=tuple(ranges), table_size=size, tolerance=float(tolerance),
     )
 
 

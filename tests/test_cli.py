@@ -95,6 +95,7 @@ def test_verify_json(tmp_path):
     assert report["min_abs_b_tau"] > 2.3
     assert set(report) == {
         "name", "real", "steps", "max_abs_y_error", "y_bound", "max_abs_u_error", "u_bound", "min_abs_b_tau", "max_abs_u", "theorem2", "passed",
+            "min_headroom_bits", "saturated",
     }
 
 

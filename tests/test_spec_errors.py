@@ -247,7 +247,7 @@ def test_codegen_not_a_table(model_file):
         ("design.poles", "0.5", "design.poles", r"expected an array of n \+ delay = 6 poles, got float"),
         ("design.poles", '[0.2, 0.2, "half", 0.5, 0.7, 0.7]', "design.poles[2]", r"not a pole .*got string 'half'"),
         ("design.poles", "[0.2, 0.2, true, 0.5, 0.7, 0.7]", "design.poles[2]", r"not a pole .*got boolean"),
-        ("codegen.real", '"long double"', "codegen.real", r"expected one of 'double', 'float', got string 'long double'"),
+        ("codegen.real", '"long double"', "codegen.real", r"expected one of 'double', 'float', 'fixed', got string 'long double'"),
         ("simulation.steps", "0", "simulation.steps", r"expected an integer in 1\.\.\d+, got integer 0"),
         ("simulation.steps", "200.0", "simulation.steps", r"got float 200\.0"),
         ("simulation.steps", "true", "simulation.steps", r"got boolean"),

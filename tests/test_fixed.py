@@ -1,0 +1,283 @@
+"""The fixed-point controller (real = "fixed"): spec, formats, C against the bit-exact twin, error bound, saturation."""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import sdpgen
+from sdpgen.build import STRICT_FLAGS, FixedController
+from sdpgen.errors import DesignError, SpecError
+from sdpgen.fixedpoint import SATURATED, FixedTwin, frac_bits, to_integer, to_real
+from sdpgen.pipeline import fixed_spec, generate, verify
+from sdpgen.spec import load_spec, spec_from_mapping, with_real
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    return tmp_path_factory.mktemp("fixed")
+
+
+def _spec(fixed: dict | None = None, codegen: dict | None = None, **model) -> dict:
+    data = {
+        "name": "fx",
+        "model": {"n": 1, "delay": 1, "a": ["-0.5 + 0.1*y[k-1]**2"], "b": "1.0 + 0.2*y[k-1]"} | model,
+        "design": {"poles": [0.5, 0.4]},
+        "codegen": {"real": "fixed"} | (codegen or {}),
+        "simulation": {"steps": 120, "reference": [[0, 0.0], [10, 1.0], [60, -0.5]]},
+    }
+    if fixed is not None:
+        data["codegen"]["fixed"] = fixed
+    return data
+
+
+# ---------------------------------------------------------------- spec
+
+
+@pytest.mark.parametrize(
+    "fixed, codegen, message",
+    [
+        ({"word": 24}, {}, r"m\.toml: codegen\.fixed\.word: wrong value \(expected one of 16, 32, got integer 24\)"),
+        ({"rounding": "up"}, {}, r"codegen\.fixed\.rounding: wrong value \(expected one of 'nearest', 'floor'"),
+        ({"headroom": 0.5}, {}, r"codegen\.fixed\.headroom: wrong value \(expected a finite number in 1\.\.1e6, got float 0\.5\)"),
+        ({"table_size": 4}, {}, r"codegen\.fixed\.table_size: wrong value \(expected an integer in 9\.\.65537"),
+        ({"tolerance": 0}, {}, r"codegen\.fixed\.tolerance: wrong value \(expected a finite number > 0"),
+        ({"range_y": [1.0, -1.0]}, {}, r"codegen\.fixed\.range_y: range out of order \(expected min < max, got \[1\.0, -1\.0\]\)"),
+        ({"range_y": [1.0]}, {}, r"codegen\.fixed\.range_y: wrong value \(expected \[min, max\], two finite numbers"),
+        ({"range_w": [0, 1]}, {}, r"codegen\.fixed\.range_w: unknown key \(expected one of word, rounding"),
+        ({"bits": 32}, {}, r"codegen\.fixed\.bits: unknown key"),
+        ({}, {"real": "double"}, r"codegen\.fixed: options of the fixed-point controller without it \(expected real = \"fixed\", got real = 'double'\)"),
+    ],
+)
+def test_fixed_options_errors(fixed, codegen, message):
+    with pytest.raises(SpecError, match=message):
+        spec_from_mapping(_spec(fixed, codegen), "m.toml")
+
+
+def test_fixed_options_defaults_and_signal_ranges():
+    spec = spec_from_mapping(_spec(None), "m.toml")
+    assert spec.codegen.real == "fixed"
+    assert spec.codegen.fixed.word == 32 and spec.codegen.fixed.headroom == 2.0
+    data = _spec({"range_w": [-3, 3], "range_u": [-2, 2]}, a=["-0.5 + 0.1*w[k-1]"])
+    data["model"]["signals"] = ["w"]
+    spec = spec_from_mapping(data, "m.toml")
+    assert spec.codegen.fixed.range_of("w") == (-3.0, 3.0)
+    assert spec.codegen.fixed.range_of("y") is None
+
+
+def test_two_argument_function_has_no_fixed_point_form():
+    spec = spec_from_mapping(_spec(b="1.0 + 0.1*atan2(y[k-1], u[k-2] - 3)"), "m.toml")
+    with pytest.raises(DesignError, match=r"m\.toml: codegen\.real: function atan2 has no fixed-point form"):
+        generate(spec)
+
+
+# ---------------------------------------------------------------- formats
+
+
+def test_frac_bits_cover_the_magnitude():
+    for word in (16, 32):
+        for magnitude in (1e-6, 0.3, 0.5, 1.0, 1.5, 7.9, 8.0, 1000.0):
+            frac = frac_bits(magnitude, word)
+            largest = ((1 << (word - 1)) - 1) * 2.0**-frac
+            assert largest >= magnitude * (1 - 2.0 ** -(word - 2))
+            assert largest < 4 * magnitude or frac == 2 * word - 2  # not wasteful: within two bits
+
+
+def test_conversions_match_the_generated_c(workdir):
+    controller = sdpgen.build(load_spec(EXAMPLES / "paper_example_q.toml"), workdir=workdir)
+    lib = controller.compiled.lib
+    frac = controller.program.slot_frac("y")
+    edge = math.ldexp(0.49999999999999994, -frac)
+    values = [0.0, -0.0, 1.0, -1.0, 0.3, -0.3, edge, -edge, math.ldexp(2.5, -frac), math.ldexp(-2.5, -frac), 1e300, -1e300, math.nan, math.inf, -math.inf]
+    values += list(np.random.default_rng(3).normal(0.0, 2.0, 500))
+    for value in values:
+        assert lib.paper_example_q_y_from_real(value) == to_integer(value, frac, 32), value
+    for integer in (0, 1, -1, 2**31 - 1, -(2**31 - 1), 123456789):
+        assert lib.paper_example_q_y_to_real(integer) == to_real(integer, frac)
+
+
+# ---------------------------------------------------------------- the paper example
+
+
+def test_paper_example_q_meets_the_error_target_bit_for_bit(workdir):
+    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    verification, trace = verify(spec, workdir)
+    assert verification.real == "fixed"
+    assert verification.passed, verification
+    assert verification.max_u_error == 0.0  # C and twin replay to the same integers and flags
+    assert verification.max_y_error <= 1e-3 * max(1.0, float(np.max(np.abs(trace.r))))
+    assert verification.max_y_error > 1e-9  # really integers: far above double round-off
+    assert not verification.saturated
+    assert 0.9 <= verification.min_headroom_bits <= 1.2  # headroom 2.0 is one bit
+    assert trace.y[-1] == pytest.approx(0.5, abs=2e-3)
+
+
+def test_long_closed_loop_c_equals_twin_integer_by_integer(workdir):
+    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    twin = FixedTwin(spec, controller.program)
+    plant = sdpgen.Plant.from_model(spec)
+    plant.reset()
+    rng = np.random.default_rng(11)
+    levels = np.repeat(rng.uniform(-0.5, 2.0, 40), 50)
+    y_frac, r_frac, u_frac = (controller.program.slot_frac(slot) for slot in ("y", "r", "u"))
+    for k, r in enumerate(levels):
+        y = plant.measure(k)
+        y_int, r_int = to_integer(y, y_frac, 32), to_integer(float(r), r_frac, 32)
+        u_c = controller.step_integer(y_int, r_int)
+        u_py = twin.step_integer(y_int, r_int)
+        assert u_c == u_py, k
+        assert controller.status == twin.status, k
+        plant.apply(k, to_real(u_c, u_frac))
+    assert len(levels) == 2000
+
+
+def test_init_at_and_track_are_bit_exact(workdir):
+    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    twin = FixedTwin(spec, controller.program)
+    for machine in (controller, twin):
+        machine.init_at(1.0, -0.7013149925)
+    assert controller.status == twin.status
+    for k in range(30):
+        y = 1.0 + 0.01 * math.sin(k)
+        if k % 3 == 0:
+            controller.track(y, 1.0, -0.7)
+            twin.track(y, 1.0, -0.7)
+        else:
+            assert controller.step(y, 1.2) == twin.step(y, 1.2)
+        assert controller.status == twin.status
+
+
+def test_generated_step_has_no_floating_point_and_one_division():
+    source = generate(load_spec(EXAMPLES / "paper_example_q.toml")).source
+    core = source[: source.index("/* value * scale rounded half away from zero")]
+    assert not re.search(r"\b(double|float)\b", core)
+    assert "math.h" not in source
+    step = core[core.index("paper_example_q_int paper_example_q_step("):]
+    step = step[: step.index("\n}\n")]
+    assert step.count("_divide(") == 1
+    assert "atan" in source and "paper_example_q_lookup(" in core  # the table, not libm
+
+
+def test_generated_c_compiles_strictly_for_both_words(tmp_path):
+    for word in (16, 32):
+        sources = generate(spec_from_mapping(_spec({"word": word}, b="1.0 + 0.2*tanh(y[k-1])"), "m.toml"))
+        (tmp_path / sources.header_name).write_text(sources.header)
+        (tmp_path / sources.source_name).write_text(sources.source)
+        result = subprocess.run(
+            ["cc", *STRICT_FLAGS, "-Wconversion", "-Wshadow", "-O2", "-c", sources.source_name, "-o", f"w{word}.o"],
+            cwd=tmp_path, capture_output=True, text=True,
+        )
+        assert result.returncode == 0, result.stderr
+
+
+# ---------------------------------------------------------------- saturation
+
+
+def test_exceeded_ranges_saturate_and_flag_never_wrap(workdir):
+    spec = spec_from_mapping(_spec({"range_u": [-0.25, 0.25], "range_y": [-0.5, 0.5]}), "m.toml")
+    verification, trace = verify(spec, workdir)
+    assert verification.saturated and not verification.passed
+    assert verification.max_u_error == 0.0  # the twin saturates the same way
+    controller = sdpgen.build(spec, workdir=workdir)
+    u, flags = controller.replay(trace.y, trace.r, trace.u, with_status=True)
+    limit = ((1 << 31) - 1) * 2.0 ** -controller.program.slot_frac("u")
+    assert np.all(np.abs(u) <= limit)
+    assert np.any(flags & SATURATED)
+    # a y beyond its range is clamped at the format limit, never wrapped to the other sign
+    controller.reset()
+    u_low = controller.step_integer(-(2**31), 0)
+    assert controller.status & SATURATED
+    assert u_low > 0  # a very negative y drives u up, as the law says
+
+
+def test_status_flag_is_declared(workdir):
+    header = generate(load_spec(EXAMPLES / "paper_example_q.toml")).header
+    assert "#define PAPER_EXAMPLE_Q_STATUS_SATURATED 32u" in header
+    assert "#define PAPER_EXAMPLE_Q_Y_FRAC_BITS" in header and "paper_example_q_u_to_real" in header
+    assert re.search(r"atan\(x\) on \[[-0-9.e]+, [-0-9.e]+\]: max error [0-9.e-]+", header)
+
+
+# ---------------------------------------------------------------- other models
+
+
+@pytest.mark.parametrize("example", ["higher_order", "scheduled_fan", "short_lag_prediction", "identified_tables", "hydraulic_manipulator", "ventilation_fan"])
+def test_library_examples_in_fixed_point(example, workdir):
+    spec = with_real(load_spec(EXAMPLES / f"{example}.toml"), "fixed")
+    verification, _ = verify(spec, workdir)
+    assert verification.max_u_error == 0.0, verification
+    assert not verification.saturated
+    assert verification.passed, verification
+
+
+@pytest.mark.parametrize("options", [{"word": 16}, {"rounding": "floor"}, {"word": 16, "rounding": "floor", "table_size": 33}])
+def test_words_and_rounding_stay_bit_exact(options, workdir):
+    spec = spec_from_mapping(_spec(options | {"tolerance": 0.05}, b="1.0 + 0.2*tanh(y[k-1])"), "m.toml")
+    verification, _ = verify(spec, workdir)
+    assert verification.max_u_error == 0.0, verification
+    assert verification.passed, verification
+
+
+def test_limits_and_held_gains_in_fixed_point(workdir):
+    data = _spec({}, {"u_min": -0.6, "u_max": 0.7, "du_max": 0.3, "b_min": 0.85})
+    data["simulation"]["reference"] = [[0, 0.0], [10, 1.0], [60, -1.2]]  # y < -0.75 makes b < b_min
+    spec = spec_from_mapping(data, "m.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    trace = sdpgen.closed_loop(controller, sdpgen.Plant.from_model(spec))
+    u, flags = controller.replay(trace.y, trace.r, trace.u, with_status=True)
+    twin_u, twin_flags = FixedTwin(spec, controller.program).replay(trace.y, trace.r, trace.u, with_status=True)
+    assert np.array_equal(u, twin_u) and np.array_equal(flags, twin_flags)
+    assert np.all(trace.u <= 0.7 + 1e-8) and np.all(trace.u >= -0.6 - 1e-8)
+    assert np.all(np.abs(np.diff(trace.u)) <= 0.3 + 1e-8)
+    assert np.any(flags & 1) and np.any(flags & 2) and np.any(flags & 4)
+
+
+def test_polynomial_models_need_no_tables():
+    program = fixed_spec(spec_from_mapping(_spec(), "m.toml"))
+    assert all(table is None for table in program.tables)
+    assert "_lookup(" not in generate(spec_from_mapping(_spec(), "m.toml")).source
+
+
+def test_rational_sdp_divides_exactly_where_written(workdir):
+    spec = spec_from_mapping(_spec({"tolerance": 2e-3}, b="1.0 + 0.5/(1 + y[k-1]**2)"), "m.toml")
+    verification, _ = verify(spec, workdir)
+    assert verification.passed and verification.max_u_error == 0.0, verification
+    assert all(table is None for table in fixed_spec(spec).tables)
+
+
+def test_output_is_deterministic():
+    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    first, second = generate(spec), generate(spec)
+    assert first.source == second.source and first.header == second.header
+
+
+def test_build_returns_a_fixed_controller(workdir):
+    controller = sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), real="fixed", workdir=workdir)
+    assert isinstance(controller, FixedController) and controller.real == "fixed"
+    assert "Q, 32-bit" in repr(controller)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    poles=st.lists(st.floats(0.0, 0.8), min_size=3, max_size=3),
+    level=st.floats(0.2, 1.5),
+    delay=st.integers(1, 2),
+)
+def test_property_random_designs_are_bit_exact_and_close(poles, level, delay, workdir):
+    data = _spec({"tolerance": 5e-3}, a=["-0.6 + 0.2*tanh(y[k-%d])" % delay, "0.1"], n=2, delay=delay, b="1.0 + 0.2*y[k-%d]**2" % delay)
+    data["design"]["poles"] = (poles + [0.3])[: 2 + delay]
+    data["simulation"]["reference"] = [[0, 0.0], [10, level], [70, -level / 2]]
+    verification, trace = verify(spec_from_mapping(data, "m.toml"), workdir)
+    assert verification.max_u_error == 0.0, verification
+    assert not verification.saturated
+    assert verification.max_y_error <= 5e-3 * max(1.0, level), verification
