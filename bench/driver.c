@@ -2,7 +2,8 @@
  * Benchmark driver: replays a recorded closed-loop history through one
  * controller's step function, for callgrind. Build with -DMODEL=name and
  * -DMODEL_HEADER="\"name.h\"". Usage: driver TRACE [print] (lines "y r u_applied");
- * with "print", each computed u_k is printed.
+ * with "print", each computed u_k is printed. With -DFIXED_POINT the model is an
+ * integer controller: y, r and u are converted outside the step (not counted).
  */
 #include MODEL_HEADER
 
@@ -34,12 +35,19 @@ int main(int argc, char **argv)
     fclose(file);
     API(_init)(&s);
     for (k = 0; k < steps; ++k) {
+#ifdef FIXED_POINT
+        const API(_int) y = API(_y_from_real)(recorded[k][0]);
+        const API(_int) r = API(_r_from_real)(recorded[k][1]);
+        const double u = API(_u_to_real)(API(_step)(&s, y, r));
+        s.u[0] = API(_u_from_real)(recorded[k][2]); /* the applied input of the recorded loop */
+#else
         const double u = (double)API(_step)(&s, recorded[k][0], recorded[k][1]);
+        s.u[0] = recorded[k][2]; /* the applied input of the recorded loop */
+#endif
         checksum += u;
         if (print) {
             printf("%.17g\n", u);
         }
-        s.u[0] = recorded[k][2]; /* the applied input of the recorded loop */
     }
     if (!print) {
         printf("%d steps, checksum %.17g\n", steps, checksum);

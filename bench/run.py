@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 import sdpgen  # noqa: E402
 from online_solve import online_sources  # noqa: E402
 from sdpgen.pipeline import generate  # noqa: E402
-from sdpgen.spec import spec_from_mapping  # noqa: E402
+from sdpgen.spec import spec_from_mapping, with_real  # noqa: E402
 
 FLAGS = ["-std=c99", "-O2", "-g"]
 
@@ -54,10 +54,10 @@ def record(model, folder: Path) -> Path:
     return path
 
 
-def driver(header: Path, source: Path, name: str, folder: Path) -> Path:
+def driver(header: Path, source: Path, name: str, folder: Path, fixed: bool = False) -> Path:
     binary = folder / f"driver_{name}"
     subprocess.run(
-        ["gcc", *FLAGS, f"-DMODEL={name}", f'-DMODEL_HEADER="{header.name}"', f"-I{header.parent}",
+        ["gcc", *FLAGS, f"-DMODEL={name}", f'-DMODEL_HEADER="{header.name}"', f"-I{header.parent}", *(["-DFIXED_POINT"] if fixed else []),
          str(ROOT / "bench" / "driver.c"), str(source), "-o", str(binary), "-lm"],
         check=True, capture_output=True, text=True,
     )
@@ -108,6 +108,19 @@ def measure(model, folder: Path) -> dict[str, float]:
         binary = driver(header, source, sources.name, folder / variant)
         results[variant], results[f"{variant}_libm"] = instructions(binary, trace, f"{sources.name}_step", steps)
     return results
+
+
+def real_types(model, trace: Path, folder: Path) -> dict[str, tuple[float, float]]:
+    """Instructions per step (no libm, libm) of one model built as double, float and fixed point,
+    replaying the same recorded run."""
+    steps = len(trace.read_text().splitlines())
+    counts = {}
+    for real in ("double", "float", "fixed"):
+        sources = generate(with_real(model, real))
+        header, source = write_sources(sources, folder / real)
+        binary = driver(header, source, sources.name, folder / real, fixed=real == "fixed")
+        counts[real] = instructions(binary, trace, f"{sources.name}_step", steps)
+    return counts
 
 
 def codegen_time(n: int, tau: int, folder: Path, repeats: int = 3) -> tuple[float, float]:
@@ -197,6 +210,23 @@ def main() -> int:
             "the hand-written floor shares, so it is reported as missed rather than met by dropping them.",
             "",
         ]
+        by_real = real_types(paper, trace, work / "paper" / "reals")
+        fixed_total = sum(by_real["fixed"])
+        lines += [
+            "## Fixed point against floating point (paper example, host x86-64)",
+            "",
+            "The same recorded run replayed through the generated step built three ways: `real = \"double\"`,",
+            "`\"float\"` and `\"fixed\"` (32-bit Q formats, 64-bit intermediates, atan as a 257-entry table).",
+            "On the host every build has a hardware FPU, so this is the fixed-point code's own cost; on a",
+            "core without an FPU (Cortex-M0+) the floating-point builds also pay for software floating point,",
+            "see docs/firmware.md for sizes there.",
+            "",
+            "| real | instructions/step (no libm) | libm instructions/step | total | fixed / this |",
+            "| --- | ---: | ---: | ---: | ---: |",
+        ]
+        for real, (own, libm) in by_real.items():
+            lines.append(f"| {real} | {own:.1f} | {libm:.1f} | {own + libm:.1f} | {fixed_total / (own + libm):.2f} |")
+        lines.append("")
         rows = []
         for total in (4, 8, 16, 32):
             for n, tau in sorted({(total // 2, total - total // 2), (max(1, total // 4), total - max(1, total // 4)), (total - max(1, total // 4), max(1, total // 4))}):

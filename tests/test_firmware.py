@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -47,8 +48,21 @@ def test_cross_builds_for_every_target(report, name, real, tmp_path):
 def test_report_renders_every_build(report, tmp_path):
     builds = report.build_all(tmp_path, [ROOT / "examples" / "paper_example.toml"])
     text = report.render(builds)
-    assert text.count("| paper_example |") == sum(len(reals) for _, reals in report.TARGETS.values())
+    assert text.count("| paper_example | Cortex-") == sum(len(reals) for _, reals in report.TARGETS.values())
     assert "## Targets (paper example, Cortex-M4F, float)" in text and "sizeof(state)" in text
+    assert "## Fixed point on a core without an FPU (Cortex-M0+)" in text
+    assert len(re.findall(r"^\| paper_example \| (fixed|float|double) \| \d+ B \| \d+ B \|", text, re.M)) == 3
+
+
+def test_fixed_point_needs_no_floating_point_on_cortex_m0plus(report, tmp_path):
+    target = "Cortex-M0+ (soft float)"
+    fixed = report.cross_compile(GENERATED / "paper_example_q.h", GENERATED / "paper_example_q.c", target, "fixed", tmp_path / "fixed")
+    float_build = report.cross_compile(GENERATED / "paper_example_float.h", GENERATED / "paper_example_float.c", target, "float", tmp_path / "float")
+    assert fixed.libm == () and fixed.data == 0 and fixed.bss == 0
+    assert fixed.core_runtime and not any(re.match(r"__aeabi_[fd]", helper) for helper in fixed.core_runtime)
+    assert any(re.match(r"__aeabi_f", helper) for helper in float_build.core_runtime)
+    assert fixed.rodata == 257 * 4  # the atan table
+    assert 0 < fixed.image < float_build.image  # no soft-float library, no atanf
 
 
 @pytest.mark.parametrize("cpu_flags", [
@@ -77,7 +91,8 @@ def c_literal(value: float, real: str) -> str:
 
 def write_recording(folder: Path, name: str, real: str, y, r, u) -> None:
     def array(label, values):
-        return f"static const {name}_real recorded_{label}[{len(values)}] = {{{', '.join(c_literal(v, real) for v in values)}}};\n"
+        value_type = "double" if real == "fixed" else f"{name}_real"  # fixed point: converted on the target
+        return f"static const {value_type} recorded_{label}[{len(values)}] = {{{', '.join(c_literal(v, real) for v in values)}}};\n"
 
     (folder / "recording.h").write_text(
         "#include <math.h>\n"
@@ -94,6 +109,8 @@ def write_recording(folder: Path, name: str, real: str, y, r, u) -> None:
         ("paper_example_float", "float", ["-M", "mps2-an386", "-cpu", "cortex-m4"],
          ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"], 1e-5),
         ("paper_example", "double", ["-M", "mps2-an385", "-cpu", "cortex-m3"], ["-mcpu=cortex-m3", "-mthumb"], 1e-12),
+        # integers: the target must agree bit for bit (the conversions are exact on both sides)
+        ("paper_example_q", "fixed", ["-M", "mps2-an385", "-cpu", "cortex-m3"], ["-mcpu=cortex-m3", "-mthumb", "-DFIXED_POINT"], 0.0),
     ],
 )
 def test_emulated_target_replays_the_host_history(name, real, machine, cpu_flags, epsilon, tmp_path):
@@ -104,6 +121,8 @@ def test_emulated_target_replays_the_host_history(name, real, machine, cpu_flags
     trace = sdpgen.closed_loop(controller, sdpgen.Plant.from_model(model))
     y = trace.y.copy()
     y[[25, 26, 120]] = [math.nan, math.inf, -math.inf]  # sensor faults exercise the fault path too
+    if real == "fixed":
+        y[[25, 26, 120]] = [0.5, 1e9, -1e9]  # integers have no NaN: out-of-range values saturate instead
     u_host, status_host = controller.replay(y, trace.r, trace.u, with_status=True)
     for suffix in (".h", ".c"):
         (tmp_path / f"{name}{suffix}").write_text((GENERATED / f"{name}{suffix}").read_text())

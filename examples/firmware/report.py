@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CROSS = "arm-none-eabi-gcc"
 TARGETS = {
     # label: (compiler flags, real types)
-    "Cortex-M0+ (soft float)": (["-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"], ("float", "double")),
+    "Cortex-M0+ (soft float)": (["-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"], ("float", "double", "fixed")),
     "Cortex-M4F (FPv4-SP, hard float)": (["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"], ("float",)),
     "Cortex-M7 (FPv5-D16, hard float)": (["-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"], ("double",)),
 }
@@ -54,7 +54,11 @@ class FirmwareBuild:
     worst_frame: tuple[str, int]  # function, bytes
     step_stack: int  # worst call path from NAME_step, controller functions only
     libm: tuple[str, ...]  # math-library functions referenced
-    runtime: tuple[str, ...]  # compiler run-time helpers referenced (soft float)
+    runtime: tuple[str, ...]  # compiler run-time helpers referenced (soft float, 64-bit integer)
+    core_text: int  # .text without the real <-> integer conversion functions (fixed point; else = text)
+    core_runtime: tuple[str, ...]  # run-time helpers the controller proper references
+    rodata: int  # constant data (lookup tables), counted in .text by size(1)
+    image: int  # .text + .data of a linked program that runs init and step, minus an empty program's
 
 
 def run(command: list[str], cwd: Path) -> str:
@@ -107,6 +111,17 @@ def cross_compile(header: Path, source: Path, target: str, real: str, workdir: P
     ci_frames, edges = _call_graph((workdir / f"{name}.ci").read_text())
     undefined = run(["arm-none-eabi-nm", "-u", obj], workdir).split()
     symbols = sorted({word for word in undefined if word != "U"})
+    conversion = re.compile(r"\.text\..*_(from|to)_real$")
+    sections = [line.split() for line in run(["arm-none-eabi-size", "-A", obj], workdir).splitlines()]
+    core_text = sum(int(row[1]) for row in sections if len(row) >= 2 and row[0].startswith(".text") and not conversion.match(row[0]))
+    core_helpers: set[str] = set()
+    current = ""
+    for line in run(["arm-none-eabi-objdump", "-r", obj], workdir).splitlines():
+        header_match = re.match(r"RELOCATION RECORDS FOR \[(\.text[^\]]*)\]", line)
+        if header_match:
+            current = header_match.group(1)
+        elif current.startswith(".text") and not conversion.match(current) and line.split()[-1:] and line.split()[-1] in symbols:
+            core_helpers.add(line.split()[-1])
     return FirmwareBuild(
         model=name,
         target=target,
@@ -119,7 +134,37 @@ def cross_compile(header: Path, source: Path, target: str, real: str, workdir: P
         step_stack=_worst_path(f"{name}_step", ci_frames, edges),
         libm=tuple(symbol for symbol in symbols if symbol in LIBM),
         runtime=tuple(symbol for symbol in symbols if symbol not in LIBM),
+        core_text=core_text,
+        core_runtime=tuple(sorted(symbol for symbol in core_helpers if symbol not in LIBM)),
+        rodata=sum(int(row[1]) for row in sections if len(row) >= 2 and row[0].startswith(".rodata")),
+        image=linked_size(header, source, flags, real, workdir),
     )
+
+
+def linked_size(header: Path, source: Path, flags: list[str], real: str, workdir: Path) -> int:
+    """Flash (.text + .data) a program running init and step adds to an empty one, libraries included.
+
+    Linked with newlib-nano and --gc-sections, so it counts what the controller pulls in:
+    soft-float or 64-bit integer helpers, libm, the tables; unused conversions are dropped.
+    """
+    name = source.stem
+    value_type = f"{name}_int" if real == "fixed" else f"{name}_real"
+    (workdir / "image_main.c").write_text(
+        f'#include "{header.name}"\n'
+        f"volatile {value_type} io[3];\n"
+        f"int main(void)\n{{\n    {name}_state s;\n    {name}_init(&s);\n"
+        f"    for (;;) {{\n        io[2] = {name}_step(&s, io[0], io[1]);\n    }}\n}}\n"
+    )
+    (workdir / "empty_main.c").write_text("volatile int io[3];\nint main(void)\n{\n    for (;;) {\n        io[2] = io[0] + io[1];\n    }\n}\n")
+    link = [CROSS, *flags, "-std=c99", "-Os", "-ffunction-sections", "-fdata-sections", "-Wl,--gc-sections", "--specs=nano.specs", "--specs=nosys.specs"]
+    run([*link, "image_main.c", source.name, "-lm", "-o", "image.elf"], workdir)
+    run([*link, "empty_main.c", "-o", "empty.elf"], workdir)
+
+    def flash(elf: str) -> int:
+        text, data = run(["arm-none-eabi-size", elf], workdir).splitlines()[1].split()[:2]
+        return int(text) + int(data)
+
+    return flash("image.elf") - flash("empty.elf")
 
 
 def generated_sources(model_file: Path, real: str, folder: Path) -> tuple[Path, Path]:
@@ -165,6 +210,29 @@ def render(builds: list[FirmwareBuild]) -> str:
             f"{build.state_size} B | {build.worst_frame[0]}: {build.worst_frame[1]} B | {build.step_stack} B | "
             f"{', '.join(build.libm) or 'none'} | {len(build.runtime)} |"
         )
+    lines += [
+        "",
+        "## Fixed point on a core without an FPU (Cortex-M0+)",
+        "",
+        "`real = \"fixed\"` (32-bit Q formats, 64-bit intermediates) against the soft-float builds of the",
+        "same model. *controller .text* leaves out the real <-> integer conversion functions (host-side",
+        "helpers a firmware does not call); *linked image* is the flash a program running `NAME_init` and",
+        "`NAME_step` adds to an empty program (newlib-nano, `--gc-sections`), libgcc and libm included:",
+        "what the controller really costs in flash.",
+        "",
+        "| model | real | controller .text | of which tables | run-time helpers it calls | libm | linked image | image / fixed |",
+        "| --- | --- | ---: | ---: | --- | --- | ---: | ---: |",
+    ]
+    for model in sorted({build.model for build in builds}):
+        m0 = {build.real: build for build in builds if build.model == model and build.target.startswith("Cortex-M0+")}
+        if "fixed" not in m0:
+            continue
+        for real in ("fixed", "float", "double"):
+            build = m0[real]
+            lines.append(
+                f"| {model} | {real} | {build.core_text} B | {build.rodata} B | {', '.join(build.core_runtime) or 'none'} | {', '.join(build.libm) or 'none'} | "
+                f"{build.image} B | {build.image / m0['fixed'].image:.2f} |"
+            )
     lines += ["", "## Targets (paper example, Cortex-M4F, float)", ""]
     for build in builds:
         if build.model.startswith("paper_example") and build.target.startswith("Cortex-M4F") and build.real == "float":
