@@ -16,9 +16,10 @@ The public API for closed-loop testing in Python::
 __version__ = "0.1.0"
 
 from . import linear, testing  # noqa: E402
-from .build import Controller  # noqa: E402
+from .build import Controller, FixedController  # noqa: E402
 from .errors import BuildError, DesignError, OutputError, SdpgenError, SpecError  # noqa: E402
-from .pipeline import build  # noqa: E402
+from .fixedpoint import FixedTwin  # noqa: E402
+from .pipeline import build, fixed_twin  # noqa: E402
 from .simulate import PastValues, Plant, Trace, closed_loop, reference_controller  # noqa: E402
 from .spec import Spec as Model  # noqa: E402
 from .spec import load_spec as load_model  # noqa: E402
@@ -29,6 +30,9 @@ __all__ = [
     "Model",
     "build",
     "Controller",
+    "FixedController",
+    "FixedTwin",
+    "fixed_twin",
     "reference_controller",
     "Plant",
     "PastValues",

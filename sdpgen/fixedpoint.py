@@ -25,8 +25,8 @@ negation never overflows) and set ``STATUS_SATURATED``; intermediates use
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import sympy as sp
@@ -265,7 +265,7 @@ def _all_symbols(design: Design) -> set[sp.Symbol]:
     return set().union(*(expression.free_symbols for expression in expressions))
 
 
-def _reachable(nodes: tuple[Node, ...], outputs: list[int], stop_at_loads: bool = True) -> list[int]:
+def _reachable(nodes: tuple[Node, ...], outputs: list[int]) -> list[int]:
     """Indices of the nodes ``outputs`` need, in evaluation order."""
     needed: set[int] = set()
     stack = list(outputs)
@@ -610,17 +610,28 @@ def _describe_function(node: Node) -> str:
     return f"{node.function}(x)"
 
 
-def scale_program(model, lowered: Lowered, runs: list[Callable[[_ScalingRun], None]] | None = None) -> _ScalingRun:
-    """Run the IR in double arithmetic over the model file's verification run (and ``runs``).
+def scale_program(model, lowered: Lowered, runs: Sequence[tuple[Any, Any]] = ()) -> _ScalingRun:
+    """Run the IR in double arithmetic over the model file's verification run, then ``runs``.
 
-    Returns the run, whose recorder holds every node's (min, max).
+    Parameters
+    ----------
+    model : Spec
+    lowered : Lowered
+    runs : sequence of (plant, reference)
+        More closed loops to observe ranges over (e.g. Monte Carlo plants from
+        :meth:`sdpgen.Plant.from_function`); ``reference`` as for
+        :func:`sdpgen.closed_loop` (None: the model file's).
+
+    Returns
+    -------
+    The run, whose recorder holds every node's (min, max) over all runs.
     """
     from .simulate import Plant, closed_loop  # the scaling run is a simulation
 
     run = _ScalingRun(model, lowered)
     closed_loop(run, Plant.from_model(model))
-    for extra in runs or []:
-        extra(run)
+    for plant, reference in runs:
+        closed_loop(run, plant, reference)
     return run
 
 
@@ -634,7 +645,6 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
     headroom = options.headroom
     nodes = lowered.nodes
     low, high = run._recorder.low, run._recorder.high
-    wide_bits = 2 * word
 
     def magnitude(low_value: float, high_value: float) -> float:
         if not (math.isfinite(low_value) and math.isfinite(high_value)):
@@ -705,7 +715,7 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
         slot_fracs.setdefault(slot, fracs[index])
     _check_slots(lowered, fracs, slot_fracs)
 
-    plans = tuple(_plan(index, node, fracs, word, wide_bits, tables[index], slot_fracs) for index, node in enumerate(nodes))
+    plans = tuple(_plan(index, node, fracs, word) for index, node in enumerate(nodes))
     codegen = model.codegen
     u_frac = external["u"]
     divisor_frac = slot_fracs["divisor0"]
@@ -807,7 +817,7 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
     return table, frac
 
 
-def _plan(index: int, node: Node, fracs: list[int], word: int, wide_bits: int, table, slot_fracs) -> tuple:
+def _plan(index: int, node: Node, fracs: list[int], word: int) -> tuple:
     """Every shift of one node, fixed once for the C and the Python twin.
 
     Shifts: a positive amount divides by 2**amount (rounded), a negative one
@@ -843,10 +853,14 @@ def _plan(index: int, node: Node, fracs: list[int], word: int, wide_bits: int, t
     return ("table", node.operands[0], index)
 
 
-def fixed_program(model, design: Design) -> FixedProgram:
-    """Lower, scale and plan ``design``: the whole fixed-point stage."""
+def fixed_program(model, design: Design, runs: Sequence[tuple[Any, Any]] = ()) -> FixedProgram:
+    """Lower, scale and plan ``design``: the whole fixed-point stage.
+
+    ``runs`` are extra (plant, reference) closed loops whose ranges the
+    formats must also cover (see :func:`scale_program`).
+    """
     lowered = lower_design(design)
-    run = scale_program(model, lowered)
+    run = scale_program(model, lowered, runs)
     return plan_program(model, lowered, run)
 
 
@@ -1056,14 +1070,13 @@ class FixedTwin(_Machine):
         return f"<sdpgen.FixedTwin {self.model.name} (Q, {self.program.word}-bit) from {self.model.source}>"
 
 
-@dataclass
+@dataclass(frozen=True)
 class RangeReport:
     """How close a run came to each format's limit."""
 
     min_headroom_bits: float  # smallest log2(format limit / largest |integer| seen) over all variables
-    tightest: str  # which variable
-    saturated: bool = False
-    per_node: dict[int, float] = field(default_factory=dict)
+    tightest: str  # which variable: vN as in the generated C, or a stored signal
+    per_node: dict[int, float]  # headroom in bits of every node that was ever non-zero
 
 
 class _Watching(FixedTwin):
@@ -1075,9 +1088,12 @@ class _Watching(FixedTwin):
 
     def _evaluate(self, index: int, node: Node, values: dict) -> int:
         value = super()._evaluate(index, node, values)
+        self._loaded(index, value)
+        return value
+
+    def _loaded(self, index: int, value: int) -> None:
         if abs(value) > self.largest[index]:
             self.largest[index] = abs(value)
-        return value
 
 
 def watching_twin(model, program: FixedProgram) -> _Watching:
@@ -1092,10 +1108,12 @@ def headroom_report(twin: _Watching) -> RangeReport:
     tightest = "none"
     per_node = {}
     for index, node in enumerate(program.nodes):
-        if node.kind in ("load", "const") or twin.largest[index] == 0:
+        if node.kind == "const" or twin.largest[index] == 0:
             continue
         bits = math.log2(program.limit / twin.largest[index])
         per_node[index] = bits
         if bits < best:
-            best, tightest = bits, f"v{index} ({node.kind}, Q{program.word - 1 - program.fracs[index]}.{program.fracs[index]})"
+            frac = program.fracs[index]
+            what = f"stored {_slot(node.ref)}" if node.kind == "load" else f"v{index}, {node.kind}"
+            best, tightest = bits, f"{what}, Q{program.word - 1 - frac}.{frac}"
     return RangeReport(best, tightest, per_node=per_node)

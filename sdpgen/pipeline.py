@@ -12,6 +12,7 @@ import tempfile
 from pathlib import Path
 
 import dataclasses
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -19,12 +20,12 @@ from .build import Controller, FixedController, compile_controller
 from .codegen import GeneratedSources, generate_sources
 from .codegen_fixed import generate_fixed_sources
 from .design import Design, design_controller
-from .fixedpoint import FixedProgram, fixed_program, headroom_report, watching_twin
+from .fixedpoint import FixedProgram, FixedTwin, fixed_program, headroom_report, watching_twin
 from .model import build_model
 from .simulate import Plant, Trace, Verification, closed_loop, reference_controller, verify_trace
 from .spec import Spec, with_real
 
-__all__ = ["design_spec", "fixed_spec", "generate", "build", "verify"]
+__all__ = ["design_spec", "fixed_spec", "fixed_twin", "generate", "build", "verify"]
 
 _session_directory: Path | None = None
 
@@ -43,9 +44,32 @@ def design_spec(spec: Spec) -> Design:
     return design_controller(build_model(spec), spec.design.poles)
 
 
-def fixed_spec(spec: Spec) -> FixedProgram:
-    """Model, design and fixed-point stages (``real = "fixed"``): the integer program."""
-    return fixed_program(spec, design_spec(spec))
+def fixed_spec(spec: Spec, runs: Sequence[tuple[Any, Any]] = ()) -> FixedProgram:
+    """Model, design and fixed-point stages (``real = "fixed"``): the integer program.
+
+    ``runs`` are extra (plant, reference) closed loops the Q formats must also
+    cover, besides the model file's verification run (e.g. Monte Carlo plants).
+    """
+    return fixed_program(spec, design_spec(spec), runs)
+
+
+def fixed_twin(controller: FixedController) -> FixedTwin:
+    """The bit-exact Python twin of a compiled fixed-point controller (zero history).
+
+    Parameters
+    ----------
+    controller : FixedController
+        From :func:`build` of a ``real = "fixed"`` model.
+
+    Returns
+    -------
+    FixedTwin
+        ``step``/``track``/``init_at`` on reals, ``step_integer`` on integers,
+        giving the C's integers and status flags exactly.
+    """
+    if not isinstance(controller, FixedController):
+        raise TypeError(f"fixed_twin() needs a FixedController (real = \"fixed\"), got {type(controller).__name__}")
+    return FixedTwin(controller.model, controller.program)
 
 
 def generate(spec: Spec) -> GeneratedSources:
@@ -55,7 +79,9 @@ def generate(spec: Spec) -> GeneratedSources:
     return generate_sources(design_spec(spec))
 
 
-def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = None) -> Controller | FixedController:
+def build(
+    model: Spec, *, real: str | None = None, workdir: str | Path | None = None, scaling_runs: Sequence[tuple[Any, Any]] = (),
+) -> Controller | FixedController:
     """Generate the controller's C, compile it with cffi (API mode) and import it.
 
     Parameters
@@ -69,6 +95,9 @@ def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = 
         source: a second build of the same model in this process, or in the
         same ``workdir`` from any process, compiles nothing. Default: a
         temporary directory for this process, removed at exit.
+    scaling_runs : sequence of (plant, reference), optional
+        Fixed point only: more closed loops whose ranges the Q formats must
+        cover, besides the model file's verification run.
 
     Returns
     -------
@@ -83,7 +112,7 @@ def build(model: Spec, *, real: str | None = None, workdir: str | Path | None = 
     spec = with_real(model, real)
     directory = _session_cache() if workdir is None else Path(workdir)
     if spec.codegen.real == "fixed":
-        program = fixed_spec(spec)
+        program = fixed_spec(spec, scaling_runs)
         return FixedController(spec, compile_controller(generate_fixed_sources(program), directory), program)
     return Controller(spec, compile_controller(generate(spec), directory))
 

@@ -281,3 +281,20 @@ def test_property_random_designs_are_bit_exact_and_close(poles, level, delay, wo
     assert verification.max_u_error == 0.0, verification
     assert not verification.saturated
     assert verification.max_y_error <= 5e-3 * max(1.0, level), verification
+
+
+def test_extra_scaling_runs_widen_the_formats():
+    spec = spec_from_mapping(_spec(), "m.toml")
+    narrow = fixed_spec(spec)
+    wide = fixed_spec(spec, runs=[(sdpgen.Plant.from_model(spec), [[0, 0.0], [10, 6.0]])])
+    assert wide.slot_frac("y") < narrow.slot_frac("y")
+    assert wide.slot_frac("r") < narrow.slot_frac("r")
+
+
+def test_fixed_twin_of_a_controller(workdir):
+    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    twin = sdpgen.fixed_twin(controller)
+    assert [twin.step(0.1 * k, 1.0) for k in range(20)] == [controller.step(0.1 * k, 1.0) for k in range(20)]
+    with pytest.raises(TypeError, match=r"fixed_twin\(\) needs a FixedController"):
+        sdpgen.fixed_twin(sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), workdir=workdir))
