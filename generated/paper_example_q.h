@@ -9,6 +9,7 @@
  *   b = 0.1*atan(u[k-4]) + 2.5
  * Design polynomial D(z^-1) = 1 + (-2.7999999999999998) z^-1 + (3.2999999999999998) z^-2 + (-2.0800000000000001) z^-3 + (0.71850000000000003) z^-4 + (-0.12292) z^-5 + (0.0080360000000000015) z^-6
  * Fixed point: 32-bit values, 64-bit intermediates, rounding nearest, formats from the verification run's ranges x headroom 2 (or [codegen.fixed] ranges)
+ * Cross-check: naive interval propagation encloses the run's ranges but would widen them by up to 4.2 bits (at v67), so formats come from the run
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  * Functions replaced by lookup tables (linear interpolation; the error is the table's alone):
  *   atan(x) on [-10.1486, 5.85136]: max error 0.000317
@@ -16,19 +17,19 @@
  * Integer arithmetic only: no floating point in init, init_at, step, track or
  * status; the conversion functions below are for the boundary (tests, hosts).
  * Q formats of the stored values:
- *   bg[0]: Q3.28
- *   bg[1]: Q5.26
- *   divisor b_tau: Q3.28
- *   fbar[0]: Q2.29
- *   fbar[1]: Q4.27
- *   fbar[2]: Q5.26
+ *   y: Q2.29
  *   r: Q3.28
+ *   u: Q4.27
  *   a1 at chi[k+3] (and its history): Q1.30
  *   a2 at chi[k+3] (and its history): Q3.28
  *   a3 at chi[k+3] (and its history): Q3.28
  *   b at chi[k+3] (and its history): Q3.28
- *   u: Q4.27
- *   y: Q2.29
+ *   fbar[0]: Q2.29
+ *   fbar[1]: Q4.27
+ *   fbar[2]: Q5.26
+ *   bg[0]: Q3.28
+ *   bg[1]: Q5.26
+ *   divisor b_tau: Q3.28
  *
  * Usage (one state per controller instance; the functions are reentrant):
  *     paper_example_q_state s;

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from . import __version__
 from .codegen import STATUS_FLAGS, Field, GeneratedSources, Statement, StatusFlag, _comment_safe, _environment, _loop_indices, _shift_loop
 from .expr import format_expression
-from .fixedpoint import FixedProgram, frac_bits  # noqa: F401  (frac_bits documented with the formats)
+from .fixedpoint import FixedProgram, interval_widening_bits
 
 __all__ = ["FixedFormat", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
 
@@ -251,8 +251,12 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
     labels.update({f"bg{i}": f"bg[{i}]" for i in range(tau - 1)})
     labels.update({"divisor0": "divisor b_tau", "yd": "design response y_d", "y": "y", "r": "r", "u": "u"})
     labels.update({f"signal{i}": signal for i, (signal, _) in enumerate(signals)})
-    for slot, frac in program.slot_fracs:
-        slot_lines.append(f"  {labels.get(slot, slot)}: Q{word - 1 - frac}.{frac}")
+    order = ["y", "r", "u"] + [f"signal{i}" for i in range(len(signals))] + [f"sdp{row}" for row in range(count)]
+    order += [f"fbar{i}" for i in range(n)] + [f"bg{i}" for i in range(tau - 1)] + ["divisor0", "yd"]
+    slot_fracs = dict(program.slot_fracs)
+    for slot in order:
+        if slot in slot_fracs:
+            slot_lines.append(f"  {labels[slot]}: Q{word - 1 - slot_fracs[slot]}.{slot_fracs[slot]}")
 
     gains_order = _reachable(program.nodes, list(lowered.fresh) + list(lowered.fbar) + list(lowered.bg) + [lowered.divisor] + ([lowered.yd_new] if lowered.yd_new is not None else []))
     gains_printer = _Printer(program, "gains")
@@ -381,6 +385,11 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
     summary.append(
         f"Fixed point: {word}-bit values, {2 * word}-bit intermediates, rounding {program.rounding}, "
         f"formats from the verification run's ranges x headroom {program.headroom:g} (or [codegen.fixed] ranges)"
+    )
+    widening, widest = interval_widening_bits(program)
+    summary.append(
+        f"Cross-check: naive interval propagation encloses the run's ranges but would widen them by up to "
+        f"{widening:.1f} bits (at v{widest}), so formats come from the run"
     )
     limits_text = ", ".join(f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None)
     summary.append(f"Input limits: {limits_text or 'none'}; gains held when |b_tau| < b_min = {options.b_min!r}")

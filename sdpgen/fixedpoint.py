@@ -508,10 +508,20 @@ class _Machine(ControllerBase):
 class _ScalingRun(_Machine):
     """The IR in double arithmetic, recording every node's range (the scaling run)."""
 
-    def __init__(self, model, lowered: Lowered):
+    def __init__(self, model, lowered: Lowered, strict: bool = True):
         self._recorder = _Recorder(len(lowered.nodes))
         self.inputs = {"y": [math.inf, -math.inf], "r": [math.inf, -math.inf], "u": [math.inf, -math.inf]}
+        self.strict = strict  # a non-finite value raises; else it marks the run failed
+        self.failed = False
         self._setup(model, lowered)
+
+    def absorb(self, other: "_ScalingRun") -> None:
+        """Take in another run's ranges."""
+        self._recorder.low = np.minimum(self._recorder.low, other._recorder.low)
+        self._recorder.high = np.maximum(self._recorder.high, other._recorder.high)
+        for slot, (low, high) in other.inputs.items():
+            self._see_input(slot, low)
+            self._see_input(slot, high)
 
     def _see_input(self, slot: str, value: float) -> None:
         low_high = self.inputs.setdefault(slot, [math.inf, -math.inf])
@@ -545,8 +555,14 @@ class _ScalingRun(_Machine):
         elif kind == "max":
             value = max(operands)
         else:
-            value = _true_function(self.lowered.design, node)(operands[0])
+            try:
+                value = _true_function(self.lowered.design, node)(operands[0])
+            except (ValueError, OverflowError, ZeroDivisionError):  # outside the function's domain
+                value = math.nan
         if not math.isfinite(value):
+            if not self.strict:
+                self.failed = True
+                return value
             model = self.lowered.design.model
             raise DesignError(
                 f"{model.source}: simulation: the double scaling run of the fixed-point controller is not finite "
@@ -626,12 +642,19 @@ def scale_program(model, lowered: Lowered, runs: Sequence[tuple[Any, Any]] = ())
     -------
     The run, whose recorder holds every node's (min, max) over all runs.
     """
-    from .simulate import Plant, closed_loop  # the scaling run is a simulation
+    from .simulate import Plant, closed_loop, diverged_runs, perturbed_closed_loops  # the scaling run is a simulation
 
     run = _ScalingRun(model, lowered)
     closed_loop(run, Plant.from_model(model))
     for plant, reference in runs:
         closed_loop(run, plant, reference)
+    options = model.codegen.fixed
+    if options.montecarlo_runs:
+        perturbed = [_ScalingRun(model, lowered, strict=False) for _ in range(options.montecarlo_runs)]
+        y, _ = perturbed_closed_loops(model, perturbed, options.montecarlo_spread, options.montecarlo_noise, options.montecarlo_seed)
+        for other, diverged in zip(perturbed, diverged_runs(model, y)):
+            if not (diverged or other.failed):
+                run.absorb(other)
     return run
 
 
@@ -862,6 +885,69 @@ def fixed_program(model, design: Design, runs: Sequence[tuple[Any, Any]] = ()) -
     lowered = lower_design(design)
     run = scale_program(model, lowered, runs)
     return plan_program(model, lowered, run)
+
+
+# ---------------------------------------------------------------- interval cross-check
+
+
+def interval_ranges(program: FixedProgram) -> tuple[tuple[float, float], ...]:
+    """Naive interval propagation: each node's range from its operands' intervals.
+
+    Loads start from their observed ranges; every other node's interval
+    follows from its operands' intervals alone (a function node from its
+    table's values). It encloses every observed value, and through the f-bar
+    recursion it is far wider than what the run saw, which is why formats
+    come from the run: this is only a cross-check of the scaling run.
+    """
+    intervals: list[tuple[float, float]] = []
+    for index, node in enumerate(program.nodes):
+        operands = [intervals[i] for i in node.operands]
+        kind = node.kind
+        if kind == "load":
+            interval = program.observed[index]
+        elif kind == "const":
+            interval = (node.value, node.value)
+        elif kind == "sum":
+            interval = (math.fsum(low for low, _ in operands), math.fsum(high for _, high in operands))
+        elif kind == "product":
+            (a, b), (c, d) = operands
+            corners = [a * c, a * d, b * c, b * d]
+            interval = (min(corners), max(corners))
+        elif kind == "quotient":
+            (a, b), (c, d) = operands
+            if c <= 0.0 <= d:
+                interval = (-math.inf, math.inf)
+            else:
+                corners = [a / c, a / d, b / c, b / d]
+                interval = (min(corners), max(corners))
+        elif kind == "negate":
+            interval = (-operands[0][1], -operands[0][0])
+        elif kind == "abs":
+            low, high = operands[0]
+            interval = (0.0 if low <= 0.0 <= high else min(abs(low), abs(high)), max(abs(low), abs(high)))
+        elif kind in ("min", "max"):
+            pick = min if kind == "min" else max
+            interval = (pick(low for low, _ in operands), pick(high for _, high in operands))
+        else:
+            table = program.tables[index]
+            values = [to_real(value, program.fracs[index]) for value in table.values]
+            interval = (min(values), max(values))
+        intervals.append(interval)
+    return tuple(intervals)
+
+
+def interval_widening_bits(program: FixedProgram) -> tuple[float, int]:
+    """The most bits naive intervals would add to any node's format, and that node."""
+    worst, where = 0.0, -1
+    for index, ((low, high), (seen_low, seen_high)) in enumerate(zip(interval_ranges(program), program.observed)):
+        seen = max(abs(seen_low), abs(seen_high))
+        if program.nodes[index].kind in ("load", "const") or not (seen > 0.0 and math.isfinite(seen)):
+            continue
+        bound = max(abs(low), abs(high))
+        extra = math.inf if not math.isfinite(bound) else math.log2(max(bound, seen) / seen)
+        if extra > worst:
+            worst, where = extra, index
+    return worst, where
 
 
 # ---------------------------------------------------------------- integer semantics

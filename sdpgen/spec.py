@@ -104,6 +104,10 @@ class FixedSection:
     ranges: tuple[tuple[str, tuple[float, float]], ...] = ()  # explicit (signal, (min, max)) for y, r, u and measured signals
     table_size: int = 257  # entries of each lookup table replacing a transcendental function
     tolerance: float = 1e-3  # verify passes when max |y - y_d| <= tolerance * max(1, max|r|)
+    montecarlo_runs: int = 0  # perturbed-plant runs whose ranges the formats also cover (diverged runs ignored)
+    montecarlo_spread: float = 0.1  # their uniform relative spread of each plant coefficient
+    montecarlo_noise: float = 0.0  # their measurement noise (standard deviation)
+    montecarlo_seed: int = 0  # their random seed (same seed, same formats)
 
     def range_of(self, signal: str) -> tuple[float, float] | None:
         """The explicit range of ``signal``, or None to use the observed one."""
@@ -519,7 +523,8 @@ def _read_fixed(codegen: _Reader, real: str, signal_names: tuple[str, ...]) -> F
     if real != "fixed":
         raise codegen.error("fixed", f'options of the fixed-point controller without it (expected real = "fixed", got real = {real!r})')
     allowed_ranges = ("y", "r", "u") + signal_names
-    keys = ("word", "rounding", "headroom", "table_size", "tolerance") + tuple(f"range_{name}" for name in allowed_ranges)
+    keys = ("word", "rounding", "headroom", "table_size", "tolerance", "montecarlo_runs", "montecarlo_spread", "montecarlo_noise", "montecarlo_seed")
+    keys += tuple(f"range_{name}" for name in allowed_ranges)
     fixed = _Reader(codegen.source, codegen.table["fixed"], "codegen.fixed", keys)
     default = FixedSection()
     word = fixed.get("word", f"one of {', '.join(map(str, FIXED_WORDS))}", lambda v: _is_int(v) and v in FIXED_WORDS, default.word)
@@ -530,6 +535,10 @@ def _read_fixed(codegen: _Reader, real: str, signal_names: tuple[str, ...]) -> F
         lambda v: _is_int(v) and MIN_TABLE_SIZE <= v <= MAX_TABLE_SIZE, default.table_size,
     )
     tolerance = fixed.get("tolerance", "a finite number > 0", lambda v: _is_number(v) and _is_finite(v) and v > 0, default.tolerance)
+    runs = fixed.get("montecarlo_runs", "an integer in 0..10000", lambda v: _is_int(v) and 0 <= v <= 10_000, default.montecarlo_runs)
+    spread = fixed.get("montecarlo_spread", "a finite number in 0..1", lambda v: _is_number(v) and _is_finite(v) and 0 <= v <= 1, default.montecarlo_spread)
+    noise = fixed.get("montecarlo_noise", "a finite number >= 0", lambda v: _is_number(v) and _is_finite(v) and v >= 0, default.montecarlo_noise)
+    seed = fixed.get("montecarlo_seed", "an integer >= 0", lambda v: _is_int(v) and v >= 0, default.montecarlo_seed)
     ranges = []
     for name in allowed_ranges:
         key = f"range_{name}"
@@ -544,6 +553,7 @@ def _read_fixed(codegen: _Reader, real: str, signal_names: tuple[str, ...]) -> F
         ranges.append((name, (float(pair[0]), float(pair[1]))))
     return FixedSection(
         word=word, rounding=rounding, headroom=float(headroom), ranges=tuple(ranges), table_size=size, tolerance=float(tolerance),
+        montecarlo_runs=runs, montecarlo_spread=float(spread), montecarlo_noise=float(noise), montecarlo_seed=seed,
     )
 
 

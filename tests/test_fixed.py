@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 import sdpgen
 from sdpgen.build import STRICT_FLAGS, FixedController
 from sdpgen.errors import DesignError, SpecError
-from sdpgen.fixedpoint import SATURATED, FixedTwin, frac_bits, to_integer, to_real
+from sdpgen.fixedpoint import SATURATED, FixedTwin, frac_bits, interval_ranges, interval_widening_bits, to_integer, to_real
 from sdpgen.pipeline import fixed_spec, generate, verify
 from sdpgen.spec import load_spec, spec_from_mapping, with_real
 
@@ -55,6 +55,10 @@ def _spec(fixed: dict | None = None, codegen: dict | None = None, **model) -> di
         ({"range_y": [1.0]}, {}, r"codegen\.fixed\.range_y: wrong value \(expected \[min, max\], two finite numbers"),
         ({"range_w": [0, 1]}, {}, r"codegen\.fixed\.range_w: unknown key \(expected one of word, rounding"),
         ({"bits": 32}, {}, r"codegen\.fixed\.bits: unknown key"),
+        ({"montecarlo_runs": -1}, {}, r"codegen\.fixed\.montecarlo_runs: wrong value \(expected an integer in 0\.\.10000, got integer -1\)"),
+        ({"montecarlo_spread": 2}, {}, r"codegen\.fixed\.montecarlo_spread: wrong value \(expected a finite number in 0\.\.1"),
+        ({"montecarlo_noise": -0.1}, {}, r"codegen\.fixed\.montecarlo_noise: wrong value \(expected a finite number >= 0"),
+        ({"montecarlo_seed": 1.5}, {}, r"codegen\.fixed\.montecarlo_seed: wrong value \(expected an integer >= 0"),
         ({}, {"real": "double"}, r"codegen\.fixed: options of the fixed-point controller without it \(expected real = \"fixed\", got real = 'double'\)"),
     ],
 )
@@ -298,3 +302,25 @@ def test_fixed_twin_of_a_controller(workdir):
     assert [twin.step(0.1 * k, 1.0) for k in range(20)] == [controller.step(0.1 * k, 1.0) for k in range(20)]
     with pytest.raises(TypeError, match=r"fixed_twin\(\) needs a FixedController"):
         sdpgen.fixed_twin(sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), workdir=workdir))
+
+
+@pytest.mark.parametrize("example", ["paper_example_q", "higher_order", "scheduled_fan", "hydraulic_manipulator"])
+def test_naive_intervals_enclose_the_run_and_are_wider(example):
+    program = fixed_spec(with_real(load_spec(EXAMPLES / f"{example}.toml"), "fixed"))
+    intervals = interval_ranges(program)
+    for index, ((low, high), (seen_low, seen_high)) in enumerate(zip(intervals, program.observed)):
+        if seen_low <= seen_high:  # evaluated in the run
+            assert low <= seen_low + 1e-12 * max(1.0, abs(seen_low)) and seen_high <= high + 1e-12 * max(1.0, abs(high)), index
+    widening, _ = interval_widening_bits(program)
+    assert widening > 1.0  # why the formats come from the run
+
+
+def test_monte_carlo_runs_widen_the_formats_reproducibly(workdir):
+    plain = spec_from_mapping(_spec(), "m.toml")
+    perturbed = spec_from_mapping(_spec({"montecarlo_runs": 30, "montecarlo_spread": 0.3, "montecarlo_noise": 0.05, "montecarlo_seed": 4}), "m.toml")
+    narrow, wide = fixed_spec(plain), fixed_spec(perturbed)
+    assert wide.slot_frac("y") <= narrow.slot_frac("y") and wide.slot_frac("u") <= narrow.slot_frac("u")
+    assert wide.fracs != narrow.fracs  # some format did widen
+    assert generate(perturbed).source == generate(perturbed).source  # seeded: same formats every time
+    verification, _ = verify(perturbed, workdir)
+    assert verification.passed and verification.max_u_error == 0.0, verification
