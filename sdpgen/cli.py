@@ -184,6 +184,7 @@ def _format_fixed(verification: Verification) -> str:
     if verification.min_headroom_bits is None:
         return ""
     return (
+        f"  relative error   = {verification.relative_y_error:.3e}   (max |y - y_d| / max(1, max|r|); tolerance {verification.y_bound / verification.r_scale:.3e})\n"
         f"  C = Python twin  : {'bit for bit' if verification.max_u_error == 0.0 else 'NO (see max |u_C - u_Py|)'}\n"
         f"  min headroom     = {verification.min_headroom_bits:.2f} bits ({verification.tightest})\n"
         f"  saturated        = {'yes: a value reached its format limit' if verification.saturated else 'no'}\n"

@@ -843,11 +843,29 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
 def _plan(index: int, node: Node, fracs: list[int], word: int) -> tuple:
     """Every shift of one node, fixed once for the C and the Python twin.
 
-    Shifts: a positive amount divides by 2**amount (rounded), a negative one
-    multiplies (saturating in the wide type), zero does nothing.
+    * ``("sum", ((operand, align), ...), final)``: each term times 2**align
+      (align >= 0, at most ``spare`` bits, so the wide sum cannot overflow) or
+      divided by 2**-align (rounded); the sum then divided by 2**final
+      (final > 0, rounded) or multiplied by 2**-final (saturating);
+    * ``("product", a, b, shift)``: a*b divided by 2**shift (> 0) or
+      multiplied by 2**-shift (< 0, saturating);
+    * ``("quotient", a, b, scale_up, rest)``: (a * 2**scale_up) / b', with b'
+      = b divided by 2**rest (> 0) or times 2**-rest (< 0);
+    * ``("min"/"max", ((operand, align), ...))``: each operand times 2**align
+      (saturating) or divided by 2**-align, then compared;
+    * ``("table", argument, node)``, ``("load", ref)``, ``("const", integer)``,
+      ``("negate"/"abs", operand)``.
+
+    Every shift is clamped to 2*word - 2 bits: beyond that, a wide value
+    becomes at most one unit (divisions) or saturates (multiplications).
     """
     kind = node.kind
     frac = fracs[index]
+    most = 2 * word - 2
+
+    def clamp(shift: int) -> int:
+        return max(-most, min(most, shift))
+
     if kind == "load":
         return ("load", node.ref)
     if kind == "const":
@@ -860,19 +878,19 @@ def _plan(index: int, node: Node, fracs: list[int], word: int) -> tuple:
         widest = max(fracs[t] for t in terms)
         work = min(widest, min(fracs[t] for t in terms) + spare)
         # aligned terms: left shifts are at most `spare` bits, so the wide sum cannot overflow
-        return ("sum", tuple((t, work - fracs[t]) for t in terms), work - frac)
+        return ("sum", tuple((t, clamp(work - fracs[t])) for t in terms), clamp(work - frac))
     if kind == "product":
         a, b = node.operands
-        return ("product", a, b, fracs[a] + fracs[b] - frac)
+        return ("product", a, b, clamp(fracs[a] + fracs[b] - frac))
     if kind == "quotient":
         a, b = node.operands
         total = frac + fracs[b] - fracs[a]  # quotient integer = a * 2**total / b
         scale_up = max(0, min(total, word - 1))
         rest = total - scale_up  # > 0: divisor shifted down; < 0: divisor shifted up (at most word - 1)
-        rest = max(rest, -(word - 1))
+        rest = max(-(word - 1), min(most, rest))
         return ("quotient", a, b, scale_up, rest)
     if kind in ("min", "max"):
-        return (kind, tuple((t, frac - fracs[t]) for t in node.operands))
+        return (kind, tuple((t, clamp(frac - fracs[t])) for t in node.operands))
     return ("table", node.operands[0], index)
 
 
@@ -954,14 +972,12 @@ def interval_widening_bits(program: FixedProgram) -> tuple[float, int]:
 
 
 def _down(x: int, bits: int, rounding: str) -> int:
-    bits = min(bits, 62)
     if rounding == "nearest":
         x += 1 << (bits - 1)
     return x >> bits  # Python's >> is a floor shift, as NAME_down's portable form
 
 
 def _up(x: int, bits: int, wide_limit: int, flags: list[int]) -> int:
-    bits = min(bits, 62)
     bound = wide_limit >> bits
     if x > bound:
         flags[0] |= SATURATED

@@ -794,6 +794,12 @@ class Verification:
     min_headroom_bits: float | None = None  # fixed point: smallest log2(format limit / largest |value|) over the run
     tightest: str = ""  # fixed point: the variable with that headroom
     saturated: bool = False  # fixed point: some value saturated in the run (the run then fails)
+    r_scale: float = 1.0  # max(1, max|r|), the scale of the y bound
+
+    @property
+    def relative_y_error(self) -> float:
+        """max |y - y_d| / max(1, max|r|)."""
+        return self.max_y_error / self.r_scale
 
     @property
     def passed(self) -> bool:
@@ -820,6 +826,7 @@ class Verification:
             "real": self.real,
             "steps": self.steps,
             "max_abs_y_error": plain(self.max_y_error),
+            "relative_y_error": plain(self.relative_y_error),
             "y_bound": plain(self.y_bound),
             "max_abs_u_error": plain(self.max_u_error),
             "u_bound": plain(self.u_bound),
@@ -844,6 +851,7 @@ def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
         steps=len(trace.y),
         max_y_error=_max_abs(trace.y - trace.y_design),
         y_bound=bound * max(1.0, _max_abs(trace.r)),
+        r_scale=max(1.0, _max_abs(trace.r)),
         max_u_error=_max_abs(trace.u - u_reference),
         u_bound=bound * max(1.0, max_u),
         min_abs_b=_min_abs_finite(b_tau),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +59,7 @@ def run(command, cwd, **kwargs):
 
 
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
-@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("real", ["double", "float", "fixed"])
 def test_strict_warning_free(compiler, real, tmp_path):
     cc = require(compiler)
     for model in models():
@@ -67,7 +68,7 @@ def test_strict_warning_free(compiler, real, tmp_path):
         assert result.stderr == ""
 
 
-@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("real", ["double", "float", "fixed"])
 def test_cppcheck_clean(real, tmp_path):
     cppcheck = require("cppcheck")
     for model in models():
@@ -140,3 +141,26 @@ def test_math_library_calls_per_step(model, expected, tmp_path):
     binary = build_harness(model(), tmp_path, "double", ["-O2", wrap], ["-DCOUNT_CALLS"])
     result = run([str(binary), "count", "1000"], tmp_path)
     assert float(result.stdout) == expected
+
+
+FIXED_FUZZ = Path(__file__).resolve().parent / "c" / "fixed_fuzz.c"
+
+
+@pytest.mark.parametrize("word", [32, 16])
+@pytest.mark.parametrize("model_name", ["paper_example", "b_crosses_zero", "several", "identified_tables", "short_lag_prediction", "scheduled_fan"])
+def test_fixed_point_sanitizers_fuzz_100k_steps(word, model_name, tmp_path):
+    """Extreme integer inputs: saturation, never signed overflow or an out-of-range shift (UBSan)."""
+    model = {
+        "b_crosses_zero": lambda: spec_from_mapping(B_CROSSING),
+        "several": lambda: spec_from_mapping(SEVERAL_FUNCTIONS),
+    }.get(model_name, lambda: sdpgen.load_model(EXAMPLES / f"{model_name}.toml"))()
+    model = replace(model, codegen=replace(model.codegen, real="fixed", fixed=replace(model.codegen.fixed, word=word)))
+    source = write(model, tmp_path, "fixed")
+    signals = "".join(", pick()" for _ in model.model.signals)
+    binary = tmp_path / "fixed_fuzz"
+    run([require("gcc"), "-std=c99", *SANITIZE, f"-DMODEL={model.name}", f'-DMODEL_HEADER="{model.name}.h"', f"-DWORD={word}",
+         f"-DSIGNAL_ARGS={signals}", f"-I{tmp_path}", str(FIXED_FUZZ), source.name, "-o", binary.name], tmp_path)
+    result = run([str(binary), "100000", "2024"], tmp_path)
+    assert "fuzzed 100000 steps" in result.stdout
+    assert "runtime error" not in result.stderr and "Sanitizer" not in result.stderr
+    assert int(result.stdout.split()[-1]) & 32  # the extremes did saturate, and said so

@@ -95,7 +95,7 @@ def test_verify_json(tmp_path):
     assert report["min_abs_b_tau"] > 2.3
     assert set(report) == {
         "name", "real", "steps", "max_abs_y_error", "y_bound", "max_abs_u_error", "u_bound", "min_abs_b_tau", "max_abs_u", "theorem2", "passed",
-            "min_headroom_bits", "saturated",
+            "min_headroom_bits", "saturated", "relative_y_error",
     }
 
 
@@ -108,6 +108,28 @@ def test_verify_out_of_tolerance_exits_1(tmp_path):
     assert result.returncode == 1, result.stderr
     report = json.loads(result.stdout)  # strict JSON even for a diverged run
     assert report["passed"] is False
+
+
+def test_verify_fixed_point_reports_the_twin_and_headroom(tmp_path):
+    result = sdpgen("verify", str(EXAMPLES / "paper_example_q.toml"))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "paper_example_q (fixed, 200 samples): PASS" in result.stdout
+    assert "C = Python twin  : bit for bit" in result.stdout
+    assert "min headroom     = 1.00 bits" in result.stdout and "saturated        = no" in result.stdout
+    report = json.loads(sdpgen("verify", str(EXAMPLES / "paper_example_q.toml"), "--json").stdout)
+    assert report["real"] == "fixed" and report["max_abs_u_error"] == 0.0 and report["relative_y_error"] <= 1e-3
+    generated = sdpgen("generate", str(EXAMPLES / "paper_example.toml"), "--real", "fixed", "-o", str(tmp_path))
+    assert generated.returncode == 0, generated.stderr
+    assert "typedef int32_t paper_example_int;" in (tmp_path / "paper_example.h").read_text()
+
+
+def test_bad_fixed_point_option_exits_2_and_writes_nothing(tmp_path):
+    spec = tmp_path / "m.toml"
+    text = (EXAMPLES / "paper_example_q.toml").read_text().replace("headroom = 2.0", "headroom = 0.5")
+    spec.write_text(text)
+    result = sdpgen("generate", str(spec), "-o", str(tmp_path / "out"))
+    assert_one_line_error(result, 2, f"{spec}: codegen.fixed.headroom: wrong value (expected a finite number in 1..1e6, got float 0.5)")
+    assert not (tmp_path / "out").exists()
 
 
 def test_compiler_failure_exits_3_quoting_the_command():

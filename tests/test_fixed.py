@@ -324,3 +324,24 @@ def test_monte_carlo_runs_widen_the_formats_reproducibly(workdir):
     assert generate(perturbed).source == generate(perturbed).source  # seeded: same formats every time
     verification, _ = verify(perturbed, workdir)
     assert verification.passed and verification.max_u_error == 0.0, verification
+
+
+@pytest.mark.parametrize("mode", ["design", "model"])
+def test_predicted_outputs_in_fixed_point(mode, workdir):
+    data = {
+        "name": f"short_lags_q_{mode}",
+        "model": {"n": 2, "delay": 3, "a": ["-0.6 + 0.2*tanh(y[k-1])", "0.1*y[k-2]*sin(u[k-4])"], "b": "1 + 0.2*sin(y[k-1])"},
+        "design": {"poles": [0.1, 0.2, 0.3, 0.4, 0.5], "future_outputs": mode},
+        "codegen": {"real": "fixed"},
+        "simulation": {"steps": 120, "reference": [[0, 0.0], [5, 1.0], [60, -0.5]]},
+    }
+    spec = spec_from_mapping(data, "m.toml")
+    verification, _ = verify(spec, workdir)
+    assert verification.passed and verification.max_u_error == 0.0, verification
+    source = generate(spec).source
+    assert ("s->yd[0] = w->yd;" in source) == (mode == "design")  # y_d history only in design mode
+    controller = sdpgen.build(spec, workdir=workdir)
+    twin = sdpgen.fixed_twin(controller)
+    for machine in (controller, twin):
+        machine.init_at(0.5, 0.4)
+    assert [controller.step(0.5, 0.8) for _ in range(10)] == [twin.step(0.5, 0.8) for _ in range(10)]
