@@ -39,14 +39,12 @@ static paper_example_q_wide paper_example_q_down(paper_example_q_wide x, int bit
 static paper_example_q_int paper_example_q_divide(paper_example_q_wide n, paper_example_q_wide d, unsigned *status)
 {
     paper_example_q_wide q;
-    paper_example_q_wide rest;
     if (d == 0) {
         *status |= PAPER_EXAMPLE_Q_STATUS_SATURATED;
         return n == 0 ? 0 : (n > 0 ? PAPER_EXAMPLE_Q_INT_MAX : -PAPER_EXAMPLE_Q_INT_MAX);
     }
     q = n / d;
-    rest = n % d;
-    if (2 * (rest < 0 ? -rest : rest) >= (d < 0 ? -d : d)) {
+    if (2 * (n % d < 0 ? -(n % d) : n % d) >= (d < 0 ? -d : d)) {
         q += ((n < 0) == (d < 0)) ? 1 : -1;
     }
     return paper_example_q_narrow(q, status);

@@ -172,6 +172,16 @@ class FixedController(ControllerBase):
         self._check_signals(signals)
         return int(self._c_step(self._state, y, r, *signals))
 
+    def track_integer(self, y: int, r: int, u_applied: int, *signals: int) -> None:
+        """``NAME_track`` on integers in their Q formats."""
+        self._check_signals(signals)
+        self._track(self._state, y, r, *signals, u_applied)
+
+    def init_at_integer(self, y0: int, u0: int, *signals: int) -> None:
+        """``NAME_init_at`` on integers in their Q formats."""
+        self._check_signals(signals)
+        self._init_at(self._state, y0, u0, *signals)
+
     @property
     def status(self) -> int:
         """``NAME_status``: the flags of the last step (SATURATED is 32)."""

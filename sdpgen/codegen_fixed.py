@@ -56,7 +56,10 @@ class FixedRoutine:
     wide_type: str  # twice the word
     int_max: str  # 2^(word-1) - 1, as a literal
     wide_max: str  # 2^(2 word - 2) - 1, as a literal
-    nearest: bool  # rounding = "nearest" (else floor)
+    down_rounding: str  # how NAME_down rounds, for its comment
+    down_lines: tuple[str, ...]  # NAME_down before its floor shift (the rounding offset, if any)
+    divide_rounding: str  # how NAME_divide rounds, for its comment
+    divide_lines: tuple[str, ...]  # NAME_divide after C's truncating division
     summary: tuple[str, ...]
     status_flags: tuple[StatusFlag, ...]
     formats: tuple[FixedFormat, ...]  # y, r, u, then the measured signals
@@ -337,9 +340,10 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
                       "rate limit from the last applied u, then the magnitude limit (which wins)"),
             Statement(f"if (({wide})u < ({wide})s->u[0] - {step}) {{ u = {name}_narrow(({wide})s->u[0] - {step}, status); *status |= {macro}_STATUS_RATE_LIMIT; }}"),
         ]
-    if program.u_max is not None:
+    # A limit at or past the format's own limit can never bind (u saturates there first).
+    if program.u_max is not None and program.u_max < program.limit:
         limits.append(Statement(f"if (u > {_literal(program.u_max, word)}) {{ u = {_literal(program.u_max, word)}; *status |= {macro}_STATUS_U_LIMIT; }}"))
-    if program.u_min is not None:
+    if program.u_min is not None and program.u_min > -program.limit:
         limits.append(Statement(f"if (u < {_literal(program.u_min, word)}) {{ u = {_literal(program.u_min, word)}; *status |= {macro}_STATUS_U_LIMIT; }}"))
 
     commit: list[str] = []
@@ -399,6 +403,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         summary += [f"  {table.function} on [{table.low:.6g}, {table.high:.6g}]: max error {table.max_error:.3g}" for table in made]
 
     parameters = "".join(f", {integer} {signal}" for signal, _ in signals)
+    nearest = program.rounding == "nearest"
     return FixedRoutine(
         name=name,
         macro_prefix=macro,
@@ -409,7 +414,14 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         wide_type=f"int{2 * word}_t",
         int_max=_literal((1 << (word - 1)) - 1, word),
         wide_max=_literal((1 << (2 * word - 2)) - 1, 2 * word),
-        nearest=program.rounding == "nearest",
+        down_rounding="rounded to nearest (half up)" if nearest else "rounded down",
+        down_lines=(f"x += ({wide})1 << (bits - 1);",) if nearest else (),
+        divide_rounding="rounded half away from zero" if nearest else "truncated toward zero",
+        divide_lines=(
+            f"if (2 * (n % d < 0 ? -(n % d) : n % d) >= (d < 0 ? -d : d)) {{",
+            "    q += ((n < 0) == (d < 0)) ? 1 : -1;",
+            "}",
+        ) if nearest else (),
         summary=tuple(summary),
         status_flags=tuple(StatusFlag(f"{macro}_STATUS_{flag}", f"{value}u", comment) for flag, value, comment in FIXED_STATUS_FLAGS),
         formats=tuple(formats),

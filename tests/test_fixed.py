@@ -345,3 +345,31 @@ def test_predicted_outputs_in_fixed_point(mode, workdir):
     for machine in (controller, twin):
         machine.init_at(0.5, 0.4)
     assert [controller.step(0.5, 0.8) for _ in range(10)] == [twin.step(0.5, 0.8) for _ in range(10)]
+
+
+@pytest.mark.parametrize("word", [32, 16])
+@pytest.mark.parametrize("b", ["1.0 + 0.2*tanh(y[k-1])", "1.0 + 0.5/(1 + y[k-1]**2)", "0.3 + 0.9*sin(u[k-2])"])
+def test_extreme_integers_c_equals_twin(word, b, workdir):
+    """Differential fuzz: saturating paths (inputs at the limits, b through zero) agree bit for bit."""
+    spec = spec_from_mapping(_spec({"word": word}, {"b_min": 0.05, "u_min": -3.0, "u_max": 3.0, "du_max": 0.5}, b=b), "m.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    twin = sdpgen.fixed_twin(controller)
+    limit = (1 << (word - 1)) - 1
+    rng = np.random.default_rng(word)
+    picks = [-(limit + 1), limit, 0, 1, -1]
+    seen = 0
+    for k in range(3000):
+        y, r, u = (int(picks[i]) if i < len(picks) else int(rng.integers(-limit, limit + 1)) >> int(rng.integers(0, 12))
+                   for i in rng.integers(0, 8, 3))
+        if k % 500 == 499:
+            controller.init_at_integer(y, u)
+            twin.init_at_integer(y, u)
+        elif k % 7 == 3:
+            controller.track_integer(y, r, u)
+            twin.track_integer(y, r, u)
+        else:
+            assert controller.step_integer(y, r) == twin.step_integer(y, r), k
+        assert controller.status == twin.status, k
+        seen |= controller.status
+    assert seen & SATURATED  # the saturating paths were exercised
+    assert bool(seen & 4) == ("sin" in b)  # held gains where b can pass through zero
