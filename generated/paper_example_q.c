@@ -81,21 +81,21 @@ static void paper_example_q_gains(const paper_example_q_state *s, paper_example_
 {
     (void)s;
     (void)y;
-    const paper_example_q_int v23 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)y * INT32_C(1717986918), 31), status); /* Q0.31 */
-    const paper_example_q_int v24 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) + (paper_example_q_wide)v23), 1), status); /* Q1.30 */
+    const paper_example_q_int v23 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)y * INT32_C(1717986918), 31)); /* Q0.31 */
+    const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) + (paper_example_q_wide)v23), 1)); /* Q1.30 */
     const paper_example_q_int v26 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * INT32_C(1288490189), 30), status); /* Q2.29 */
     const paper_example_q_int v27 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[0] * v26, 30), status); /* Q3.28 */
-    const paper_example_q_int v30 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[1] * INT32_C(1288490189), 31), status); /* Q3.28 */
+    const paper_example_q_int v30 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)s->y[1] * INT32_C(1288490189), 31)); /* Q3.28 */
     const paper_example_q_int v31 = (paper_example_q_int)-v30; /* Q3.28 */
     const paper_example_q_int v32 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1717986918) + (paper_example_q_wide)v31 * INT64_C(8)), 3), status); /* Q3.28 */
     /* atan(x) from table 35 */
     const paper_example_q_int v35 = paper_example_q_lookup(paper_example_q_table35, 256, INT64_C(-1362127347), 23, s->u[0], status); /* Q2.29 */
-    const paper_example_q_int v36 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)INT32_C(1717986918) * v35, 31), status); /* */
-    const paper_example_q_int v37 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(8) + (paper_example_q_wide)v36), 4), status); /* Q3.28 */
+    const paper_example_q_int v36 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)INT32_C(1717986918) * v35, 31)); /* */
+    const paper_example_q_int v37 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(8) + (paper_example_q_wide)v36), 4)); /* Q3.28 */
     const paper_example_q_int v39 = (paper_example_q_int)-v24; /* Q1.30 */
-    const paper_example_q_int v40 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1932735283) + (paper_example_q_wide)v39), 1), status); /* Q2.29 */
+    const paper_example_q_int v40 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1932735283) + (paper_example_q_wide)v39), 1)); /* Q2.29 */
     const paper_example_q_int v42 = (paper_example_q_int)-v27; /* Q3.28 */
-    const paper_example_q_int v44 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)s->sdp[0][0] + (paper_example_q_wide)INT32_C(-1073741824)), 1), status); /* Q2.29 */
+    const paper_example_q_int v44 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)s->sdp[0][0] + (paper_example_q_wide)INT32_C(-1073741824)), 1)); /* Q2.29 */
     const paper_example_q_int v45 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)v40 * v44, 29), status); /* Q2.29 */
     const paper_example_q_int v46 = (paper_example_q_int)-v45; /* Q2.29 */
     const paper_example_q_int v47 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v24 + (paper_example_q_wide)INT32_C(1771674010) * INT64_C(2) + (paper_example_q_wide)v42 * INT64_C(4) + (paper_example_q_wide)v46 * INT64_C(2)), 2), status); /* Q3.28 */
@@ -225,7 +225,7 @@ paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example
     {
         /* incremental control law (general eq. 18), multiplied through by b_tau */
         const paper_example_q_int v82 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)r * INT32_C(1622879163), 30), status); /* */
-        const paper_example_q_int v83 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)y * INT32_C(1622879163), 31), status); /* */
+        const paper_example_q_int v83 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)y * INT32_C(1622879163), 31)); /* */
         const paper_example_q_int v84 = (paper_example_q_int)-v83; /* */
         const paper_example_q_int v85 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * s->previous.bg[0], 29), status); /* Q5.26 */
         const paper_example_q_int v86 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[2] * s->previous.bg[1], 29), status); /* Q7.24 */

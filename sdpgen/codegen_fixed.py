@@ -158,6 +158,10 @@ class _Printer:
     def narrow(self, text: str) -> str:
         return f"{self.name}_narrow({text}, status)"
 
+    def result(self, text: str, checked: bool) -> str:
+        """Saturate where overflow is possible; elsewhere the formats prove the value fits."""
+        return self.narrow(text) if checked else f"({self.integer})({text})"
+
     def power(self, bits: int) -> str:
         return _literal(1 << bits, 2 * self.program.word)
 
@@ -179,9 +183,9 @@ class _Printer:
                     text = self.scale(text, -shift)
                 terms.append(text)
             total = " + ".join(terms)
-            return self.narrow(self.scale(f"({total})" if plan[2] else total, plan[2]))
+            return self.result(self.scale(f"({total})" if plan[2] else total, plan[2]), plan[3])
         if kind == "product":
-            return self.narrow(self.scale(f"{self.wide_operand(plan[1])} * {self.operand(plan[2])}", plan[3]))
+            return self.result(self.scale(f"{self.wide_operand(plan[1])} * {self.operand(plan[2])}", plan[3]), plan[4])
         if kind == "quotient":
             self.used.add("divide")
             numerator = self.wide_operand(plan[1])

@@ -738,7 +738,9 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
         slot_fracs.setdefault(slot, fracs[index])
     _check_slots(lowered, fracs, slot_fracs)
 
-    plans = tuple(_plan(index, node, fracs, word) for index, node in enumerate(nodes))
+    plans: list[tuple] = []
+    for index, node in enumerate(nodes):
+        plans.append(_plan(index, node, fracs, word, plans))
     codegen = model.codegen
     u_frac = external["u"]
     divisor_frac = slot_fracs["divisor0"]
@@ -748,7 +750,7 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
         word=word,
         rounding=options.rounding,
         fracs=tuple(fracs),
-        plans=plans,
+        plans=tuple(plans),
         slot_fracs=tuple(sorted(slot_fracs.items())),
         tables=tuple(tables),
         b_min=max(1, to_integer(codegen.b_min, divisor_frac, word)),
@@ -840,15 +842,17 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
     return table, frac
 
 
-def _plan(index: int, node: Node, fracs: list[int], word: int) -> tuple:
+def _plan(index: int, node: Node, fracs: list[int], word: int, plans_so_far: list[tuple]) -> tuple:
     """Every shift of one node, fixed once for the C and the Python twin.
 
-    * ``("sum", ((operand, align), ...), final)``: each term times 2**align
-      (align >= 0, at most ``spare`` bits, so the wide sum cannot overflow) or
-      divided by 2**-align (rounded); the sum then divided by 2**final
-      (final > 0, rounded) or multiplied by 2**-final (saturating);
-    * ``("product", a, b, shift)``: a*b divided by 2**shift (> 0) or
+    * ``("sum", ((operand, align), ...), final, checked)``: each term times
+      2**align (align >= 0, at most ``spare`` bits, so the wide sum cannot
+      overflow) or divided by 2**-align (rounded); the sum then divided by
+      2**final (final > 0, rounded) or multiplied by 2**-final (saturating);
+    * ``("product", a, b, shift, checked)``: a*b divided by 2**shift (> 0) or
       multiplied by 2**-shift (< 0, saturating);
+    * ``checked`` is False where the operands' formats prove the result fits
+      its own: saturation only where overflow is possible;
     * ``("quotient", a, b, scale_up, rest)``: (a * 2**scale_up) / b', with b'
       = b divided by 2**rest (> 0) or times 2**-rest (< 0);
     * ``("min"/"max", ((operand, align), ...))``: each operand times 2**align
@@ -862,9 +866,20 @@ def _plan(index: int, node: Node, fracs: list[int], word: int) -> tuple:
     kind = node.kind
     frac = fracs[index]
     most = 2 * word - 2
+    limit = (1 << (word - 1)) - 1
 
     def clamp(shift: int) -> int:
         return max(-most, min(most, shift))
+
+    def bound(operand: int) -> float:
+        """The largest magnitude ``operand`` can have: its constant, or its format's limit."""
+        if plans_so_far[operand][0] == "const":
+            return abs(plans_so_far[operand][1]) * 2.0 ** -fracs[operand]
+        return limit * 2.0 ** -fracs[operand]
+
+    def may_overflow(magnitude: float, roundings: int) -> bool:
+        # each rounding may add one unit of the result; margin for the float estimate itself
+        return magnitude * 2.0**frac * (1 + 2.0**-40) + roundings >= limit
 
     if kind == "load":
         return ("load", node.ref)
@@ -878,10 +893,11 @@ def _plan(index: int, node: Node, fracs: list[int], word: int) -> tuple:
         widest = max(fracs[t] for t in terms)
         work = min(widest, min(fracs[t] for t in terms) + spare)
         # aligned terms: left shifts are at most `spare` bits, so the wide sum cannot overflow
-        return ("sum", tuple((t, clamp(work - fracs[t])) for t in terms), clamp(work - frac))
+        checked = may_overflow(math.fsum(bound(t) for t in terms), len(terms) + 1)
+        return ("sum", tuple((t, clamp(work - fracs[t])) for t in terms), clamp(work - frac), checked)
     if kind == "product":
         a, b = node.operands
-        return ("product", a, b, clamp(fracs[a] + fracs[b] - frac))
+        return ("product", a, b, clamp(fracs[a] + fracs[b] - frac), may_overflow(bound(a) * bound(b), 1))
     if kind == "quotient":
         a, b = node.operands
         total = frac + fracs[b] - fracs[a]  # quotient integer = a * 2**total / b
@@ -1083,9 +1099,9 @@ class FixedTwin(_Machine):
             for operand, shift in plan[1]:
                 value = values[operand]
                 total += value << shift if shift >= 0 else _down(value, -shift, rounding)
-            return _narrow(_scale(total, plan[2], rounding, wide, flags), limit, flags)
+            return self._result(_scale(total, plan[2], rounding, wide, flags), plan[3])
         if kind == "product":
-            return _narrow(_scale(values[plan[1]] * values[plan[2]], plan[3], rounding, wide, flags), limit, flags)
+            return self._result(_scale(values[plan[1]] * values[plan[2]], plan[3], rounding, wide, flags), plan[4])
         if kind == "quotient":
             numerator = values[plan[1]] << plan[3]
             divisor = values[plan[2]]
@@ -1097,6 +1113,14 @@ class FixedTwin(_Machine):
             return min(candidates) if kind == "min" else max(candidates)
         table = program.tables[plan[2]]
         return _interpolate(table.values, table.start, table.step_bits, values[plan[1]], rounding, flags)
+
+    def _result(self, value: int, checked: bool) -> int:
+        """A sum's or product's result: saturated where it may overflow, else proven to fit."""
+        if checked:
+            return _narrow(value, self.program.limit, self._flags)
+        if abs(value) > self.program.limit:  # the C would wrap: the plan's proof is wrong
+            raise AssertionError(f"unchecked fixed-point result {value} exceeds the {self.program.word}-bit range")
+        return value
 
     def _assignable(self, divisor: int) -> bool:
         return abs(divisor) >= self.program.b_min
