@@ -71,7 +71,7 @@ def test_fixed_point_needs_no_floating_point_on_cortex_m0plus(report, tmp_path):
 ])
 def test_example_control_loop_compiles_for_cortex_m(cpu_flags, tmp_path):
     gcc = require("arm-none-eabi-gcc")
-    for source in (FIRMWARE / "main.c", GENERATED / "paper_example_float.c"):
+    for source in (FIRMWARE / "main.c", GENERATED / "paper_example_float.c", FIRMWARE / "main_fixed.c", GENERATED / "paper_example_q.c"):
         result = subprocess.run(
             [gcc, *cpu_flags, "-std=c99", "-Os", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror",
              f"-I{GENERATED}", "-c", str(source), "-o", str(tmp_path / (source.stem + ".o"))],

@@ -7,6 +7,7 @@
 # then add $(SDPGEN_OBJECTS) to your link and $(SDPGEN_CFLAGS) to your CFLAGS.
 # The generated C is C99, needs only <math.h> (link libm: -lm), uses no heap and
 # no globals, and compiles warning-free with -Wall -Wextra -Wpedantic -Wconversion.
+# A real = "fixed" controller needs only <stdint.h> and no libm (main_fixed.c).
 
 SDPGEN_DIR ?= generated
 SDPGEN_MODEL ?= paper_example_float
