@@ -73,11 +73,11 @@ typedef struct paper_example_q_gain_set {
 
 /* All controller memory; owned by the caller. */
 typedef struct paper_example_q_state {
-    paper_example_q_int y[3]; /* past outputs y[k-1] .. (y's format) */
-    paper_example_q_int u[3]; /* past applied inputs u[k-1] .. (u's format) */
+    paper_example_q_int y[3]; /* past outputs y[k-1] .. y[k-3] */
+    paper_example_q_int u[3]; /* past applied inputs u[k-1] .. u[k-3] */
     paper_example_q_int sdp[4][3]; /* rows a1 at chi[k+3], a2 at chi[k+3], a3 at chi[k+3], b at chi[k+3] of the last 3 samples, newest first */
     paper_example_q_gain_set previous; /* the previous sample's gains (the held ones while held) */
-    paper_example_q_int r; /* last command */
+    paper_example_q_int r; /* last valid command */
     unsigned status; /* PAPER_EXAMPLE_Q_STATUS_* flags of the last step */
 } paper_example_q_state;
 

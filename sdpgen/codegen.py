@@ -34,7 +34,7 @@ from .model import signal_symbol
 
 __all__ = [
     "CPrinter", "Field", "Statement", "StatusFlag", "Routine", "GeneratedSources", "STATUS_FLAGS",
-    "controller_routine", "generate_sources", "render_routine",
+    "controller_fields", "controller_routine", "generate_sources", "render_routine",
 ]
 
 # Integer constants up to this magnitude print as integers; larger ones as reals
@@ -313,6 +313,45 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     return statements
 
 
+def controller_fields(design: Design, value_type: str, gain_notes: tuple[str, str, str] = ("", "", "")) -> tuple[list[Field], list[Field], list[Field]]:
+    """Members of NAME_gain_set, NAME_state and NAME_sample for values of C type ``value_type``.
+
+    ``gain_notes`` are appended to the comments of fbar, bg and the divisor
+    (the fixed-point build states their Q formats there).
+    """
+    model = design.model
+    n, tau = model.n, model.delay
+    count = len(design.sdps)
+    macro = model.name.upper()
+    gains = [Field(f"{value_type} fbar[{n}]", "fbar_i = b_tau f_i, i = 0 .. n-1" + gain_notes[0])]
+    if tau > 1:
+        gains.append(Field(f"{value_type} bg[{tau - 1}]", "b(tau-i) gbar_i = b_tau g_i, i = 1 .. tau-1" + gain_notes[1]))
+    gains.append(Field(f"{value_type} divisor", "b_tau{chi[k+tau]}: the one division of the law" + gain_notes[2]))
+    rows = ", ".join(f"{stored.sdp.label} at chi[k+{stored.shift}]" for stored in design.sdps)
+    signals = design.signal_history
+    state = [
+        Field(f"{value_type} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}]"),
+        Field(f"{value_type} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}]"),
+    ]
+    state += [Field(f"{value_type} signal_{name}[{size}]", f"past values of the measured signal {name}, newest first") for name, size in signals]
+    sample = []
+    if count:
+        state.append(Field(f"{value_type} sdp[{count}][{tau}]", f"rows {rows} of the last {tau} samples, newest first"))
+        sample.append(Field(f"{value_type} sdp[{count}]", rows))
+    if signals:
+        sample.append(Field(f"{value_type} signal[{len(signals)}]", "this sample's " + ", ".join(name for name, _ in signals)))
+    if design.design_filter is not None:
+        state.append(Field(f"{value_type} yd[{design.total_order}]", f"design response y_d[k+{tau - 2}] .. y_d[k+{tau - 1 - design.total_order}]"))
+        sample.append(Field(f"{value_type} yd", f"design response y_d[k+{tau - 1}]"))
+    state += [
+        Field(f"{model.name}_gain_set previous", "the previous sample's gains (the held ones while held)"),
+        Field(f"{value_type} r", "last valid command"),
+        Field("unsigned status", f"{macro}_STATUS_* flags of the last step"),
+    ]
+    sample.append(Field(f"{model.name}_gain_set gains", "this sample's gains"))
+    return gains, state, sample
+
+
 def controller_routine(design: Design) -> Routine:
     """Lay out the C program of ``design``: types, functions' statements, constants."""
     model = design.model
@@ -325,32 +364,8 @@ def controller_routine(design: Design) -> Routine:
     signal_names = _signal_names(design)
 
     # ---- types: the gain set, the state, one sample's results
-    gains = [Field(f"{real_name} fbar[{n}]", "fbar_i = b_tau f_i, i = 0 .. n-1")]
-    if tau > 1:
-        gains.append(Field(f"{real_name} bg[{tau - 1}]", "b(tau-i) gbar_i = b_tau g_i, i = 1 .. tau-1"))
-    gains.append(Field(f"{real_name} divisor", "b_tau{chi[k+tau]}: the one division of the law"))
-    rows = ", ".join(f"{stored.sdp.label} at chi[k+{stored.shift}]" for stored in design.sdps)
     signals = design.signal_history
-    state = [
-        Field(f"{real_name} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}]"),
-        Field(f"{real_name} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}]"),
-    ]
-    state += [Field(f"{real_name} signal_{name}[{size}]", f"past values of the measured signal {name}, newest first") for name, size in signals]
-    sample = []
-    if count:
-        state.append(Field(f"{real_name} sdp[{count}][{tau}]", f"rows {rows} of the last {tau} samples, newest first"))
-        sample.append(Field(f"{real_name} sdp[{count}]", rows))
-    if signals:
-        sample.append(Field(f"{real_name} signal[{len(signals)}]", "this sample's " + ", ".join(name for name, _ in signals)))
-    if design.design_filter is not None:
-        state.append(Field(f"{real_name} yd[{design.total_order}]", f"design response y_d[k+{tau - 2}] .. y_d[k+{tau - 1 - design.total_order}]"))
-        sample.append(Field(f"{real_name} yd", f"design response y_d[k+{tau - 1}]"))
-    state += [
-        Field(f"{model.name}_gain_set previous", "the previous sample's gains (the held ones while held)"),
-        Field(f"{real_name} r", "last valid command"),
-        Field("unsigned status", f"{macro}_STATUS_* flags of the last step"),
-    ]
-    sample.append(Field(f"{model.name}_gain_set gains", "this sample's gains"))
+    gains, state, sample = controller_fields(design, real_name)
 
     # ---- the law: current gains from this sample, previous ones from the state
     law_names = dict(signal_names)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import __version__
-from .codegen import STATUS_FLAGS, Field, GeneratedSources, Statement, StatusFlag, _comment_safe, _environment, _loop_indices, _shift_loop
+from .codegen import STATUS_FLAGS, Field, GeneratedSources, controller_fields, Statement, StatusFlag, _comment_safe, _environment, _loop_indices, _shift_loop
 from .expr import format_expression
 from .fixedpoint import FixedProgram, interval_widening_bits
 
@@ -309,31 +309,11 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         frac = program.slot_frac(slot)
         return f"Q{word - 1 - frac}.{frac}"
 
-    gains = [Field(f"{integer} fbar[{n}]", f"fbar_i = b_tau f_i, i = 0 .. n-1 ({', '.join(q(f'fbar{i}') for i in range(n))})")]
-    if tau > 1:
-        gains.append(Field(f"{integer} bg[{tau - 1}]", f"b(tau-i) gbar_i = b_tau g_i, i = 1 .. tau-1 ({', '.join(q(f'bg{i}') for i in range(tau - 1))})"))
-    gains.append(Field(f"{integer} divisor", f"b_tau{{chi[k+tau]}}: the one division of the law ({q('divisor0')})"))
-    rows = ", ".join(f"{stored.sdp.label} at chi[k+{stored.shift}]" for stored in design.sdps)
-    state = [
-        Field(f"{integer} y[{design.y_history}]", "past outputs y[k-1] .. (y's format)"),
-        Field(f"{integer} u[{design.u_history}]", "past applied inputs u[k-1] .. (u's format)"),
-    ]
-    state += [Field(f"{integer} signal_{signal}[{size}]", f"past values of {signal}, newest first") for signal, size in signals]
-    sample = []
-    if count:
-        state.append(Field(f"{integer} sdp[{count}][{tau}]", f"rows {rows} of the last {tau} samples, newest first"))
-        sample.append(Field(f"{integer} sdp[{count}]", rows))
-    if signals:
-        sample.append(Field(f"{integer} signal[{len(signals)}]", "this sample's " + ", ".join(signal for signal, _ in signals)))
-    if lowered.yd_new is not None:
-        state.append(Field(f"{integer} yd[{design.total_order}]", "design response y_d, newest first"))
-        sample.append(Field(f"{integer} yd", f"design response y_d[k+{tau - 1}]"))
-    state += [
-        Field(f"{name}_gain_set previous", "the previous sample's gains (the held ones while held)"),
-        Field(f"{integer} r", "last command"),
-        Field("unsigned status", f"{macro}_STATUS_* flags of the last step"),
-    ]
-    sample.append(Field(f"{name}_gain_set gains", "this sample's gains"))
+    gains, state, sample = controller_fields(design, integer, (
+        f" ({', '.join(q(f'fbar{i}') for i in range(n))})",
+        f" ({', '.join(q(f'bg{i}') for i in range(tau - 1))})",
+        f" ({q('divisor0')})",
+    ))
 
     limits: list[Statement] = []
     wide = f"{name}_wide"
@@ -422,7 +402,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         down_lines=(f"x += ({wide})1 << (bits - 1);",) if nearest else (),
         divide_rounding="rounded half away from zero" if nearest else "truncated toward zero",
         divide_lines=(
-            f"if (2 * (n % d < 0 ? -(n % d) : n % d) >= (d < 0 ? -d : d)) {{",
+            "if (2 * (n % d < 0 ? -(n % d) : n % d) >= (d < 0 ? -d : d)) {",
             "    q += ((n < 0) == (d < 0)) ? 1 : -1;",
             "}",
         ) if nearest else (),
