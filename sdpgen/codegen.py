@@ -34,7 +34,7 @@ from .model import signal_symbol
 
 __all__ = [
     "CPrinter", "Field", "Statement", "StatusFlag", "Routine", "GeneratedSources", "STATUS_FLAGS",
-    "controller_fields", "controller_routine", "generate_sources", "render_routine",
+    "commit_histories", "controller_fields", "controller_routine", "fill_histories", "generate_sources", "render_routine",
 ]
 
 # Integer constants up to this magnitude print as integers; larger ones as reals
@@ -352,6 +352,27 @@ def controller_fields(design: Design, value_type: str, gain_notes: tuple[str, st
     return gains, state, sample
 
 
+def commit_histories(design: Design) -> list[str]:
+    """NAME_commit: y, u and the measured signals shift, the sample's values enter at index 0."""
+    lines: list[str] = []
+    for member, size in (("y", design.y_history), ("u", design.u_history)):
+        lines += _shift_loop(f"s->{member}[{{index}}]", size)
+        lines.append(f"s->{member}[0] = {member};")
+    for index, (name, size) in enumerate(design.signal_history):
+        lines += _shift_loop(f"s->signal_{name}[{{index}}]", size)
+        lines.append(f"s->signal_{name}[0] = w->signal[{index}];")
+    return lines
+
+
+def fill_histories(design: Design) -> list[str]:
+    """NAME_settle: y, u and the measured signals constant at y0, u0 and the sample's values."""
+    lines = [f"for (i = 0; i < {design.y_history}; ++i) {{", "    s->y[i] = y0;", "}"]
+    lines += [f"for (i = 0; i < {design.u_history}; ++i) {{", "    s->u[i] = u0;", "}"]
+    for index, (name, size) in enumerate(design.signal_history):
+        lines += [f"for (i = 0; i < {size}; ++i) {{", f"    s->signal_{name}[i] = w->signal[{index}];", "}"]
+    return lines
+
+
 def controller_routine(design: Design) -> Routine:
     """Lay out the C program of ``design``: types, functions' statements, constants."""
     model = design.model
@@ -427,12 +448,7 @@ def controller_routine(design: Design) -> Routine:
     ]
     commit = ["/* SDP histories and gains: a non-finite new value keeps the newest stored one */", "if (trusted) {"]
     commit += ["    " + line for line in trusted] + ["} else {"] + ["    " + line for line in careful] + ["}"]
-    for member, size in (("y", design.y_history), ("u", design.u_history)):
-        commit += _shift_loop(f"s->{member}[{{index}}]", size)
-        commit.append(f"s->{member}[0] = {member};")
-    for index, (name, size) in enumerate(signals):
-        commit += _shift_loop(f"s->signal_{name}[{{index}}]", size)
-        commit.append(f"s->signal_{name}[0] = w->signal[{index}];")
+    commit += commit_histories(design)
     if design.design_filter is not None:
         commit += _shift_loop("s->yd[{index}]", design.total_order)
         commit += [
@@ -445,10 +461,7 @@ def controller_routine(design: Design) -> Routine:
     commit.append("s->r = r;")
 
     # ---- settle: the state after an infinite run at y = y0, u = u0, r = y0
-    fill = [f"for (i = 0; i < {design.y_history}; ++i) {{", "    s->y[i] = y0;", "}"]
-    fill += [f"for (i = 0; i < {design.u_history}; ++i) {{", "    s->u[i] = u0;", "}"]
-    for index, (name, size) in enumerate(signals):
-        fill += [f"for (i = 0; i < {size}; ++i) {{", f"    s->signal_{name}[i] = w->signal[{index}];", "}"]
+    fill = fill_histories(design)
     if design.design_filter is not None:
         fill += [f"for (i = 0; i < {design.total_order}; ++i) {{", "    s->yd[i] = y0;", "}"]
     settle_sdps: list[str] = []

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import __version__
-from .codegen import STATUS_FLAGS, Field, GeneratedSources, controller_fields, Statement, StatusFlag, _comment_safe, _environment, _loop_indices, _shift_loop
+from .codegen import STATUS_FLAGS, Field, GeneratedSources, commit_histories, controller_fields, fill_histories, Statement, StatusFlag, _comment_safe, _environment, _loop_indices, _shift_loop
 from .expr import format_expression
 from .fixedpoint import FixedProgram, interval_widening_bits
 
@@ -335,12 +335,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         commit += [f"for (j = 0; j < {count}; ++j) {{"] + ["    " + line for line in _shift_loop("s->sdp[j][{index}]", tau)]
         commit += ["    s->sdp[j][0] = w->sdp[j];", "}"]
     commit.append("s->previous = w->gains;")
-    for member, size in (("y", design.y_history), ("u", design.u_history)):
-        commit += _shift_loop(f"s->{member}[{{index}}]", size)
-        commit.append(f"s->{member}[0] = {member};")
-    for index, (signal, size) in enumerate(signals):
-        commit += _shift_loop(f"s->signal_{signal}[{{index}}]", size)
-        commit.append(f"s->signal_{signal}[0] = w->signal[{index}];")
+    commit += commit_histories(design)
     if lowered.yd_new is not None:
         commit += _shift_loop("s->yd[{index}]", design.total_order)
         commit.append("s->yd[0] = w->yd;")
@@ -352,10 +347,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
     def converted(target: str) -> str:
         return settle_printer.narrow(settle_printer.scale(f"({wide})y0", y_frac - program.slot_frac(target)))
 
-    fill = [f"for (i = 0; i < {design.y_history}; ++i) {{", "    s->y[i] = y0;", "}"]
-    fill += [f"for (i = 0; i < {design.u_history}; ++i) {{", "    s->u[i] = u0;", "}"]
-    for index, (signal, size) in enumerate(signals):
-        fill += [f"for (i = 0; i < {size}; ++i) {{", f"    s->signal_{signal}[i] = w->signal[{index}];", "}"]
+    fill = fill_histories(design)
     if lowered.yd_new is not None:
         fill += [f"for (i = 0; i < {design.total_order}; ++i) {{", f"    s->yd[i] = {converted('yd')};", "}"]
     fill.append(f"s->r = {converted('r')}; /* before the passes: the design response reads the last command */")
