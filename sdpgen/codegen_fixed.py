@@ -11,11 +11,11 @@ from dataclasses import dataclass
 from . import __version__
 from .codegen import STATUS_FLAGS, Field, GeneratedSources, commit_histories, controller_fields, fill_histories, Statement, StatusFlag, _comment_safe, _environment, _loop_indices, _shift_loop
 from .expr import format_expression
-from .fixedpoint import FixedProgram, interval_widening_bits
+from .fixedpoint import SATURATED, FixedProgram, interval_widening_bits
 
 __all__ = ["FixedFormat", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
 
-FIXED_STATUS_FLAGS = STATUS_FLAGS + (("SATURATED", 32, "a value reached the limit of its Q format (or a table's range) and was saturated"),)
+FIXED_STATUS_FLAGS = STATUS_FLAGS + (("SATURATED", SATURATED, "a value reached the limit of its Q format (or a table's range) and was saturated"),)
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
+from .codegen import STATUS_FLAGS
 from .controller import ControllerBase
 from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
 from .errors import DesignError
@@ -40,10 +41,14 @@ from .model import signal_of
 __all__ = [
     "Node", "FixedTable", "FixedProgram", "FixedTwin",
     "lower_design", "scale_program", "plan_program", "fixed_program",
-    "to_integer", "to_real", "SATURATED", "NUMERIC_FAULT", "GAINS_HELD", "U_LIMIT", "RATE_LIMIT",
+    "to_integer", "to_real", "frac_bits", "interval_ranges", "interval_widening_bits",
+    "watching_twin", "headroom_report", "RangeReport",
+    "SATURATED",
 ]
 
-U_LIMIT, RATE_LIMIT, GAINS_HELD, NUMERIC_FAULT, SATURATED = 1, 2, 4, 16, 32
+_FLAGS = {name: value for name, value, _ in STATUS_FLAGS}
+U_LIMIT, RATE_LIMIT, GAINS_HELD = _FLAGS["U_LIMIT"], _FLAGS["RATE_LIMIT"], _FLAGS["GAINS_HELD"]
+SATURATED = 32  # NAME_STATUS_SATURATED: the fixed-point build's own flag
 
 _FUNCTIONS = {name: function for name, function in _STRICT_FUNCTIONS.items() if name not in ("atan2", "abs", "min", "max")}
 

@@ -20,7 +20,7 @@ from .build import Controller, FixedController, compile_controller
 from .codegen import GeneratedSources, generate_sources
 from .codegen_fixed import generate_fixed_sources
 from .design import Design, design_controller
-from .fixedpoint import FixedProgram, FixedTwin, fixed_program, headroom_report, watching_twin
+from .fixedpoint import SATURATED, FixedProgram, FixedTwin, fixed_program, headroom_report, watching_twin
 from .model import build_model
 from .simulate import Plant, Trace, Verification, closed_loop, reference_controller, verify_trace
 from .spec import Spec, with_real
@@ -151,5 +151,5 @@ def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
         u_bound=0.0,
         min_headroom_bits=report.min_headroom_bits,
         tightest=report.tightest,
-        saturated=bool(np.any(flags_c & 32)),
+        saturated=bool(np.any(flags_c & SATURATED)),
     )
