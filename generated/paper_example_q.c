@@ -81,6 +81,7 @@ static void paper_example_q_gains(const paper_example_q_state *s, paper_example_
 {
     (void)s;
     (void)y;
+    (void)status;
     const paper_example_q_int v23 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)y * INT32_C(1717986918), 31)); /* Q0.31 */
     const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) + (paper_example_q_wide)v23), 1)); /* Q1.30 */
     const paper_example_q_int v26 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * INT32_C(1288490189), 30), status); /* Q2.29 */

@@ -267,7 +267,8 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
 
     gains_order = _reachable(program.nodes, list(lowered.fresh) + list(lowered.fbar) + list(lowered.bg) + [lowered.divisor] + ([lowered.yd_new] if lowered.yd_new is not None else []))
     gains_printer = _Printer(program, "gains")
-    gains_statements = [Statement("(void)s;"), Statement("(void)y;")] + gains_printer.statements(gains_order)
+    # Not every model reads the state and y_k here, or can saturate (a linear model computes nothing).
+    gains_statements = [Statement("(void)s;"), Statement("(void)y;"), Statement("(void)status;")] + gains_printer.statements(gains_order)
     gains_statements.append(Statement("", "results"))
     for row, index in enumerate(lowered.fresh):
         gains_statements.append(Statement(f"w->sdp[{row}] = {gains_printer.operand(index)};"))

@@ -373,3 +373,27 @@ def test_extreme_integers_c_equals_twin(word, b, workdir):
         seen |= controller.status
     assert seen & SATURATED  # the saturating paths were exercised
     assert bool(seen & 4) == ("sin" in b)  # held gains where b can pass through zero
+
+
+def test_linear_model_in_fixed_point(workdir):
+    data = _spec(a=[-1.2, 0.35], b=0.5, n=2, delay=2)
+    data["design"]["poles"] = [0.5, 0.5, 0.4, 0.3]
+    spec = spec_from_mapping(data, "m.toml")
+    verification, _ = verify(spec, workdir)
+    assert verification.passed and verification.max_u_error == 0.0, verification
+    assert "s->sdp" not in generate(spec).source  # constant gains: nothing stored per SDP
+
+
+def test_wide_argument_ranges_need_larger_tables(workdir):
+    """A table spread over a wide argument range is coarse; its stated error says so, table_size fixes it."""
+    data = _spec(b="2 + 0.5*atan(y[k-1])")
+    data["simulation"]["reference"] = [[0, 0.0], [10, 20.0], [150, -10.0]]
+    data["simulation"]["steps"] = 250
+    coarse = fixed_spec(spec_from_mapping(data, "m.toml"))
+    data["codegen"]["fixed"] = {"table_size": 4097}
+    fine = fixed_spec(spec_from_mapping(data, "m.toml"))
+    (coarse_table,) = [t for t in coarse.tables if t is not None]
+    (fine_table,) = [t for t in fine.tables if t is not None]
+    assert fine_table.max_error < coarse_table.max_error / 100  # second-order: 16x finer grid, 256x smaller error
+    verification, _ = verify(spec_from_mapping(data, "m.toml"), workdir)
+    assert verification.passed, verification
