@@ -379,6 +379,13 @@ def model_file_text(model: Spec) -> str:
     for key in ("u_min", "u_max", "du_max"):
         if getattr(options, key) is not None:
             lines.append(f"{key} = {getattr(options, key)!r}")
+    if options.real == "fixed":
+        fixed = options.fixed
+        lines += ["", "[codegen.fixed]", f"word = {fixed.word}", f"rounding = {_toml_string(fixed.rounding)}"]
+        lines += [f"headroom = {fixed.headroom!r}", f"table_size = {fixed.table_size}", f"tolerance = {fixed.tolerance!r}"]
+        lines += [f"montecarlo_runs = {fixed.montecarlo_runs}", f"montecarlo_spread = {fixed.montecarlo_spread!r}"]
+        lines += [f"montecarlo_noise = {fixed.montecarlo_noise!r}", f"montecarlo_seed = {fixed.montecarlo_seed}"]
+        lines += [f"range_{name} = [{low!r}, {high!r}]" for name, (low, high) in fixed.ranges]
     simulation = model.simulation
     lines += ["", "[simulation]", f"steps = {simulation.steps}"]
     lines.append("reference = [" + ", ".join(f"[{sample}, {value!r}]" for sample, value in simulation.reference) + "]")

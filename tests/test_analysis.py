@@ -8,6 +8,7 @@ import random
 import subprocess
 import sys
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -137,6 +138,13 @@ def test_model_file_text_round_trips():
     model = sdpgen.load_model(EXAMPLES / "scheduled_fan.toml")
     again = spec_from_mapping(tomllib.loads(model_file_text(model)), "again.toml")
     assert again.model == model.model and again.design == model.design and again.simulation == model.simulation
+
+
+def test_model_file_text_keeps_the_fixed_point_options():
+    model = sdpgen.load_model(EXAMPLES / "paper_example_q.toml")
+    model = replace(model, codegen=replace(model.codegen, fixed=replace(model.codegen.fixed, ranges=(("y", (-3.0, 3.0)),), montecarlo_runs=5)))
+    again = spec_from_mapping(tomllib.loads(model_file_text(model)), "again.toml")
+    assert again.codegen == model.codegen
 
 
 # ---------------------------------------------------------------- Monte Carlo
