@@ -1,5 +1,6 @@
 """Regenerates docs/figures/ (``make figures``): the paper's Figs. 5 and 6, the
-linear-PIP claim, a Monte Carlo envelope, and a response figure per example.
+linear-PIP claim, the error of each arithmetic (double, float, fixed point), a
+Monte Carlo envelope, and a response figure per example.
 
 Every figure comes from closed loops through the generated C. The linear-PIP
 findings are written to docs/figures/linear_pip.md from the runs themselves.
@@ -9,11 +10,13 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 import sdpgen
+import sdpgen.spec
 from sdpgen.analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps
 from sdpgen.linear import pip
 from sdpgen.simulate import Plant, closed_loop
@@ -60,6 +63,29 @@ def linear_pip_study(paper) -> list[str]:
     return lines, traces
 
 
+def precision_study(paper, plt) -> None:
+    """|y - y_d| of the paper example built as double, float and fixed point (32 and 16 bits)."""
+    builds = [("double", paper), ("float", sdpgen.spec.with_real(paper, "float"))]
+    fixed = sdpgen.spec.with_real(paper, "fixed")
+    builds.append(("fixed, 32-bit", fixed))
+    builds.append(("fixed, 32-bit, 4097-entry table", replace(fixed, codegen=replace(fixed.codegen, fixed=replace(fixed.codegen.fixed, table_size=4097)))))
+    builds.append(("fixed, 16-bit", replace(fixed, codegen=replace(fixed.codegen, fixed=replace(fixed.codegen.fixed, word=16)))))
+    figure, axes = plt.subplots(figsize=(8, 4))
+    for label, model in builds:
+        trace = run(model)
+        error = np.abs(trace.y - trace.y_design)
+        axes.semilogy(trace.k, np.maximum(error, 1e-17), linewidth=1.0, label=f"{label}: max {np.max(error):.1e}")
+    axes.axhline(1e-3 * max(1.0, float(np.max(np.abs(trace.r)))), color="k", linestyle="--", linewidth=0.8, label="fixed-point target 1e-3 max(1, max|r|)")
+    axes.set_xlabel("sample k")
+    axes.set_ylabel("|y_k - y_d,k| (Theorem 2 error)")
+    axes.grid(alpha=0.3, which="both")
+    axes.legend(fontsize=8)
+    axes.set_title("Paper example: distance from the design response by arithmetic")
+    figure.tight_layout()
+    figure.savefig(FIGURES / "fixed_point.png", dpi=110)
+    plt.close(figure)
+
+
 def main() -> int:
     FIGURES.mkdir(parents=True, exist_ok=True)
     paper = sdpgen.load_model(EXAMPLES / "paper_example.toml")
@@ -90,6 +116,7 @@ def main() -> int:
     figure.savefig(FIGURES / "linear_pip.png", dpi=110)
     plt.close(figure)
     (FIGURES / "linear_pip.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    precision_study(paper, plt)
 
     studies = [
         ("paper_example", 1000, 0.002, 0.0005, "montecarlo_paper"),
