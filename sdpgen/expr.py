@@ -297,7 +297,7 @@ class _Builder:
         values = [value for _, value in built]
         folded = None
         if all(value is not None for value in values):
-            folded = _fold(_STRICT_FUNCTIONS[name], *values)
+            folded = _fold(STRICT_FUNCTIONS[name], *values)
         return Call(name, tuple(arg for arg, _ in built)), folded
 
     def _numbers(self, node: ast.AST, key: str) -> tuple[float, ...]:
@@ -526,7 +526,9 @@ _C_FUNCTIONS: dict[str, Callable[..., float]] = {
     "sqrt": _c_function(math.sqrt), "abs": math.fabs, "min": _c_fmin, "max": _c_fmax,
 }
 
-_STRICT_FUNCTIONS: dict[str, Callable[..., float]] = {
+# The functions as Python's math module computes them (errors raise, as in
+# constant folding and the fixed-point build's tables).
+STRICT_FUNCTIONS: dict[str, Callable[..., float]] = {
     "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
     "atan": math.atan, "atan2": math.atan2, "sinh": math.sinh, "cosh": math.cosh,
     "tanh": math.tanh, "exp": math.exp, "log": math.log, "sqrt": math.sqrt,

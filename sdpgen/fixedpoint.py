@@ -35,7 +35,7 @@ from .codegen import STATUS_FLAGS
 from .controller import ControllerBase
 from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
 from .errors import DesignError
-from .expr import _STRICT_FUNCTIONS, table_lookup
+from .expr import STRICT_FUNCTIONS, table_lookup
 from .model import signal_of
 
 __all__ = [
@@ -50,7 +50,7 @@ _FLAGS = {name: value for name, value, _ in STATUS_FLAGS}
 U_LIMIT, RATE_LIMIT, GAINS_HELD = _FLAGS["U_LIMIT"], _FLAGS["RATE_LIMIT"], _FLAGS["GAINS_HELD"]
 SATURATED = 32  # NAME_STATUS_SATURATED: the fixed-point build's own flag
 
-_FUNCTIONS = {name: function for name, function in _STRICT_FUNCTIONS.items() if name not in ("atan2", "abs", "min", "max")}
+_FUNCTIONS = {name: function for name, function in STRICT_FUNCTIONS.items() if name not in ("atan2", "abs", "min", "max")}
 
 
 # ---------------------------------------------------------------- the IR
@@ -134,7 +134,7 @@ class _Lowering:
     def lower(self, expression: sp.Expr) -> int:
         if expression in self.symbols:
             return self.symbols[expression]
-        if expression.is_Number or expression.is_NumberSymbol:
+        if not expression.free_symbols:  # numbers, pi, and constant calls such as exp(2)
             return self.const(float(expression))
         if isinstance(expression, sp.Symbol):
             raise self.fail(expression, f"symbol {expression.name!r}")
