@@ -82,41 +82,22 @@ static void paper_example_q_gains(const paper_example_q_state *s, paper_example_
     (void)s;
     (void)y;
     (void)status;
-    const paper_example_q_int v23 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)y * INT32_C(1717986918), 31)); /* Q0.31 */
-    const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) + (paper_example_q_wide)v23), 1)); /* Q1.30 */
+    const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) * INT64_C(1073741824) + paper_example_q_down((paper_example_q_wide)y * INT32_C(1717986918), 1)), 31)); /* Q1.30 */
     const paper_example_q_int v26 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * INT32_C(1288490189), 30), status); /* Q2.29 */
     const paper_example_q_int v27 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[0] * v26, 30), status); /* Q3.28 */
-    const paper_example_q_int v30 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)s->y[1] * INT32_C(1288490189), 31)); /* Q3.28 */
-    const paper_example_q_int v31 = (paper_example_q_int)-v30; /* Q3.28 */
-    const paper_example_q_int v32 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1717986918) + (paper_example_q_wide)v31 * INT64_C(8)), 3), status); /* Q3.28 */
+    const paper_example_q_int v32 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1717986918) * INT64_C(268435456) - (paper_example_q_wide)s->y[1] * INT32_C(1288490189)), 31)); /* Q3.28 */
     /* atan(x) from table 35 */
     const paper_example_q_int v35 = paper_example_q_lookup(paper_example_q_table35, 256, INT64_C(-1362127347), 23, s->u[0], status); /* Q2.29 */
-    const paper_example_q_int v36 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)INT32_C(1717986918) * v35, 31)); /* */
-    const paper_example_q_int v37 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(8) + (paper_example_q_wide)v36), 4)); /* Q3.28 */
-    const paper_example_q_int v39 = (paper_example_q_int)-v24; /* Q1.30 */
-    const paper_example_q_int v40 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1932735283) + (paper_example_q_wide)v39), 1)); /* Q2.29 */
-    const paper_example_q_int v42 = (paper_example_q_int)-v27; /* Q3.28 */
+    const paper_example_q_int v37 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(2147483648) + paper_example_q_down((paper_example_q_wide)INT32_C(1717986918) * v35, 3)), 32)); /* Q3.28 */
+    const paper_example_q_int v40 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1932735283) - (paper_example_q_wide)v24), 1)); /* Q2.29 */
     const paper_example_q_int v44 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)s->sdp[0][0] + (paper_example_q_wide)INT32_C(-1073741824)), 1)); /* Q2.29 */
-    const paper_example_q_int v45 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)v40 * v44, 29), status); /* Q2.29 */
-    const paper_example_q_int v46 = (paper_example_q_int)-v45; /* Q2.29 */
-    const paper_example_q_int v47 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v24 + (paper_example_q_wide)INT32_C(1771674010) * INT64_C(2) + (paper_example_q_wide)v42 * INT64_C(4) + (paper_example_q_wide)v46 * INT64_C(2)), 2), status); /* Q3.28 */
-    const paper_example_q_int v49 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[2][1] * v47, 30), status); /* Q5.26 */
-    const paper_example_q_int v50 = (paper_example_q_int)-v49; /* Q5.26 */
-    const paper_example_q_int v51 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1104459430) + (paper_example_q_wide)v50 * INT64_C(2048)), 11), status); /* Q5.26 */
-    const paper_example_q_int v53 = (paper_example_q_int)-s->sdp[1][1]; /* Q3.28 */
-    const paper_example_q_int v54 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][1] + (paper_example_q_wide)v53, status); /* Q3.28 */
-    const paper_example_q_int v55 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)v47 * v54, 29), status); /* Q4.27 */
-    const paper_example_q_int v56 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[2][0] * v40, 30), status); /* Q4.27 */
-    const paper_example_q_int v57 = (paper_example_q_int)-v56; /* Q4.27 */
-    const paper_example_q_int v58 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v51 * INT64_C(256) + (paper_example_q_wide)INT32_C(2111749520) + (paper_example_q_wide)v55 * INT64_C(128) + (paper_example_q_wide)v57 * INT64_C(128)), 7), status); /* Q4.27 */
-    const paper_example_q_int v60 = (paper_example_q_int)-v32; /* Q3.28 */
-    const paper_example_q_int v61 = (paper_example_q_int)-s->sdp[1][0]; /* Q3.28 */
-    const paper_example_q_int v62 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][0] + (paper_example_q_wide)v61, status); /* Q3.28 */
-    const paper_example_q_int v63 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)v40 * v62, 29), status); /* Q3.28 */
-    const paper_example_q_int v64 = (paper_example_q_int)-s->sdp[0][1]; /* Q1.30 */
-    const paper_example_q_int v65 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)s->sdp[1][1] * INT64_C(4) + (paper_example_q_wide)v64), 2), status); /* Q3.28 */
-    const paper_example_q_int v66 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)v47 * v65, 30), status); /* Q5.26 */
-    const paper_example_q_int v67 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v58 * INT64_C(16) + (paper_example_q_wide)INT32_C(-1542967001) + (paper_example_q_wide)v60 * INT64_C(8) + (paper_example_q_wide)v63 * INT64_C(8) + (paper_example_q_wide)v66 * INT64_C(32)), 2), status); /* Q2.29 */
+    const paper_example_q_int v47 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v24 * INT64_C(134217728) + (paper_example_q_wide)INT32_C(1771674010) * INT64_C(268435456) - (paper_example_q_wide)v27 * INT64_C(536870912) - paper_example_q_down((paper_example_q_wide)v40 * v44, 1)), 29), status); /* Q3.28 */
+    const paper_example_q_int v51 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1104459430) * INT64_C(262144) - paper_example_q_down((paper_example_q_wide)s->sdp[2][1] * v47, 1)), 29), status); /* Q5.26 */
+    const paper_example_q_int v54 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][1] - (paper_example_q_wide)s->sdp[1][1], status); /* Q3.28 */
+    const paper_example_q_int v58 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v51 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(2111749520) * INT64_C(1048576) + paper_example_q_down((paper_example_q_wide)v47 * v54, 2) - paper_example_q_down((paper_example_q_wide)s->sdp[2][0] * v40, 3)), 27), status); /* Q4.27 */
+    const paper_example_q_int v62 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][0] - (paper_example_q_wide)s->sdp[1][0], status); /* Q3.28 */
+    const paper_example_q_int v65 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)s->sdp[1][1] * INT64_C(4) - (paper_example_q_wide)s->sdp[0][1]), 2), status); /* Q3.28 */
+    const paper_example_q_int v67 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v58 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(-1542967001) * INT64_C(16777216) - (paper_example_q_wide)v32 * INT64_C(134217728) + paper_example_q_down((paper_example_q_wide)v40 * v62, 2) + paper_example_q_down((paper_example_q_wide)v47 * v65, 1)), 26), status); /* Q2.29 */
     const paper_example_q_int v68 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][0] * v40, 29), status); /* Q3.28 */
     const paper_example_q_int v69 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][1] * v47, 30), status); /* Q5.26 */
     /* results */
@@ -225,26 +206,7 @@ paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example
     paper_example_q_prepare(s, y, &sample, status);
     {
         /* incremental control law (general eq. 18), multiplied through by b_tau */
-        const paper_example_q_int v82 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)r * INT32_C(1622879163), 30), status); /* */
-        const paper_example_q_int v83 = (paper_example_q_int)(paper_example_q_down((paper_example_q_wide)y * INT32_C(1622879163), 31)); /* */
-        const paper_example_q_int v84 = (paper_example_q_int)-v83; /* */
-        const paper_example_q_int v85 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * s->previous.bg[0], 29), status); /* Q5.26 */
-        const paper_example_q_int v86 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[2] * s->previous.bg[1], 29), status); /* Q7.24 */
-        const paper_example_q_int v87 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[0] * s->previous.divisor, 29), status); /* Q5.26 */
-        const paper_example_q_int v88 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[0] * s->previous.fbar[0], 30), status); /* Q3.28 */
-        const paper_example_q_int v89 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[1] * s->previous.fbar[1], 30), status); /* Q5.26 */
-        const paper_example_q_int v90 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[2] * s->previous.fbar[2], 30), status); /* Q6.25 */
-        const paper_example_q_int v91 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[0] * sample.gains.bg[0], 29), status); /* Q5.26 */
-        const paper_example_q_int v92 = (paper_example_q_int)-v91; /* Q5.26 */
-        const paper_example_q_int v93 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * sample.gains.bg[1], 29), status); /* Q7.24 */
-        const paper_example_q_int v94 = (paper_example_q_int)-v93; /* Q7.24 */
-        const paper_example_q_int v95 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)y * sample.gains.fbar[0], 30), status); /* Q3.28 */
-        const paper_example_q_int v96 = (paper_example_q_int)-v95; /* Q3.28 */
-        const paper_example_q_int v97 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[0] * sample.gains.fbar[1], 30), status); /* Q5.26 */
-        const paper_example_q_int v98 = (paper_example_q_int)-v97; /* Q5.26 */
-        const paper_example_q_int v99 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[1] * sample.gains.fbar[2], 30), status); /* Q6.25 */
-        const paper_example_q_int v100 = (paper_example_q_int)-v99; /* Q6.25 */
-        const paper_example_q_int v101 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v82 + (paper_example_q_wide)v84 + (paper_example_q_wide)v85 * INT64_C(256) + (paper_example_q_wide)v86 * INT64_C(1024) + (paper_example_q_wide)v87 * INT64_C(256) + (paper_example_q_wide)v88 * INT64_C(64) + (paper_example_q_wide)v89 * INT64_C(256) + (paper_example_q_wide)v90 * INT64_C(512) + (paper_example_q_wide)v92 * INT64_C(256) + (paper_example_q_wide)v94 * INT64_C(1024) + (paper_example_q_wide)v96 * INT64_C(64) + (paper_example_q_wide)v98 * INT64_C(256) + (paper_example_q_wide)v100 * INT64_C(512)), 8), status); /* Q5.26 */
+        const paper_example_q_int v101 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)r * INT32_C(1622879163), 13) - paper_example_q_down((paper_example_q_wide)y * INT32_C(1622879163), 14) + paper_example_q_down((paper_example_q_wide)s->u[1] * s->previous.bg[0], 4) + paper_example_q_down((paper_example_q_wide)s->u[2] * s->previous.bg[1], 2) + paper_example_q_down((paper_example_q_wide)s->u[0] * s->previous.divisor, 4) + paper_example_q_down((paper_example_q_wide)s->y[0] * s->previous.fbar[0], 7) + paper_example_q_down((paper_example_q_wide)s->y[1] * s->previous.fbar[1], 5) + paper_example_q_down((paper_example_q_wide)s->y[2] * s->previous.fbar[2], 4) - paper_example_q_down((paper_example_q_wide)s->u[0] * sample.gains.bg[0], 4) - paper_example_q_down((paper_example_q_wide)s->u[1] * sample.gains.bg[1], 2) - paper_example_q_down((paper_example_q_wide)y * sample.gains.fbar[0], 7) - paper_example_q_down((paper_example_q_wide)s->y[0] * sample.gains.fbar[1], 5) - paper_example_q_down((paper_example_q_wide)s->y[1] * sample.gains.fbar[2], 4)), 25), status); /* Q5.26 */
         /* the one division per sample */
         u = paper_example_q_divide((paper_example_q_wide)v101 * INT64_C(536870912), (paper_example_q_wide)sample.gains.divisor, status);
     }

@@ -174,15 +174,17 @@ class _Printer:
             operand = self.operand(plan[1])
             return f"({operand} < 0 ? ({self.integer})-{operand} : {operand})"
         if kind == "sum":
-            terms = []
-            for operand, shift in plan[1]:
-                text = self.wide_operand(operand)
+            total = ""
+            for a, b, sign, shift in plan[1]:
+                text = self.wide_operand(a) if b is None else f"{self.wide_operand(a)} * {self.operand(b)}"
                 if shift > 0:
-                    text = f"{text} * {self.power(shift)}"
+                    text = self.scale(text, shift)
                 elif shift < 0:
-                    text = self.scale(text, -shift)
-                terms.append(text)
-            total = " + ".join(terms)
+                    text = f"{text} * {self.power(-shift)}"  # fits by construction: no saturation needed
+                if not total:
+                    total = text if sign > 0 else f"-({text})"
+                else:
+                    total += f" + {text}" if sign > 0 else f" - {text}"
             return self.result(self.scale(f"({total})" if plan[2] else total, plan[2]), plan[3])
         if kind == "product":
             return self.result(self.scale(f"{self.wide_operand(plan[1])} * {self.operand(plan[2])}", plan[3]), plan[4])
@@ -217,7 +219,7 @@ class _Printer:
         lines = []
         for index in order:
             kind = self.program.plans[index][0]
-            if kind in ("load", "const"):
+            if kind in ("load", "const", "fused"):
                 continue
             node = self.program.nodes[index]
             comment = ""

@@ -743,9 +743,10 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
         slot_fracs.setdefault(slot, fracs[index])
     _check_slots(lowered, fracs, slot_fracs)
 
+    fused = _fused_terms(lowered)
     plans: list[tuple] = []
     for index, node in enumerate(nodes):
-        plans.append(_plan(index, node, fracs, word, plans))
+        plans.append(_plan(index, node, fracs, word, plans, fused))
     codegen = model.codegen
     u_frac = external["u"]
     divisor_frac = slot_fracs["divisor0"]
@@ -847,13 +848,55 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
     return table, frac
 
 
-def _plan(index: int, node: Node, fracs: list[int], word: int, plans_so_far: list[tuple]) -> tuple:
+def _fused_terms(lowered: Lowered) -> dict[int, tuple[int, int, int | None]]:
+    """Sum operands folded into their sum: node -> (sign, a, b), b None for a plain term.
+
+    A product (or a negated product, or a negated value) that only one sum
+    uses, and that is no output, is accumulated inside that sum in the wide
+    type (multiply-accumulate) instead of being rounded to ``word`` bits first.
+    """
+    nodes = lowered.nodes
+    users = [0] * len(nodes)
+    for node in nodes:
+        for operand in node.operands:
+            users[operand] += 1
+    outputs = set(lowered.fresh) | set(lowered.fbar) | set(lowered.bg) | {lowered.divisor, lowered.u, lowered.numerator}
+    if lowered.yd_new is not None:
+        outputs.add(lowered.yd_new)
+
+    def private(index: int) -> bool:
+        return users[index] == 1 and index not in outputs
+
+    fused: dict[int, tuple[int, int, int | None]] = {}
+    for node in nodes:
+        if node.kind != "sum":
+            continue
+        for operand in node.operands:
+            inner = nodes[operand]
+            if not private(operand):
+                continue
+            if inner.kind == "product":
+                fused[operand] = (1, *inner.operands)
+            elif inner.kind == "negate":
+                target = inner.operands[0]
+                if nodes[target].kind == "product" and private(target):
+                    fused[operand] = (-1, *nodes[target].operands)
+                    fused[target] = (0, -1, None)  # evaluated inside the sum, through its negation
+                else:
+                    fused[operand] = (-1, target, None)
+    return fused
+
+
+def _plan(index: int, node: Node, fracs: list[int], word: int, plans_so_far: list[tuple], fused: dict) -> tuple:
     """Every shift of one node, fixed once for the C and the Python twin.
 
-    * ``("sum", ((operand, align), ...), final, checked)``: each term times
-      2**align (align >= 0, at most ``spare`` bits, so the wide sum cannot
-      overflow) or divided by 2**-align (rounded); the sum then divided by
+    * ``("sum", ((a, b, sign, shift), ...), final, checked)``: each term,
+      ``a`` or the exact wide product ``a*b`` (b not None), divided by
+      2**shift (shift > 0, rounded) or multiplied by 2**-shift, then added
+      with its sign; the working format is the finest the operands' formats
+      allow without any overflow of the wide sum. The sum is then divided by
       2**final (final > 0, rounded) or multiplied by 2**-final (saturating);
+    * ``("fused",)``: a product or negation accumulated inside its sum;
     * ``("product", a, b, shift, checked)``: a*b divided by 2**shift (> 0) or
       multiplied by 2**-shift (< 0, saturating);
     * ``checked`` is False where the operands' formats prove the result fits
@@ -890,16 +933,25 @@ def _plan(index: int, node: Node, fracs: list[int], word: int, plans_so_far: lis
         return ("load", node.ref)
     if kind == "const":
         return ("const", to_integer(node.value, frac, word))
+    if index in fused:
+        return ("fused",)
     if kind in ("negate", "abs"):
         return (kind, node.operands[0])
     if kind == "sum":
-        terms = node.operands
-        spare = word - 2 - math.ceil(math.log2(len(terms))) if len(terms) > 1 else word - 2
-        widest = max(fracs[t] for t in terms)
-        work = min(widest, min(fracs[t] for t in terms) + spare)
-        # aligned terms: left shifts are at most `spare` bits, so the wide sum cannot overflow
-        checked = may_overflow(math.fsum(bound(t) for t in terms), len(terms) + 1)
-        return ("sum", tuple((t, clamp(work - fracs[t])) for t in terms), clamp(work - frac), checked)
+        terms = []  # (a, b, sign, frac of the exact term, bound)
+        for operand in node.operands:
+            sign, a, b = fused.get(operand, (1, operand, None))
+            if b is None:
+                terms.append((a, None, sign, fracs[a], bound(a)))
+            else:
+                terms.append((a, b, sign, fracs[a] + fracs[b], bound(a) * bound(b)))
+        total = math.fsum(term[4] for term in terms)
+        wide_limit = (1 << (2 * word - 2)) - 1
+        finest = max(term[3] for term in terms)
+        # the finest working format whose worst-case sum (each rounding one unit) still fits
+        work = finest if total == 0.0 else min(finest, math.floor(math.log2((wide_limit - len(terms) - 1) / (total * (1 + 2.0**-40)))))
+        planned = tuple((a, b, sign, min(most, term_frac - work)) for a, b, sign, term_frac, _ in terms)
+        return ("sum", planned, clamp(work - frac), may_overflow(total, len(terms) + 1))
     if kind == "product":
         a, b = node.operands
         return ("product", a, b, clamp(fracs[a] + fracs[b] - frac), may_overflow(bound(a) * bound(b), 1))
@@ -1099,11 +1151,14 @@ class FixedTwin(_Machine):
             return -values[plan[1]]
         if kind == "abs":
             return abs(values[plan[1]])
+        if kind == "fused":
+            return 0  # accumulated inside its sum; never read
         if kind == "sum":
             total = 0
-            for operand, shift in plan[1]:
-                value = values[operand]
-                total += value << shift if shift >= 0 else _down(value, -shift, rounding)
+            for a, b, sign, shift in plan[1]:
+                value = values[a] if b is None else values[a] * values[b]
+                value = _down(value, shift, rounding) if shift > 0 else value << -shift  # left shifts fit by construction
+                total += value if sign > 0 else -value
             return self._result(_scale(total, plan[2], rounding, wide, flags), plan[3])
         if kind == "product":
             return self._result(_scale(values[plan[1]] * values[plan[2]], plan[3], rounding, wide, flags), plan[4])
