@@ -9,7 +9,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import __version__
-from .codegen import STATUS_FLAGS, Field, GeneratedSources, commit_histories, controller_fields, fill_histories, Statement, StatusFlag, _comment_safe, _environment, _loop_indices, _shift_loop
+from .codegen import (
+    STATUS_FLAGS,
+    Field,
+    GeneratedSources,
+    Statement,
+    StatusFlag,
+    _comment_safe,
+    _environment,
+    _loop_indices,
+    _shift_loop,
+    commit_histories,
+    controller_fields,
+    fill_histories,
+)
 from .expr import format_expression
 from .fixedpoint import SATURATED, FixedProgram, interval_widening_bits
 

@@ -16,6 +16,9 @@
   :class:`FixedProgram`. The C of :mod:`sdpgen.codegen` and the Python twin
   :class:`FixedTwin` both read these plans, so they compute the same integers.
 
+In the import order this stage follows :mod:`sdpgen.simulate` (its scaling
+run is a closed-loop simulation) and precedes :mod:`sdpgen.codegen_fixed`.
+
 Arithmetic: a value of ``word`` bits with ``f`` fraction bits stands for
 ``integer * 2**-f``; results saturate to +-(2**(word-1) - 1) (symmetric, so
 negation never overflows) and set ``STATUS_SATURATED``; intermediates use
@@ -37,6 +40,7 @@ from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
 from .errors import DesignError
 from .expr import STRICT_FUNCTIONS, table_lookup
 from .model import signal_of
+from .simulate import Plant, closed_loop, diverged_runs, perturbed_closed_loops
 
 __all__ = [
     "Node", "FixedTable", "FixedProgram", "FixedTwin",
@@ -647,8 +651,6 @@ def scale_program(model, lowered: Lowered, runs: Sequence[tuple[Any, Any]] = ())
     -------
     The run, whose recorder holds every node's (min, max) over all runs.
     """
-    from .simulate import Plant, closed_loop, diverged_runs, perturbed_closed_loops  # the scaling run is a simulation
-
     run = _ScalingRun(model, lowered)
     closed_loop(run, Plant.from_model(model))
     for plant, reference in runs:

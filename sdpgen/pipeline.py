@@ -1,17 +1,19 @@
 """The pipeline end to end: spec -> model -> design -> codegen -> build -> simulate.
 
-Each function composes the stages; none reads or writes files except through
+With ``real = "fixed"`` a fixed-point stage sits between design and codegen
+(:mod:`sdpgen.fixedpoint`: integer program, scaling run, plans). Each function
+composes the stages; none reads or writes files except through
 :func:`sdpgen.spec.load_spec` and the build stage's own directory.
 """
 
 from __future__ import annotations
 
 import atexit
+import dataclasses
+import math
 import shutil
 import tempfile
 from pathlib import Path
-
-import dataclasses
 from typing import Any, Sequence
 
 import numpy as np
@@ -140,9 +142,9 @@ def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
     u_c, flags_c = controller.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
     twin = watching_twin(spec, controller.program)
     u_twin, flags_twin = twin.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
-    mismatch = float(np.max(np.abs(u_c - u_twin))) if len(u_c) else 0.0
-    if not np.array_equal(flags_c, flags_twin) or not np.array_equal(u_c, trace.u):
-        mismatch = max(mismatch, np.inf if not np.array_equal(flags_c, flags_twin) else float(np.max(np.abs(u_c - trace.u))))
+    # the twin, and the C's own replay of its closed loop, must give the same u and flags exactly
+    deviation = float(np.max(np.abs(np.concatenate([u_c - u_twin, u_c - trace.u])))) if len(u_c) else 0.0
+    mismatch = math.inf if not np.array_equal(flags_c, flags_twin) else deviation
     report = headroom_report(twin)
     verification = verify_trace(trace, u_twin)
     return dataclasses.replace(
