@@ -13,7 +13,7 @@
   Q format (its number of fraction bits) follows from the range times the
   headroom, or from an explicit range.
 * :func:`plan_program` fixes every shift, rounding and saturation: a
-  :class:`FixedProgram`. The C of :mod:`sdpgen.codegen` and the Python twin
+  :class:`FixedProgram`. The C of :mod:`sdpgen.codegen_fixed` and the Python twin
   :class:`FixedTwin` both read these plans, so they compute the same integers.
 
 In the import order this stage follows :mod:`sdpgen.simulate` (its scaling
