@@ -46,7 +46,7 @@ class ControllerBase(ABC):
     @abstractmethod
     def status(self) -> int:
         """``NAME_STATUS_*`` flags of the last step (U_LIMIT 1, RATE_LIMIT 2, GAINS_HELD 4,
-        INPUT_FAULT 8, NUMERIC_FAULT 16); not sticky."""
+        INPUT_FAULT 8, NUMERIC_FAULT 16; SATURATED 32 in fixed point); not sticky."""
 
     @abstractmethod
     def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:

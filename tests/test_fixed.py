@@ -397,3 +397,13 @@ def test_wide_argument_ranges_need_larger_tables(workdir):
     assert fine_table.max_error < coarse_table.max_error / 100  # second-order: 16x finer grid, 256x smaller error
     verification, _ = verify(spec_from_mapping(data, "m.toml"), workdir)
     assert verification.passed, verification
+
+
+def test_monte_carlo_drives_the_fixed_point_controller(workdir):
+    from sdpgen.analysis import monte_carlo
+
+    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    result = monte_carlo(spec, controller.clone, runs=4, spread=0.001, noise=0.0, seed=3, progress=None)
+    assert result.y.shape == (4, spec.simulation.steps) and not np.any(result.diverged)
+    assert float(np.max(np.abs(result.y[:, -1] - 0.5))) < 0.05  # each perturbed loop still settles at the last command
