@@ -265,7 +265,10 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
     formats = []
     for signal, slot in [("y", "y"), ("r", "r"), ("u", "u")] + [(signal, f"signal{i}") for i, (signal, _) in enumerate(signals)]:
         frac = program.slot_frac(slot)
-        formats.append(FixedFormat(signal, f"{macro}_{signal.upper()}_FRAC_BITS", frac, _q_text(word, frac), _power_literal(frac), _power_literal(-frac)))
+        # y, r, u in capitals; a measured signal keeps its own spelling behind SIGNAL_, so
+        # that signals "Y" or "w" and "W" cannot give one macro twice
+        label = signal.upper() if slot in ("y", "r", "u") else f"SIGNAL_{signal}"
+        formats.append(FixedFormat(signal, f"{macro}_{label}_FRAC_BITS", frac, _q_text(word, frac), _power_literal(frac), _power_literal(-frac)))
 
     slot_lines = []
     labels = {f"sdp{row}": f"{stored.sdp.label} at chi[k+{stored.shift}] (and its history)" for row, stored in enumerate(design.sdps)}

@@ -407,3 +407,18 @@ def test_monte_carlo_drives_the_fixed_point_controller(workdir):
     result = monte_carlo(spec, controller.clone, runs=4, spread=0.001, noise=0.0, seed=3, progress=None)
     assert result.y.shape == (4, spec.simulation.steps) and not np.any(result.diverged)
     assert float(np.max(np.abs(result.y[:, -1] - 0.5))) < 0.05  # each perturbed loop still settles at the last command
+
+
+def test_signals_named_like_the_outputs_get_their_own_macros(workdir):
+    data = _spec(a=["-0.5 + 0.1*tanh(Y[k-1])"], b="1 + 0.1*W[k-1]**2 + 0.1*w[k-1]**2")
+    data["model"]["signals"] = ["Y", "W", "w"]
+    data["simulation"]["signals"] = {"Y": [[0, 0.0], [20, 1.0]], "W": [[0, 0.5]], "w": [[0, -0.5]]}
+    spec = spec_from_mapping(data, "m.toml")
+    header = generate(spec).header
+    macros = re.findall(r"#define (FX_\w+_FRAC_BITS)", header)
+    assert len(macros) == len(set(macros)) == 6
+    assert "FX_SIGNAL_Y_FRAC_BITS" in macros and "FX_SIGNAL_w_FRAC_BITS" in macros
+    verification, _ = verify(spec, workdir)
+    assert verification.passed and verification.max_u_error == 0.0, verification
+    controller = sdpgen.build(spec, workdir=workdir)
+    assert controller.step(0.1, 0.2, 1.0, 0.5, -0.5) == sdpgen.fixed_twin(controller).step(0.1, 0.2, 1.0, 0.5, -0.5)
