@@ -68,8 +68,9 @@ _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 # Names a measured signal may not take: the built-in signals and symbols, the
 # functions, and the identifiers the generated step/track/init_at use.
 _RESERVED_SIGNALS = frozenset(
-    {"y", "u", "r", "k", "pi", "s", "table", "sample", "status", "u_applied", "y0", "u0"} | set(FUNCTION_ARITY)
+    {"y", "u", "r", "k", "pi", "s", "table", "sample", "status", "u_applied", "y0", "u0", "trusted", "flags"} | set(FUNCTION_ARITY)
 )
+_GENERATED_LOCAL = re.compile(r"v\d+\Z")  # the fixed-point build's value locals v0, v1, ...
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+(\[\d+\])*\Z")
 
 
@@ -359,7 +360,7 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
         where = f"signals[{index}]"
         if not isinstance(signal_name, str) or not _IDENTIFIER.match(signal_name):
             raise model.error(where, f"not a C identifier (expected a name of letters, digits and _, got {_describe(signal_name)})")
-        if signal_name in _RESERVED_SIGNALS or signal_name in _C_KEYWORDS or signal_name.startswith("_"):
+        if signal_name in _RESERVED_SIGNALS or signal_name in _C_KEYWORDS or signal_name.startswith("_") or _GENERATED_LOCAL.match(signal_name):
             raise model.error(where, (
                 f"reserved name (expected a name other than y, u, r, k, pi, the functions, C keywords "
                 f"and the generated code's own identifiers, got {signal_name!r})"
