@@ -365,6 +365,11 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
                 f"reserved name (expected a name other than y, u, r, k, pi, the functions, C keywords "
                 f"and the generated code's own identifiers, got {signal_name!r})"
             ))
+        if signal_name.startswith(f"{name}_"):
+            raise model.error(where, (
+                f"starts with the model's C prefix (expected a name not starting with {name + '_'!r}, "
+                f"the prefix of the generated types and functions, got {signal_name!r})"
+            ))
         if signal_name in signal_names[:index]:
             raise model.error(where, f"declared twice (expected distinct names, got {signal_name!r} again)")
     signal_names = tuple(signal_names)

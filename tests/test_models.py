@@ -295,6 +295,7 @@ def test_signal_replay_and_track_agree_between_c_and_twin():
         (["trusted"], "model.signals[0]", "reserved name"),  # a local of NAME_step
         (["w", "flags"], "model.signals[1]", "reserved name"),  # a local of the fixed-point NAME_step
         (["v12"], "model.signals[0]", "reserved name"),  # the fixed-point value locals
+        (["m_real"], "model.signals[0]", "starts with the model's C prefix"),  # it would shadow the typedef m_real
         (["w", "w"], "model.signals[1]", "declared twice"),
         (["2w"], "model.signals[0]", "not a C identifier"),
         ([3], "model.signals[0]", "not a C identifier"),
