@@ -45,15 +45,12 @@ class FixedFormat:
 
 @dataclass(frozen=True)
 class FixedTableCode:
-    """One function table: values in the node's format and the lookup's constants."""
+    """One function table: its values in the node's format."""
 
     name: str  # C array name
     comment: str
     size: int
-    values: str  # comma-separated integers
-    start: str  # argument integer of entry 0
-    step_bits: int
-    last: int
+    values: str  # comma-separated integers (the lookup's constants are in each call)
 
 
 @dataclass(frozen=True)
@@ -319,9 +316,6 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
             ),
             size=len(table.values),
             values=", ".join(_literal(value, word) for value in table.values),
-            start=_literal(table.start, 2 * word),
-            step_bits=table.step_bits,
-            last=len(table.values) - 1,
         ))
 
     def q(slot: str) -> str:
