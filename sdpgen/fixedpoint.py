@@ -789,6 +789,8 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
     centre, half = (low + high) / 2.0, (high - low) / 2.0
     resolution = math.ldexp(1.0, -arg_frac)
     half = max(half, resolution * (size - 1) / 2.0) * options.headroom
+    reach_integer = limit
+    reach = to_real(limit, arg_frac)  # the largest |argument| its format holds
 
     def grid(span_low: float, span_high: float):
         count = max(1.0, math.ldexp(span_high - span_low, arg_frac) / (size - 1))
@@ -801,9 +803,12 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
             first = math.ldexp(span_low, arg_frac) - excess
         else:
             first = math.ldexp(span_low, arg_frac) - excess / 2.0
+        # ... but not past what the argument's format can reach, where it can help
+        first = max(-reach_integer, min(first, reach_integer - ((size - 1) << step_bits)))
         start = max(-limit, min(limit, math.floor(first)))
         points = [to_real(start + (i << step_bits), arg_frac) for i in range(size)]
-        values = [function(x) for x in points]
+        # entries the argument cannot reach hold the reachable end's value: they must not widen the output format
+        values = [function(max(-reach, min(reach, x))) for x in points]
         if not all(math.isfinite(v) for v in values):
             raise ValueError
         return start, step_bits, points, values
@@ -816,7 +821,6 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
         span_low = max(span_low, 0.0)
     if high <= 0.0:
         span_high = min(span_high, 0.0)
-    reach = math.ldexp(1.0, word - 1 - arg_frac)
     span_low, span_high = max(span_low, -reach), min(span_high, reach)
     try:
         start, step_bits, points, values = grid(span_low, span_high)
@@ -836,6 +840,8 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
         for j in range(8):
             offset = (j << step_bits) // 8
             x_int = start + (i << step_bits) + offset
+            if abs(x_int) > limit:
+                continue  # not reachable
             x = to_real(x_int, arg_frac)
             try:
                 exact = function(x)

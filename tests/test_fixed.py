@@ -422,3 +422,17 @@ def test_signals_named_like_the_outputs_get_their_own_macros(workdir):
     assert verification.passed and verification.max_u_error == 0.0, verification
     controller = sdpgen.build(spec, workdir=workdir)
     assert controller.step(0.1, 0.2, 1.0, 0.5, -0.5) == sdpgen.fixed_twin(controller).step(0.1, 0.2, 1.0, 0.5, -0.5)
+
+
+def test_table_entries_stay_within_the_arguments_reach(workdir):
+    data = _spec(b="1 + 0.05*exp(abs(y[k-1]))")  # the argument stays >= 0: the grid grows upward
+    data["simulation"]["reference"] = [[0, 0.0], [10, 1.5], [60, 0.5]]
+    spec = spec_from_mapping(data, "m.toml")
+    program = fixed_spec(spec)
+    (index,) = [i for i, table in enumerate(program.tables) if table is not None]
+    table = program.tables[index]
+    reach = to_real((1 << 31) - 1, program.fracs[program.nodes[index].operands[0]])
+    values = [to_real(value, program.fracs[index]) for value in table.values]
+    assert max(values) <= math.exp(reach) * (1 + 1e-9)  # entries past the reach would only widen the output format
+    verification, _ = verify(spec, workdir)
+    assert verification.passed and verification.max_u_error == 0.0, verification
