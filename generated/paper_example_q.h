@@ -12,7 +12,7 @@
  * Cross-check: naive interval propagation encloses the run's ranges but would widen them by up to 4.2 bits (at v67), so formats come from the run
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  * Functions replaced by lookup tables (linear interpolation; the error is the table's alone):
- *   atan(x) on [-10.1486, 5.85136]: max error 0.000317
+ *   atan(x) on [-6.58342, 2.29158]: max error 0.000317
  *
  * Integer arithmetic only: no floating point in init, init_at, step, track or
  * status; the conversion functions below are for the boundary (tests, hosts).

@@ -789,24 +789,15 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
     centre, half = (low + high) / 2.0, (high - low) / 2.0
     resolution = math.ldexp(1.0, -arg_frac)
     half = max(half, resolution * (size - 1) / 2.0) * options.headroom
-    reach_integer = limit
     reach = to_real(limit, arg_frac)  # the largest |argument| its format holds
 
     def grid(span_low: float, span_high: float):
         count = max(1.0, math.ldexp(span_high - span_low, arg_frac) / (size - 1))
         step_bits = min(word - 3, max(0, math.ceil(math.log2(count))))  # (v[i+1]-v[i]) * rest stays in the wide type
-        # the power-of-two step covers more than the span: the excess goes where the run can go
-        excess = ((size - 1) << step_bits) - math.ldexp(span_high - span_low, arg_frac)
-        if low >= 0.0:
-            first = math.ldexp(span_low, arg_frac)
-        elif high <= 0.0:
-            first = math.ldexp(span_low, arg_frac) - excess
-        else:
-            first = math.ldexp(span_low, arg_frac) - excess / 2.0
-        # ... but not past what the argument's format can reach, where it can help
-        first = max(-reach_integer, min(first, reach_integer - ((size - 1) << step_bits)))
-        start = max(-limit, min(limit, math.floor(first)))
-        points = [to_real(start + (i << step_bits), arg_frac) for i in range(size)]
+        start = max(-limit, min(limit, math.floor(math.ldexp(span_low, arg_frac))))
+        # the power-of-two step may cover the span in fewer than table_size entries: keep only those
+        needed = math.ceil((math.ldexp(span_high, arg_frac) - start) / (1 << step_bits)) + 1
+        points = [to_real(start + (i << step_bits), arg_frac) for i in range(max(2, min(size, needed)))]
         # entries the argument cannot reach hold the reachable end's value: they must not widen the output format
         values = [function(max(-reach, min(reach, x))) for x in points]
         if not all(math.isfinite(v) for v in values):
@@ -836,7 +827,7 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
     integers = tuple(to_integer(v, frac, word) for v in values)
     # the largest error of the interpolated table, 8 points per interval
     error = 0.0
-    for i in range(size - 1):
+    for i in range(len(integers) - 1):
         for j in range(8):
             offset = (j << step_bits) // 8
             x_int = start + (i << step_bits) + offset

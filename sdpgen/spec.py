@@ -103,7 +103,7 @@ class FixedSection:
     rounding: str = "nearest"  # "nearest" (shifts round half up, divisions half away from zero) or "floor"
     headroom: float = 2.0  # factor >= 1 on the ranges observed in the verification run
     ranges: tuple[tuple[str, tuple[float, float]], ...] = ()  # explicit (signal, (min, max)) for y, r, u and measured signals
-    table_size: int = 257  # entries of each lookup table replacing a transcendental function
+    table_size: int = 257  # at most this many entries per lookup table replacing a transcendental function
     tolerance: float = 1e-3  # verify passes when max |y - y_d| <= tolerance * max(1, max|r|)
     montecarlo_runs: int = 0  # perturbed-plant runs whose ranges the formats also cover (diverged runs ignored)
     montecarlo_spread: float = 0.1  # their uniform relative spread of each plant coefficient

@@ -61,7 +61,8 @@ def test_fixed_point_needs_no_floating_point_on_cortex_m0plus(report, tmp_path):
     assert fixed.libm == () and fixed.data == 0 and fixed.bss == 0
     assert fixed.core_runtime and not any(re.match(r"__aeabi_[fd]", helper) for helper in fixed.core_runtime)
     assert any(re.match(r"__aeabi_f", helper) for helper in float_build.core_runtime)
-    assert fixed.rodata == 257 * 4  # the atan table
+    entries = int(re.search(r"paper_example_q_table\d+\[(\d+)\]", (GENERATED / "paper_example_q.c").read_text()).group(1))
+    assert fixed.rodata == 4 * entries and entries <= 257  # the atan table, at most table_size entries
     assert 0 < fixed.image < float_build.image  # no soft-float library, no atanf
 
 

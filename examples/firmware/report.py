@@ -215,12 +215,12 @@ def render(builds: list[FirmwareBuild]) -> str:
         "## Fixed point on a core without an FPU (Cortex-M0+)",
         "",
         "`real = \"fixed\"` (32-bit Q formats, 64-bit intermediates) against the soft-float builds of the",
-        "same model. *controller .text* leaves out the real <-> integer conversion functions (host-side",
+        "same model. *controller code* is its .text without the real <-> integer conversion functions (host-side",
         "helpers a firmware does not call); *linked image* is the flash a program running `NAME_init` and",
         "`NAME_step` adds to an empty program (newlib-nano, `--gc-sections`), libgcc and libm included:",
         "what the controller really costs in flash.",
         "",
-        "| model | real | controller .text | of which tables | run-time helpers it calls | libm | linked image | image / fixed |",
+        "| model | real | controller code (.text) | tables (.rodata) | run-time helpers it calls | libm | linked image | image / fixed |",
         "| --- | --- | ---: | ---: | --- | --- | ---: | ---: |",
     ]
     for model in sorted({build.model for build in builds}):
