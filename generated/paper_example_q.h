@@ -8,9 +8,10 @@
  *   a3 = -1.2*y[k-5] - 0.8
  *   b = 0.1*atan(u[k-4]) + 2.5
  * Design polynomial D(z^-1) = 1 + (-2.7999999999999998) z^-1 + (3.2999999999999998) z^-2 + (-2.0800000000000001) z^-3 + (0.71850000000000003) z^-4 + (-0.12292) z^-5 + (0.0080360000000000015) z^-6
+ * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-3], D(1) = 0.02361599999999997
+ * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  * Fixed point: 32-bit values, 64-bit intermediates, rounding nearest, formats from the verification run's ranges x headroom 2 (or [codegen.fixed] ranges)
  * Cross-check: naive interval propagation encloses the run's ranges but would widen them by up to 4.2 bits (at v67), so formats come from the run
- * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  * Functions replaced by lookup tables (linear interpolation; the error is the table's alone):
  *   atan(x) on [-6.58342, 2.29158]: max error 0.000317
  *

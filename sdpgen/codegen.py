@@ -34,7 +34,7 @@ from .model import signal_symbol
 
 __all__ = [
     "CPrinter", "Field", "Statement", "StatusFlag", "Routine", "GeneratedSources", "STATUS_FLAGS",
-    "commit_histories", "controller_fields", "controller_routine", "fill_histories", "generate_sources", "render_routine",
+    "commit_histories", "controller_fields", "design_summary", "controller_routine", "fill_histories", "generate_sources", "render_routine",
 ]
 
 # Integer constants up to this magnitude print as integers; larger ones as reals
@@ -352,6 +352,24 @@ def controller_fields(design: Design, value_type: str, gain_notes: tuple[str, st
     return gains, state, sample
 
 
+def design_summary(design: Design) -> list[str]:
+    """Header comment lines: the model, the design polynomial, Theorem 2, the input limits."""
+    model = design.model
+    options = model.codegen
+    tau = model.delay
+    literal = CPrinter(model.real, {}).literal
+    summary = [f"Model (n = {model.n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
+    for sdp in model.parameters:
+        summary.append(f"  {sdp.label} = {_comment_safe(format_expression(sdp.tree))}")
+    summary.append("Design polynomial D(z^-1) = 1 + " + " + ".join(f"({literal(c)}) z^-{i + 1}" for i, c in enumerate(design.d)))
+    summary.append(f"Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-{tau}], D(1) = {literal(1.0 + sum(design.d))}")
+    limits_text = ", ".join(
+        f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None
+    )
+    summary.append(f"Input limits: {limits_text or 'none'}; gains held when |b_tau| < b_min = {options.b_min!r}")
+    return summary
+
+
 def commit_histories(design: Design) -> list[str]:
     """NAME_commit: y, u and the measured signals shift, the sample's values enter at index 0."""
     lines: list[str] = []
@@ -490,15 +508,7 @@ def controller_routine(design: Design) -> Routine:
     signals_finite = "".join(f" && isfinite({name})" for name, _ in signals)
     zero_signals = tuple(f"sample.signal[{index}] = {literal(0.0)};" for index in range(len(signals)))
 
-    summary = [f"Model (n = {n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
-    for sdp in model.parameters:
-        summary.append(f"  {sdp.label} = {_comment_safe(format_expression(sdp.tree))}")
-    summary.append("Design polynomial D(z^-1) = 1 + " + " + ".join(f"({literal(c)}) z^-{i + 1}" for i, c in enumerate(design.d)))
-    summary.append(f"Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-{tau}], D(1) = {literal(1.0 + sum(design.d))}")
-    limits_text = ", ".join(
-        f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None
-    )
-    summary.append(f"Input limits: {limits_text or 'none'}; gains held when |b_tau| < b_min = {options.b_min!r}")
+    summary = design_summary(design)
 
     return Routine(
         name=model.name,

@@ -15,15 +15,14 @@ from .codegen import (
     GeneratedSources,
     Statement,
     StatusFlag,
-    _comment_safe,
     _environment,
     _loop_indices,
     _shift_loop,
     commit_histories,
     controller_fields,
+    design_summary,
     fill_histories,
 )
-from .expr import format_expression
 from .fixedpoint import SATURATED, FixedProgram, interval_widening_bits
 
 __all__ = ["FixedFormat", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
@@ -370,11 +369,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         settle_sdps = [f"for (j = 0; j < {count}; ++j) {{", f"    for (i = 0; i < {tau}; ++i) {{", "        s->sdp[j][i] = w->sdp[j];", "    }", "}"]
     used |= settle_printer.used
 
-    summary = [f"Model (n = {n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
-    for sdp in model.parameters:
-        summary.append(f"  {sdp.label} = {_comment_safe(format_expression(sdp.tree))}")
-    summary.append("Design polynomial D(z^-1) = 1 + " + " + ".join(f"({c:.17g}) z^-{i + 1}" for i, c in enumerate(design.d)))
-    options = model.codegen
+    summary = design_summary(design)
     summary.append(
         f"Fixed point: {word}-bit values, {2 * word}-bit intermediates, rounding {program.rounding}, "
         f"formats from the verification run's ranges x headroom {program.headroom:g} (or [codegen.fixed] ranges)"
@@ -384,8 +379,6 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         f"Cross-check: naive interval propagation encloses the run's ranges but would widen them by up to "
         f"{widening:.1f} bits (at v{widest}), so formats come from the run"
     )
-    limits_text = ", ".join(f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None)
-    summary.append(f"Input limits: {limits_text or 'none'}; gains held when |b_tau| < b_min = {options.b_min!r}")
     made = [table for table in program.tables if table is not None]
     if made:
         summary.append("Functions replaced by lookup tables (linear interpolation; the error is the table's alone):")
