@@ -246,8 +246,6 @@ def _q_text(word: int, frac: int) -> str:
 
 def fixed_routine(program: FixedProgram) -> FixedRoutine:
     """Lay out the integer C program of ``program``."""
-    from .fixedpoint import _reachable  # the same evaluation orders the twin uses
-
     design = program.design
     model = design.model
     name, macro = model.name, model.name.upper()
@@ -279,7 +277,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         if slot in slot_fracs:
             slot_lines.append(f"  {labels[slot]}: Q{word - 1 - slot_fracs[slot]}.{slot_fracs[slot]}")
 
-    gains_order = _reachable(program.nodes, list(lowered.fresh) + list(lowered.fbar) + list(lowered.bg) + [lowered.divisor] + ([lowered.yd_new] if lowered.yd_new is not None else []))
+    gains_order = lowered.gains_order  # the evaluation orders the twin uses
     gains_printer = _Printer(program, "gains")
     # Not every model reads the state and y_k here, or can saturate (a linear model computes nothing).
     gains_statements = [Statement("(void)s;"), Statement("(void)y;"), Statement("(void)status;")] + gains_printer.statements(gains_order)
@@ -295,7 +293,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
     gains_statements.append(Statement(f"w->gains.divisor = {gains_printer.operand(lowered.divisor)};"))
 
     law_printer = _Printer(program, "law")
-    law_order = [index for index in _reachable(program.nodes, [lowered.u]) if index != lowered.u]
+    law_order = [index for index in lowered.law_order if index != lowered.u]
     law_statements = law_printer.statements(law_order)
     quotient = law_printer.expression(lowered.u)
     used = gains_printer.used | law_printer.used

@@ -91,6 +91,21 @@ class Lowered:
     numerator: int  # b_tau u_k by the incremental law (reads the applied gains)
     u: int  # numerator / applied divisor
 
+    @property
+    def gains_outputs(self) -> tuple[int, ...]:
+        """What NAME_gains computes: the fresh SDP rows, the gains, and y_d in "design" mode."""
+        return self.fresh + self.fbar + self.bg + (self.divisor,) + (() if self.yd_new is None else (self.yd_new,))
+
+    @property
+    def gains_order(self) -> list[int]:
+        """The nodes NAME_gains evaluates, in order (the C and the twin alike)."""
+        return _reachable(self.nodes, list(self.gains_outputs))
+
+    @property
+    def law_order(self) -> list[int]:
+        """The nodes of the incremental law in NAME_step, in order, ending with u."""
+        return _reachable(self.nodes, [self.u])
+
 
 def _slot(ref: tuple) -> str:
     """The storage class of a load: all places of one slot share a Q format."""
@@ -403,12 +418,8 @@ class _Machine(ControllerBase):
         self.model = model
         self.lowered = lowered
         design = lowered.design
-        nodes = lowered.nodes
-        gains_outputs = list(lowered.fresh) + list(lowered.fbar) + list(lowered.bg) + [lowered.divisor]
-        if lowered.yd_new is not None:
-            gains_outputs.append(lowered.yd_new)
-        self._gains_order = _reachable(nodes, gains_outputs)
-        self._law_order = _reachable(nodes, [lowered.u])
+        self._gains_order = lowered.gains_order
+        self._law_order = lowered.law_order
         self._tau = design.model.delay
         self.reset()
 
@@ -859,9 +870,7 @@ def _fused_terms(lowered: Lowered) -> dict[int, tuple[int, int, int | None]]:
     for node in nodes:
         for operand in node.operands:
             users[operand] += 1
-    outputs = set(lowered.fresh) | set(lowered.fbar) | set(lowered.bg) | {lowered.divisor, lowered.u, lowered.numerator}
-    if lowered.yd_new is not None:
-        outputs.add(lowered.yd_new)
+    outputs = set(lowered.gains_outputs) | {lowered.u, lowered.numerator}
 
     def private(index: int) -> bool:
         return users[index] == 1 and index not in outputs
