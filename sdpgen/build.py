@@ -84,7 +84,7 @@ class Controller(ControllerBase):
 
     @property
     def real(self) -> str:
-        """The C real type, "double" or "float"."""
+        """The C real type: "double", "float", or "fixed" for the integer controller."""
         return self.compiled.real
 
     def reset(self) -> None:
@@ -117,7 +117,7 @@ class Controller(ControllerBase):
         return f"<sdpgen.Controller {self.model.name} ({self.real}) from {self.model.source}>"
 
 
-class FixedController(ControllerBase):
+class FixedController(Controller):
     """The generated integer controller (``real = "fixed"``), compiled and ready to drive.
 
     ``step`` takes and returns reals, converted by the generated
@@ -127,45 +127,28 @@ class FixedController(ControllerBase):
     """
 
     def __init__(self, model: Spec, compiled: CompiledController, program: Any):
-        self.model = model
-        self.compiled = compiled
         self.program = program
         lib, name = compiled.lib, compiled.name
-        self._state = compiled.ffi.new(f"{name}_state *")
-        self._init = getattr(lib, f"{name}_init")
-        self._init_at = getattr(lib, f"{name}_init_at")
-        self._c_step = getattr(lib, f"{name}_step")
-        self._track = getattr(lib, f"{name}_track")
-        self._status = getattr(lib, f"{name}_status")
         self._from_real = {signal: getattr(lib, f"{name}_{signal}_from_real") for signal in ("y", "r", "u") + model.model.signals}
         self._u_to_real = getattr(lib, f"{name}_u_to_real")
-        self.reset()
+        super().__init__(model, compiled)
 
     def clone(self) -> "FixedController":
         """Another controller of the same compiled model, with its own state (zero history)."""
         return FixedController(self.model, self.compiled, self.program)
 
-    @property
-    def real(self) -> str:
-        """Always "fixed"."""
-        return "fixed"
-
     def _integers(self, signals: tuple[float, ...]) -> list[int]:
         return [self._from_real[name](value) for name, value in zip(self.signals, signals)]
-
-    def reset(self) -> None:
-        """``NAME_init``: zero history."""
-        self._init(self._state)
 
     def init_at(self, y0: float, u0: float, *signals: float) -> None:
         """``NAME_init_at`` at reals converted to their formats."""
         self._check_signals(signals)
-        self._init_at(self._state, self._from_real["y"](y0), self._from_real["u"](u0), *self._integers(signals))
+        self.init_at_integer(self._from_real["y"](y0), self._from_real["u"](u0), *self._integers(signals))
 
     def track(self, y: float, r: float, u_applied: float, *signals: float) -> None:
         """``NAME_track`` at reals converted to their formats."""
         self._check_signals(signals)
-        self._track(self._state, self._from_real["y"](y), self._from_real["r"](r), *self._integers(signals), self._from_real["u"](u_applied))
+        self.track_integer(self._from_real["y"](y), self._from_real["r"](r), self._from_real["u"](u_applied), *self._integers(signals))
 
     def step_integer(self, y: int, r: int, *signals: int) -> int:
         """``NAME_step`` on integers in their Q formats; returns u_k's integer."""
@@ -181,11 +164,6 @@ class FixedController(ControllerBase):
         """``NAME_init_at`` on integers in their Q formats."""
         self._check_signals(signals)
         self._init_at(self._state, y0, u0, *signals)
-
-    @property
-    def status(self) -> int:
-        """``NAME_status``: the flags of the last step (SATURATED is 32)."""
-        return int(self._status(self._state))
 
     def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
         u = self._c_step(self._state, self._from_real["y"](y), self._from_real["r"](r), *self._integers(signals))
