@@ -12,7 +12,8 @@ from dataclasses import replace
 
 import sympy as sp
 
-from sdpgen.codegen import CPrinter, GeneratedSources, Statement, _signal_names, _table_names, controller_routine, gains_locals, render_routine
+from sdpgen.codegen import CPrinter, GeneratedSources, Statement, controller_routine, gains_locals, render_routine
+from sdpgen.codegen.floating import _signal_names, _table_names
 from sdpgen.design import characteristic_polynomial, sigma_system
 from sdpgen.pipeline import design_spec
 from sdpgen.spec import Spec

@@ -19,7 +19,7 @@ import sdpgen
 import sdpgen.spec
 from sdpgen.analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps
 from sdpgen.linear import pip
-from sdpgen.simulate import Plant, closed_loop
+from sdpgen.sim import Plant, closed_loop
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

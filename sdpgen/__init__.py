@@ -1,9 +1,12 @@
 """sdpgen: nonlinear SDP/PIP pole assignment compiled to C99 controllers.
 
-The pipeline, one module per stage: :mod:`~sdpgen.spec` (model file) ->
-:mod:`~sdpgen.model` (SymPy) -> :mod:`~sdpgen.design` (algebraic pole
-assignment) -> :mod:`~sdpgen.codegen` (C text) -> :mod:`~sdpgen.build`
-(cffi) -> :mod:`~sdpgen.simulate` (plants, closed loops, verification).
+The pipeline, one subpackage per stage: :mod:`~sdpgen.expr` (expressions)
+-> :mod:`~sdpgen.spec` (model file) -> :mod:`~sdpgen.design` (symbolic model,
+algebraic pole assignment) -> :mod:`~sdpgen.sim` (plants, reference
+controller, closed loops) -> :mod:`~sdpgen.fixedpoint` (integer program) ->
+:mod:`~sdpgen.codegen` (C text) -> :mod:`~sdpgen.compile` (cffi) ->
+:mod:`~sdpgen.verify` (Theorem 2); :mod:`~sdpgen.analysis` on top.
+:mod:`~sdpgen.contract` is the firmware contract every stage reads.
 
 The public API for closed-loop testing in Python::
 
@@ -16,11 +19,11 @@ The public API for closed-loop testing in Python::
 __version__ = "0.1.0"
 
 from . import linear, testing  # noqa: E402
-from .build import Controller, FixedController  # noqa: E402
+from .compile import Controller, FixedController  # noqa: E402
 from .errors import BuildError, DesignError, OutputError, SdpgenError, SpecError  # noqa: E402
 from .fixedpoint import FixedTwin  # noqa: E402
 from .pipeline import build, fixed_twin  # noqa: E402
-from .simulate import PastValues, Plant, Trace, closed_loop, reference_controller  # noqa: E402
+from .sim import PastValues, Plant, Trace, closed_loop, reference_controller  # noqa: E402
 from .spec import Spec as Model  # noqa: E402
 from .spec import load_spec as load_model  # noqa: E402
 

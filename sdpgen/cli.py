@@ -16,13 +16,13 @@ from typing import Sequence
 import numpy as np
 
 from . import __version__
-from .analysis import equilibrium_input, linearize, model_file_text, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from .analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from .design import explain, symbolic_model
 from .errors import BuildError, SdpgenError, UsageError
-from .explain import explain
-from .model import build_model
-from .pipeline import build, generate, verify
-from .simulate import Plant, Verification, closed_loop
-from .spec import REAL_TYPES, load_spec, with_real
+from .pipeline import build, generate
+from .sim import Plant, closed_loop
+from .spec import REAL_TYPES, load_spec, model_file_text, with_real
+from .verify import report_text, verify
 from .writer import write_sources, write_text
 
 
@@ -161,36 +161,6 @@ def _grid(text: str | None) -> tuple[list[float], list[float]]:
     return axes[0], axes[1]
 
 
-def _format_report(verification: Verification) -> str:
-    verdict = "PASS" if verification.passed else "FAIL (out of tolerance)"
-    if verification.theorem2:
-        deviation = f"  max |y - y_d|    = {verification.max_y_error:.3e}   (bound {verification.y_bound:.3e})\n"
-    else:
-        deviation = (
-            f"  max |y - y_d|    = {verification.max_y_error:.3e}   "
-            "(deviation from the design: the [plant] differs from the model, Theorem 2 is not claimed)\n"
-        )
-    return (
-        f"{verification.name} ({verification.real}, {verification.steps} samples): {verdict}\n"
-        + deviation
-        + f"  max |u_C - u_Py| = {verification.max_u_error:.3e}   (bound {verification.u_bound:.3e})\n"
-        f"  min |b_tau|      = {verification.min_abs_b:.6g}\n"
-        f"  max |u|          = {verification.max_abs_u:.6g}\n"
-        + _format_fixed(verification)
-    )
-
-
-def _format_fixed(verification: Verification) -> str:
-    if verification.min_headroom_bits is None:
-        return ""
-    return (
-        f"  relative error   = {verification.relative_y_error:.3e}   (max |y - y_d| / max(1, max|r|); tolerance {verification.y_bound / verification.r_scale:.3e})\n"
-        f"  C = Python twin  : {'bit for bit' if verification.max_u_error == 0.0 else 'NO (see max |u_C - u_Py|)'}\n"
-        f"  min headroom     = {verification.min_headroom_bits:.2f} bits ({verification.tightest})\n"
-        f"  saturated        = {'yes: a value reached its format limit' if verification.saturated else 'no'}\n"
-    )
-
-
 def _run(arguments: argparse.Namespace) -> int:
     spec = load_spec(arguments.spec)
     if arguments.command == "generate":
@@ -203,10 +173,10 @@ def _run(arguments: argparse.Namespace) -> int:
         if arguments.json:
             print(json.dumps(verification.as_dict(), sort_keys=True, allow_nan=False))
         else:
-            sys.stdout.write(_format_report(verification))
+            sys.stdout.write(report_text(verification))
         return EXIT_OK if verification.passed else EXIT_OUT_OF_TOLERANCE
     if arguments.command == "show":
-        sys.stdout.write(explain(build_model(spec), spec.design.poles))
+        sys.stdout.write(explain(symbolic_model(spec), spec.design.poles))
         return EXIT_OK
     if arguments.command == "simulate":
         return _simulate(arguments, spec)

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .design import characteristic_polynomial
+from .design.assignment import characteristic_polynomial
 
 __all__ = ["pip", "pipcl", "nmss"]
 

@@ -1,4 +1,4 @@
-"""The pipeline end to end: spec -> model -> design -> codegen -> build -> simulate.
+"""The pipeline end to end: spec -> design -> (fixed point) -> codegen -> compile.
 
 With ``real = "fixed"`` a fixed-point stage sits between design and codegen
 (:mod:`sdpgen.fixedpoint`: integer program, scaling run, plans). Each function
@@ -9,25 +9,18 @@ composes the stages; none reads or writes files except through
 from __future__ import annotations
 
 import atexit
-import dataclasses
-import math
 import shutil
 import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
-
-from .build import Controller, FixedController, compile_controller
-from .codegen import GeneratedSources, generate_sources
-from .codegen_fixed import generate_fixed_sources
-from .design import Design, design_controller
-from .fixedpoint import SATURATED, FixedProgram, FixedTwin, fixed_program, headroom_report, watching_twin
-from .model import build_model
-from .simulate import Plant, Trace, Verification, closed_loop, reference_controller, verify_trace
+from .codegen import GeneratedSources, generate_fixed_sources, generate_sources
+from .compile import Controller, FixedController, compile_controller
+from .design import Design, design_controller, symbolic_model
+from .fixedpoint import FixedProgram, FixedTwin, fixed_program
 from .spec import Spec, with_real
 
-__all__ = ["design_spec", "fixed_spec", "fixed_twin", "generate", "build", "verify"]
+__all__ = ["design_spec", "fixed_spec", "fixed_twin", "generate", "build"]
 
 _session_directory: Path | None = None
 
@@ -43,7 +36,7 @@ def _session_cache() -> Path:
 
 def design_spec(spec: Spec) -> Design:
     """Model and design stages for a validated spec."""
-    return design_controller(build_model(spec), spec.design.poles)
+    return design_controller(symbolic_model(spec), spec.design.poles)
 
 
 def fixed_spec(spec: Spec, runs: Sequence[tuple[Any, Any]] = ()) -> FixedProgram:
@@ -117,41 +110,3 @@ def build(
         program = fixed_spec(spec, scaling_runs)
         return FixedController(spec, compile_controller(generate_fixed_sources(program), directory), program)
     return Controller(spec, compile_controller(generate(spec), directory))
-
-
-def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification, Trace]:
-    """Build the controller, run it in closed loop against the model as plant, judge the run.
-
-    The reference controller is replayed on the C run's own history.
-    """
-    controller = build(spec, workdir=workdir)
-    trace = closed_loop(controller, Plant.from_model(spec))
-    if isinstance(controller, FixedController):
-        return _verify_fixed(controller, trace), trace
-    u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u, signals=trace.signals)
-    return verify_trace(trace, u_reference), trace
-
-
-def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
-    """The integer C against its bit-exact Python twin on the C run's own history.
-
-    Both replay the run from zero history; u and the status flags must agree
-    exactly (u_bound is 0). The twin also measures each variable's headroom.
-    """
-    spec = controller.model
-    u_c, flags_c = controller.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
-    twin = watching_twin(spec, controller.program)
-    u_twin, flags_twin = twin.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
-    # the twin, and the C's own replay of its closed loop, must give the same u and flags exactly
-    deviation = float(np.max(np.abs(np.concatenate([u_c - u_twin, u_c - trace.u])))) if len(u_c) else 0.0
-    mismatch = math.inf if not np.array_equal(flags_c, flags_twin) else deviation
-    report = headroom_report(twin)
-    verification = verify_trace(trace, u_twin)
-    return dataclasses.replace(
-        verification,
-        max_u_error=mismatch,
-        u_bound=0.0,
-        min_headroom_bits=report.min_headroom_bits,
-        tightest=report.tightest,
-        saturated=bool(np.any(flags_c & SATURATED)),
-    )

@@ -15,7 +15,7 @@ from typing import Callable
 
 import pytest
 
-from .build import Controller
+from .compile import Controller
 from .pipeline import build
 from .spec import Spec, load_spec
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .simulate import Trace
+from .sim import Trace
 
 __all__ = ["assert_follows_design"]
 

@@ -5,14 +5,22 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import Protocol, Sequence
 
 import numpy as np
 
-from .codegen import GeneratedSources
 from .errors import OutputError
 
-__all__ = ["write_sources", "write_csv", "write_text", "write_bytes"]
+__all__ = ["SourceFiles", "write_sources", "write_csv", "write_text", "write_bytes"]
+
+
+class SourceFiles(Protocol):
+    """What :func:`write_sources` writes: a header and a source, by name (the codegen stage's output)."""
+
+    header_name: str
+    header: str
+    source_name: str
+    source: str
 
 
 def _file_mode() -> int:
@@ -22,7 +30,7 @@ def _file_mode() -> int:
     return 0o666 & ~mask
 
 
-def write_sources(sources: GeneratedSources, directory: str | Path) -> tuple[Path, Path]:
+def write_sources(sources: SourceFiles, directory: str | Path) -> tuple[Path, Path]:
     """Write ``NAME.h`` and ``NAME.c`` into ``directory`` (created if missing).
 
     Both files are first written to temporary files in the same directory and

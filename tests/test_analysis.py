@@ -20,7 +20,7 @@ from sdpgen.analysis import equilibrium_input, linearize, model_file_text, monte
 from sdpgen.design import characteristic_polynomial, pole_assignment
 from sdpgen.expr import compile_numeric, signals_in
 from sdpgen.linear import nmss, pip, pipcl
-from sdpgen.pipeline import verify
+from sdpgen.verify import verify
 from sdpgen.spec import load_spec, spec_from_mapping
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -17,7 +17,7 @@ import sdpgen
 from sdpgen.spec import spec_from_mapping
 
 # The package attribute `sdpgen.build` is the public function; the stage module is here:
-build_stage = importlib.import_module("sdpgen.build")
+build_stage = importlib.import_module("sdpgen.compile.cffi_build")
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import sdpgen
-from sdpgen.build import Controller, compile_controller
+from sdpgen.compile import Controller, compile_controller
 from toolchain import require
 
 ROOT = Path(__file__).resolve().parent.parent

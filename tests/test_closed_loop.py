@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sdpgen
-from sdpgen.pipeline import generate, verify
+from sdpgen.pipeline import generate
+from sdpgen.verify import verify
 from sdpgen.spec import load_spec, spec_from_mapping, with_real
 from sdpgen.testing import assert_follows_design
 

@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 
 import sdpgen
-from sdpgen.codegen import CPrinter, _environment
+from sdpgen.codegen import CPrinter, environment
 from sdpgen.pipeline import generate
 from sdpgen.spec import load_spec, spec_from_mapping, with_real
 
@@ -178,7 +178,7 @@ def test_printer_literals_round_trip_and_powers():
 
 def test_templates_use_strict_undefined():
     with pytest.raises(jinja2.UndefinedError):
-        _environment().from_string("{{ missing }}").render()
+        environment().from_string("{{ missing }}").render()
 
 
 def test_an_sdp_without_a_c_form_is_a_design_error():

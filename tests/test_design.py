@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sdpgen.design import characteristic_polynomial, pole_assignment, sigma_system
-from sdpgen.model import shift, signal_symbol
+from sdpgen.design import shift, signal_symbol
 
 
 def evaluate_solution(solution, values=None):

@@ -178,7 +178,7 @@ def test_sensor_faults_with_an_exact_model_do_not_disturb_the_loop():
     assert np.max(np.abs(u_py - np.array(u_applied))) < 1e-9 * 5
     assert list(status_py) == expected
     # and the loop never noticed: Theorem 2 to round-off
-    from sdpgen.simulate import design_response
+    from sdpgen.sim import design_response
 
     y_design = design_response(sdpgen_d(model), 3, r)
     assert np.max(np.abs(np.array(y_true) - y_design)) < 1e-9 * 2.0

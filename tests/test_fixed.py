@@ -13,10 +13,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sdpgen
-from sdpgen.build import STRICT_FLAGS, FixedController
+from sdpgen.compile import STRICT_FLAGS, FixedController
 from sdpgen.errors import DesignError, SpecError
 from sdpgen.fixedpoint import SATURATED, FixedTwin, frac_bits, interval_ranges, interval_widening_bits, to_integer, to_real
-from sdpgen.pipeline import fixed_spec, generate, verify
+from sdpgen.pipeline import fixed_spec, generate
+from sdpgen.verify import verify
 from sdpgen.spec import load_spec, spec_from_mapping, with_real
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

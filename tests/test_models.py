@@ -15,8 +15,9 @@ from hypothesis import strategies as st
 
 import sdpgen
 from sdpgen.expr import Table, table_lookup
-from sdpgen.pipeline import generate, verify
-from sdpgen.simulate import sdp_series
+from sdpgen.pipeline import generate
+from sdpgen.verify import verify
+from sdpgen.sim import sdp_series
 from sdpgen.spec import load_spec, spec_from_mapping
 
 ROOT = Path(__file__).resolve().parent.parent

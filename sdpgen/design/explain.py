@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .design import characteristic_polynomial, pole_assignment
-from .model import SymbolicModel, shift
+from .assignment import characteristic_polynomial, pole_assignment
+from .symbolic import SymbolicModel, shift
 
 __all__ = ["explain"]
 

@@ -7,7 +7,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .spec import Spec
+from ..spec import Spec
 
 __all__ = ["ControllerBase"]
 

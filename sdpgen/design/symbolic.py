@@ -1,4 +1,4 @@
-"""The model stage: a validated spec becomes SymPy expressions in lagged signals.
+"""The symbolic model: a validated spec becomes SymPy expressions in lagged signals.
 
 A signal value ``y[k-L]`` is the SymPy symbol returned by :func:`signal_symbol`.
 Forward-shifting an SDP by ``s`` samples (its value at chi_{k+s}) replaces
@@ -12,11 +12,12 @@ from functools import lru_cache
 
 import sympy as sp
 
-from . import expr as ex
-from .errors import DesignError
-from .spec import CodegenSection, Spec
+from .. import expr as ex
+from ..errors import DesignError
+from ..expr.functions import FUNCTIONS
+from ..spec import CodegenSection, Spec
 
-__all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "build_model"]
+__all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "symbolic_model"]
 
 
 @lru_cache(maxsize=None)
@@ -54,11 +55,6 @@ def shift(expression: sp.Expr, steps: int) -> sp.Expr:
     return expression.xreplace(mapping)
 
 
-_FUNCTIONS = {
-    "sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "acos": sp.acos,
-    "atan": sp.atan, "atan2": sp.atan2, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh,
-    "exp": sp.exp, "log": sp.log, "sqrt": sp.sqrt, "abs": sp.Abs, "min": sp.Min, "max": sp.Max,
-}
 
 
 def table_function(index: int) -> sp.FunctionClass:
@@ -97,7 +93,7 @@ def to_sympy(node: ex.Expr, tables: dict[ex.Table, int] | None = None) -> sp.Exp
             return left / right
         return left**right
     if isinstance(node, ex.Call):
-        return _FUNCTIONS[node.func](*(to_sympy_here(arg) for arg in node.args))
+        return getattr(sp, FUNCTIONS[node.func].sympy)(*(to_sympy_here(arg) for arg in node.args))
     raise TypeError(f"not an expression node: {node!r}")
 
 
@@ -160,7 +156,7 @@ def _sdp(spec: Spec, label: str, field: str, tree: ex.Expr, tables: dict[ex.Tabl
     return Sdp(label=label, field=field, tree=tree, expression=expression)
 
 
-def build_model(spec: Spec) -> SymbolicModel:
+def symbolic_model(spec: Spec) -> SymbolicModel:
     """Turn a validated :class:`~sdpgen.spec.Spec` into a :class:`SymbolicModel`.
 
     Raises
@@ -186,3 +182,4 @@ def build_model(spec: Spec) -> SymbolicModel:
         future_outputs=spec.design.future_outputs,
         source=spec.source,
     )
+

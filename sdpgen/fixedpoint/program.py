@@ -13,11 +13,11 @@
   Q format (its number of fraction bits) follows from the range times the
   headroom, or from an explicit range.
 * :func:`plan_program` fixes every shift, rounding and saturation: a
-  :class:`FixedProgram`. The C of :mod:`sdpgen.codegen_fixed` and the Python twin
+  :class:`FixedProgram`. The C of :mod:`sdpgen.codegen.fixed` and the Python twin
   :class:`FixedTwin` both read these plans, so they compute the same integers.
 
-In the import order this stage follows :mod:`sdpgen.simulate` (its scaling
-run is a closed-loop simulation) and precedes :mod:`sdpgen.codegen_fixed`.
+In the import order this stage follows :mod:`sdpgen.sim` (its scaling
+run is a closed-loop simulation) and precedes :mod:`sdpgen.codegen.fixed`.
 
 Arithmetic: a value of ``word`` bits with ``f`` fraction bits stands for
 ``integer * 2**-f``; results saturate to +-(2**(word-1) - 1) (symmetric, so
@@ -34,13 +34,12 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
-from .codegen import STATUS_FLAGS
-from .controller import ControllerBase
-from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
-from .errors import DesignError
-from .expr import STRICT_FUNCTIONS, table_lookup
-from .model import signal_of
-from .simulate import Plant, closed_loop, diverged_runs, perturbed_closed_loops
+from ..contract import GAINS_HELD, RATE_LIMIT, SATURATED, U_LIMIT
+from ..design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history, signal_of
+from ..errors import DesignError
+from ..expr import table_lookup
+from ..expr.functions import TABULATED_FUNCTIONS
+from ..sim import ControllerBase, Plant, closed_loop, diverged_runs, perturbed_closed_loops
 
 __all__ = [
     "Node", "FixedTable", "FixedProgram", "FixedTwin",
@@ -50,11 +49,7 @@ __all__ = [
     "SATURATED",
 ]
 
-_FLAGS = {name: value for name, value, _ in STATUS_FLAGS}
-U_LIMIT, RATE_LIMIT, GAINS_HELD = _FLAGS["U_LIMIT"], _FLAGS["RATE_LIMIT"], _FLAGS["GAINS_HELD"]
-SATURATED = 32  # NAME_STATUS_SATURATED: the fixed-point build's own flag
-
-_FUNCTIONS = {name: function for name, function in STRICT_FUNCTIONS.items() if name not in ("atan2", "abs", "min", "max")}
+_FUNCTIONS = TABULATED_FUNCTIONS
 
 
 # ---------------------------------------------------------------- the IR

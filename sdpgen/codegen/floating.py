@@ -1,120 +1,32 @@
-"""The codegen stage: a :class:`~sdpgen.design.Design` becomes C99 source text.
+"""The floating-point routine: a :class:`~sdpgen.design.Design` becomes the typed data of its C.
 
-Three layers, as in SymPy's own codegen:
-
-* the printer (:class:`CPrinter`) turns one SymPy expression into C text,
-  with round-trip literals, ``f``-suffixed literals and functions for float,
-  and a fixed mapping of symbols to C names;
-* the routine layer (:func:`controller_routine`) decides the C program: state
-  fields, the ordered statements of ``NAME_step`` (after common-subexpression
-  elimination), and the zero-history initial values;
-* the templates in ``templates/`` only lay the pre-formatted strings out.
-
-Output depends only on the design and the package version: no timestamps, no
-hash-order iteration.
+As in SymPy's own codegen, three layers: the printer
+(:mod:`sdpgen.codegen.printer`) turns one SymPy expression into C text; this
+routine layer decides the C program (state fields, the ordered statements
+of ``NAME_gains`` after common-subexpression elimination, the zero-history
+initial values); the templates in ``templates/`` lay it out
+(:mod:`sdpgen.codegen.render`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
-from pathlib import Path
 
-import jinja2
 import sympy as sp
-from sympy.codegen.ast import float32, float64, real
-from sympy.printing.c import C99CodePrinter
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
-from . import __version__
-from .design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history
-from .errors import DesignError
-from .expr import format_expression
-from .model import signal_symbol
+from .. import __version__
+from ..contract import STATUS_FLAGS
+from ..design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history, signal_symbol
+from ..errors import DesignError
+from ..expr import format_expression
+from .printer import CPrinter
+from .render import GeneratedSources, render
 
 __all__ = [
-    "CPrinter", "Field", "Statement", "StatusFlag", "Routine", "GeneratedSources", "STATUS_FLAGS",
+    "Field", "Statement", "FlagMacro", "Routine", "flag_macros",
     "commit_histories", "controller_fields", "design_summary", "controller_routine", "fill_histories", "generate_sources", "render_routine",
 ]
-
-# Integer constants up to this magnitude print as integers; larger ones as reals
-# (a C integer literal could overflow, and a float cannot hold them exactly).
-_MAX_INTEGER_LITERAL = 2**24
-# Integer powers up to this exponent print as repeated multiplication.
-_MAX_UNROLLED_POWER = 4
-
-
-class CPrinter(C99CodePrinter):
-    """C99 printer with round-trip literals and an explicit symbol-to-C mapping.
-
-    Parameters
-    ----------
-    real_type : {"double", "float"}
-        The C floating type; "float" prints ``f``-suffixed literals and
-        ``sinf``-style functions.
-    names : dict
-        C text for every SymPy symbol that may appear. An unmapped symbol or an
-        unknown function is an error, never a comment.
-    """
-
-    def __init__(self, real_type: str, names: dict[sp.Symbol, str], functions: dict[str, str] | None = None):
-        settings = {
-            "strict": True,
-            "math_macros": {},
-            "type_aliases": {real: float32 if real_type == "float" else float64},
-            "user_functions": dict(functions or {}),
-        }
-        super().__init__(settings)
-        self.real_type = real_type
-        self.names = names
-
-    def literal(self, value: float) -> str:
-        """A real literal that round-trips: 17 significant digits (plus ``f`` for float)."""
-        if value != value or value in (float("inf"), float("-inf")):
-            raise ValueError(f"cannot print a non-finite constant {value!r}")
-        text = f"{value:.17g}"
-        if "e" not in text and "." not in text:
-            text += ".0"
-        return text + ("f" if self.real_type == "float" else "")
-
-    def _print_Float(self, expr: sp.Float) -> str:
-        return self.literal(float(expr))
-
-    def _print_Integer(self, expr: sp.Integer) -> str:
-        value = int(expr)
-        if abs(value) <= _MAX_INTEGER_LITERAL:
-            return str(value)
-        return self.literal(float(value))
-
-    def _print_Rational(self, expr: sp.Rational) -> str:
-        return self.literal(float(expr))
-
-    def _print_NumberSymbol(self, expr: sp.Expr) -> str:
-        return self.literal(float(expr))
-
-    _print_Pi = _print_NumberSymbol
-    _print_Exp1 = _print_NumberSymbol
-    _print_EulerGamma = _print_NumberSymbol
-    _print_GoldenRatio = _print_NumberSymbol
-    _print_Catalan = _print_NumberSymbol
-
-    def _print_Symbol(self, expr: sp.Symbol) -> str:
-        try:
-            return self.names[expr]
-        except KeyError:
-            raise KeyError(f"no C name for symbol {expr.name!r}") from None
-
-    def _print_Pow(self, expr: sp.Pow) -> str:
-        exponent = expr.exp
-        if exponent.is_Integer and 1 <= abs(int(exponent)) <= _MAX_UNROLLED_POWER:
-            base = self.parenthesize(expr.base, 100)  # always parenthesise a compound base
-            product = "*".join([base] * abs(int(exponent)))
-            if int(exponent) > 0:
-                return product if int(exponent) == 1 else f"({product})"
-            return f"({self.literal(1.0)}/({product}))"
-        if exponent.is_Integer and int(exponent) == 0:
-            return self.literal(1.0)
-        return super()._print_Pow(expr)
 
 
 @dataclass(frozen=True)
@@ -134,7 +46,7 @@ class Statement:
 
 
 @dataclass(frozen=True)
-class StatusFlag:
+class FlagMacro:
     """One ``NAME_STATUS_*`` macro."""
 
     macro: str
@@ -166,7 +78,7 @@ class Routine:
     version: str  # sdpgen version
     real_type: str  # "double" or "float"
     summary: tuple[str, ...]  # header comment lines describing the model and design
-    status_flags: tuple[StatusFlag, ...]
+    status_flags: tuple[FlagMacro, ...]
     tables: tuple[TableCode, ...]  # lookup tables of the SDPs (static const data)
     gain_fields: tuple[Field, ...]  # members of NAME_gain_set
     state_fields: tuple[Field, ...]  # members of NAME_state
@@ -192,26 +104,9 @@ class Routine:
     zero: str  # the literal 0 of the real type
 
 
-@dataclass(frozen=True)
-class GeneratedSources:
-    """The generated files, in memory."""
-
-    name: str
-    header_name: str
-    header: str
-    source_name: str
-    source: str
-    cdef: str  # declarations for cffi's cdef (no preprocessor lines)
-
-
-# Status bits of NAME_status(), in the order of the firmware contract.
-STATUS_FLAGS = (
-    ("U_LIMIT", 1, "u was clamped to [u_min, u_max]"),
-    ("RATE_LIMIT", 2, "the change of u was limited to du_max"),
-    ("GAINS_HELD", 4, "|b_tau| < b_min: the previous sample's gains were applied"),
-    ("INPUT_FAULT", 8, "a non-finite y, r (or applied u) was replaced"),
-    ("NUMERIC_FAULT", 16, "a non-finite intermediate: the last u was returned or a value kept"),
-)
+def flag_macros(macro: str, flags=STATUS_FLAGS) -> tuple[FlagMacro, ...]:
+    """The ``NAME_STATUS_*`` macros of the contract's ``flags``."""
+    return tuple(FlagMacro(f"{macro}_STATUS_{flag.name}", f"{flag.value}u", flag.meaning) for flag in flags)
 
 
 def _comment_safe(text: str) -> str:
@@ -517,7 +412,7 @@ def controller_routine(design: Design) -> Routine:
         version=__version__,
         real_type=model.real,
         summary=tuple(summary),
-        status_flags=tuple(StatusFlag(f"{macro}_STATUS_{flag}", f"{value}u", comment) for flag, value, comment in STATUS_FLAGS),
+        status_flags=flag_macros(macro),
         tables=tuple(_table_code(model, index, table) for index, table in enumerate(model.tables)),
         gain_fields=tuple(gains),
         state_fields=tuple(state),
@@ -618,28 +513,6 @@ def _temporary_order(symbol: sp.Symbol) -> tuple[int, str]:
     return (-1, name)
 
 
-def _environment() -> jinja2.Environment:
-    loader = jinja2.FunctionLoader(_load_template)
-    return jinja2.Environment(
-        loader=loader,
-        undefined=jinja2.StrictUndefined,
-        keep_trailing_newline=True,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        autoescape=False,
-    )
-
-
-def _load_template(name: str) -> str:
-    try:
-        # Installed: templates/ ships inside the wheel as sdpgen.templates.
-        folder = resources.files("sdpgen.templates")
-    except ModuleNotFoundError:
-        # Running from a source checkout: templates/ sits beside the package.
-        folder = Path(__file__).resolve().parent.parent / "templates"
-    return folder.joinpath(name).read_text(encoding="utf-8")
-
-
 def generate_sources(design: Design) -> GeneratedSources:
     """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of ``design``.
 
@@ -659,17 +532,5 @@ def generate_sources(design: Design) -> GeneratedSources:
 
 
 def render_routine(routine: Routine) -> GeneratedSources:
-    """Lay a routine out through the templates."""
-    environment = _environment()
-    context = {"routine": routine}
-    header = environment.get_template("controller.h.j2").render(context)
-    source = environment.get_template("controller.c.j2").render(context)
-    cdef = environment.get_template("cffi_cdef.h.j2").render(context)
-    return GeneratedSources(
-        name=routine.name,
-        header_name=f"{routine.name}.h",
-        header=header,
-        source_name=f"{routine.name}.c",
-        source=source,
-        cdef=cdef,
-    )
+    """Lay a floating-point routine out through the templates."""
+    return render(routine, ("controller.h.j2", "controller.c.j2", "cffi_cdef.h.j2"), routine.name)

@@ -1,33 +1,34 @@
 """Codegen for ``real = "fixed"``: a :class:`~sdpgen.fixedpoint.FixedProgram` becomes C99.
 
 The routine layer decides every line from the program's plans (the same
-plans the Python twin executes); ``templates/fixed.*.j2`` only lay them out.
+plans the Python twin executes); ``templates/fixed.*.j2`` only lay them out;
+:mod:`sdpgen.codegen.fixed_printer` prints each planned node.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import __version__
-from .codegen import (
-    STATUS_FLAGS,
+from .. import __version__
+from ..contract import FIXED_STATUS_FLAGS
+from ..fixedpoint import FixedProgram, interval_widening_bits
+from .fixed_printer import FixedPrinter, literal, power_literal
+from .floating import (
     Field,
-    GeneratedSources,
     Statement,
-    StatusFlag,
-    _environment,
     _loop_indices,
     _shift_loop,
     commit_histories,
     controller_fields,
     design_summary,
+    FlagMacro,
     fill_histories,
+    flag_macros,
 )
-from .fixedpoint import SATURATED, FixedProgram, interval_widening_bits
+from .render import GeneratedSources, render
 
 __all__ = ["FixedFormat", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
 
-FIXED_STATUS_FLAGS = STATUS_FLAGS + (("SATURATED", SATURATED, "a value reached the limit of its Q format (or a table's range) and was saturated"),)
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class FixedRoutine:
     divide_rounding: str  # how NAME_divide rounds, for its comment
     divide_lines: tuple[str, ...]  # NAME_divide after C's truncating division
     summary: tuple[str, ...]
-    status_flags: tuple[StatusFlag, ...]
+    status_flags: tuple[FlagMacro, ...]
     formats: tuple[FixedFormat, ...]  # y, r, u, then the measured signals
     slot_lines: tuple[str, ...]  # the Q format of every stored value, for the header
     tables: tuple[FixedTableCode, ...]
@@ -100,146 +101,6 @@ class FixedRoutine:
     uses_max: bool
 
 
-def _literal(value: int, word: int) -> str:
-    return f"INT{word}_C({value})"
-
-
-def _power_literal(frac: int) -> str:
-    text = f"{2.0 ** frac:.17g}"
-    return text if ("e" in text or "." in text) else text + ".0"
-
-
-class _Printer:
-    """C text of the program's nodes, from their plans."""
-
-    def __init__(self, program: FixedProgram, context: str):
-        self.program = program
-        self.context = context  # "gains" (w-> is the sample) or "law" (sample. is)
-        name = program.design.model.name
-        self.name = name
-        self.wide = f"{name}_wide"
-        self.integer = f"{name}_int"
-        self.signal_names = [signal for signal, _ in program.design.signal_history]
-        self.used: set[str] = set()
-
-    def ref(self, ref: tuple) -> str:
-        kind = ref[0]
-        sample = "w->" if self.context == "gains" else "sample."
-        if kind in ("y", "r"):
-            return kind
-        if kind == "signal":
-            return f"{sample}signal[{ref[1]}]"
-        if kind == "y_hist":
-            return f"s->y[{ref[1]}]"
-        if kind == "u_hist":
-            return f"s->u[{ref[1]}]"
-        if kind == "sig_hist":
-            return f"s->signal_{self.signal_names[ref[1]]}[{ref[2]}]"
-        if kind == "sdp":
-            return f"s->sdp[{ref[1]}][{ref[2]}]"
-        if kind == "yd":
-            return f"s->yd[{ref[1]}]"
-        if kind == "r_last":
-            return "s->r"
-        member = "divisor" if ref[1] == "divisor" else f"{ref[1]}[{ref[2]}]"
-        return f"s->previous.{member}" if kind == "previous" else f"{sample}gains.{member}"
-
-    def operand(self, index: int) -> str:
-        plan = self.program.plans[index]
-        if plan[0] == "load":
-            return self.ref(plan[1])
-        if plan[0] == "const":
-            return _literal(plan[1], self.program.word)
-        return f"v{index}"
-
-    def wide_operand(self, index: int) -> str:
-        return f"({self.wide}){self.operand(index)}"
-
-    def scale(self, text: str, shift: int) -> str:
-        if shift > 0:
-            self.used.add("down")
-            return f"{self.name}_down({text}, {shift})"
-        if shift < 0:
-            self.used.add("up")
-            return f"{self.name}_up({text}, {-shift}, status)"
-        return text
-
-    def narrow(self, text: str) -> str:
-        return f"{self.name}_narrow({text}, status)"
-
-    def result(self, text: str, checked: bool) -> str:
-        """Saturate where overflow is possible; elsewhere the formats prove the value fits."""
-        return self.narrow(text) if checked else f"({self.integer})({text})"
-
-    def power(self, bits: int) -> str:
-        return _literal(1 << bits, 2 * self.program.word)
-
-    def expression(self, index: int) -> str:
-        plan = self.program.plans[index]
-        kind = plan[0]
-        if kind == "negate":
-            return f"({self.integer})-{self.operand(plan[1])}"
-        if kind == "abs":
-            operand = self.operand(plan[1])
-            return f"({operand} < 0 ? ({self.integer})-{operand} : {operand})"
-        if kind == "sum":
-            total = ""
-            for a, b, sign, shift in plan[1]:
-                text = self.wide_operand(a) if b is None else f"{self.wide_operand(a)} * {self.operand(b)}"
-                if shift > 0:
-                    text = self.scale(text, shift)
-                elif shift < 0:
-                    text = f"{text} * {self.power(-shift)}"  # fits by construction: no saturation needed
-                if not total:
-                    total = text if sign > 0 else f"-({text})"
-                else:
-                    total += f" + {text}" if sign > 0 else f" - {text}"
-            return self.result(self.scale(f"({total})" if plan[2] else total, plan[2]), plan[3])
-        if kind == "product":
-            return self.result(self.scale(f"{self.wide_operand(plan[1])} * {self.operand(plan[2])}", plan[3]), plan[4])
-        if kind == "quotient":
-            self.used.add("divide")
-            numerator = self.wide_operand(plan[1])
-            if plan[3]:
-                numerator += f" * {self.power(plan[3])}"
-            divisor = self.wide_operand(plan[2])
-            if plan[4] > 0:
-                divisor = self.scale(divisor, plan[4])
-            elif plan[4] < 0:
-                divisor = f"{divisor} * {self.power(-plan[4])}"
-            return f"{self.name}_divide({numerator}, {divisor}, status)"
-        if kind in ("min", "max"):
-            candidates = [self.narrow(self.scale(self.wide_operand(operand), -shift)) for operand, shift in plan[1]]
-            result = candidates[0]
-            for candidate in candidates[1:]:
-                result = f"{self.name}_{kind}({result}, {candidate})"  # a function: each argument evaluated once
-                self.used.add(kind)
-            return result
-        if kind == "table":
-            self.used.add("lookup")
-            table = self.program.tables[plan[2]]
-            return (
-                f"{self.name}_lookup({self.name}_table{plan[2]}, {len(table.values) - 1}, "
-                f"{_literal(table.start, 2 * self.program.word)}, {table.step_bits}, {self.operand(plan[1])}, status)"
-            )
-        raise AssertionError(f"no C form for plan {kind}")
-
-    def statements(self, order: list[int]) -> list[Statement]:
-        lines = []
-        for index in order:
-            kind = self.program.plans[index][0]
-            if kind in ("load", "const", "fused"):
-                continue
-            node = self.program.nodes[index]
-            comment = ""
-            frac = self.program.fracs[index]
-            q = f"Q{self.program.word - 1 - frac}.{frac}"
-            if node.kind == "function":
-                comment = f"{self.program.tables[index].function} from table {index}"
-            lines.append(Statement(f"const {self.integer} v{index} = {self.expression(index)}; /* {q} */", comment))
-        return lines
-
-
 def _q_text(word: int, frac: int) -> str:
     return f"Q{word - 1 - frac}.{frac}: integer * 2^{-frac}, range +-{2.0 ** (word - 1 - frac):g}"
 
@@ -262,7 +123,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         # y, r, u in capitals; a measured signal keeps its own spelling behind SIGNAL_, so
         # that signals "Y" or "w" and "W" cannot give one macro twice
         label = signal.upper() if slot in ("y", "r", "u") else f"SIGNAL_{signal}"
-        formats.append(FixedFormat(signal, f"{macro}_{label}_FRAC_BITS", frac, _q_text(word, frac), _power_literal(frac), _power_literal(-frac)))
+        formats.append(FixedFormat(signal, f"{macro}_{label}_FRAC_BITS", frac, _q_text(word, frac), power_literal(frac), power_literal(-frac)))
 
     slot_lines = []
     labels = {f"sdp{row}": f"{stored.sdp.label} at chi[k+{stored.shift}] (and its history)" for row, stored in enumerate(design.sdps)}
@@ -278,7 +139,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
             slot_lines.append(f"  {labels[slot]}: Q{word - 1 - slot_fracs[slot]}.{slot_fracs[slot]}")
 
     gains_order = lowered.gains_order  # the evaluation orders the twin uses
-    gains_printer = _Printer(program, "gains")
+    gains_printer = FixedPrinter(program, "gains")
     # Not every model reads the state and y_k here, or can saturate (a linear model computes nothing).
     gains_statements = [Statement("(void)s;"), Statement("(void)y;"), Statement("(void)status;")] + gains_printer.statements(gains_order)
     gains_statements.append(Statement("", "results"))
@@ -292,7 +153,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         gains_statements.append(Statement(f"w->gains.bg[{position}] = {gains_printer.operand(index)};"))
     gains_statements.append(Statement(f"w->gains.divisor = {gains_printer.operand(lowered.divisor)};"))
 
-    law_printer = _Printer(program, "law")
+    law_printer = FixedPrinter(program, "law")
     law_order = [index for index in lowered.law_order if index != lowered.u]
     law_statements = law_printer.statements(law_order)
     quotient = law_printer.expression(lowered.u)
@@ -312,7 +173,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
                 f"max interpolation error {table.max_error:.3g}"
             ),
             size=len(table.values),
-            values=", ".join(_literal(value, word) for value in table.values),
+            values=", ".join(literal(value, word) for value in table.values),
         ))
 
     def q(slot: str) -> str:
@@ -328,7 +189,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
     limits: list[Statement] = []
     wide = f"{name}_wide"
     if program.du_max is not None:
-        step = _literal(program.du_max, 2 * word)
+        step = literal(program.du_max, 2 * word)
         limits += [
             Statement(f"if (({wide})u > ({wide})s->u[0] + {step}) {{ u = {name}_narrow(({wide})s->u[0] + {step}, status); *status |= {macro}_STATUS_RATE_LIMIT; }}",
                       "rate limit from the last applied u, then the magnitude limit (which wins)"),
@@ -336,9 +197,9 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         ]
     # A limit at or past the format's own limit can never bind (u saturates there first).
     if program.u_max is not None and program.u_max < program.limit:
-        limits.append(Statement(f"if (u > {_literal(program.u_max, word)}) {{ u = {_literal(program.u_max, word)}; *status |= {macro}_STATUS_U_LIMIT; }}"))
+        limits.append(Statement(f"if (u > {literal(program.u_max, word)}) {{ u = {literal(program.u_max, word)}; *status |= {macro}_STATUS_U_LIMIT; }}"))
     if program.u_min is not None and program.u_min > -program.limit:
-        limits.append(Statement(f"if (u < {_literal(program.u_min, word)}) {{ u = {_literal(program.u_min, word)}; *status |= {macro}_STATUS_U_LIMIT; }}"))
+        limits.append(Statement(f"if (u < {literal(program.u_min, word)}) {{ u = {literal(program.u_min, word)}; *status |= {macro}_STATUS_U_LIMIT; }}"))
 
     commit: list[str] = []
     if count:
@@ -351,7 +212,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         commit.append("s->yd[0] = w->yd;")
     commit.append("s->r = r;")
 
-    settle_printer = _Printer(program, "gains")
+    settle_printer = FixedPrinter(program, "gains")
     y_frac = program.slot_frac("y")
 
     def converted(target: str) -> str:
@@ -392,8 +253,8 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         word=word,
         int_type=f"int{word}_t",
         wide_type=f"int{2 * word}_t",
-        int_max=_literal((1 << (word - 1)) - 1, word),
-        wide_max=_literal((1 << (2 * word - 2)) - 1, 2 * word),
+        int_max=literal((1 << (word - 1)) - 1, word),
+        wide_max=literal((1 << (2 * word - 2)) - 1, 2 * word),
         down_rounding="rounded to nearest (half up)" if nearest else "rounded down",
         down_lines=(f"x += ({wide})1 << (bits - 1);",) if nearest else (),
         divide_rounding="rounded half away from zero" if nearest else "truncated toward zero",
@@ -403,7 +264,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
             "}",
         ) if nearest else (),
         summary=tuple(summary),
-        status_flags=tuple(StatusFlag(f"{macro}_STATUS_{flag}", f"{value}u", comment) for flag, value, comment in FIXED_STATUS_FLAGS),
+        status_flags=flag_macros(macro, FIXED_STATUS_FLAGS),
         formats=tuple(formats),
         slot_lines=tuple(slot_lines),
         tables=tuple(tables),
@@ -414,7 +275,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         law_statements=tuple(law_statements),
         quotient=quotient,
         divisor_magnitude="(w->gains.divisor < 0 ? -w->gains.divisor : w->gains.divisor)",
-        b_min=_literal(program.b_min, word),
+        b_min=literal(program.b_min, word),
         limit_statements=tuple(limits),
         commit_declarations=_loop_indices(commit),
         commit_lines=tuple(commit),
@@ -437,13 +298,4 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
 def generate_fixed_sources(program: FixedProgram) -> GeneratedSources:
     """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of the integer controller."""
     routine = fixed_routine(program)
-    environment = _environment()
-    context = {"routine": routine}
-    return GeneratedSources(
-        name=routine.name,
-        header_name=f"{routine.name}.h",
-        header=environment.get_template("fixed.h.j2").render(context),
-        source_name=f"{routine.name}.c",
-        source=environment.get_template("fixed.c.j2").render(context),
-        cdef=environment.get_template("fixed_cdef.h.j2").render(context),
-    )
+    return render(routine, ("fixed.h.j2", "fixed.c.j2", "fixed_cdef.h.j2"), routine.name)

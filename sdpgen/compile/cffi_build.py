@@ -21,10 +21,10 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from .codegen import GeneratedSources
-from .controller import ControllerBase
-from .errors import BuildError
-from .spec import Spec
+from ..codegen import GeneratedSources
+from ..sim import ControllerBase
+from ..errors import BuildError
+from ..spec import Spec
 
 __all__ = ["STRICT_FLAGS", "CompiledController", "Controller", "FixedController", "compile_controller", "compiler_command"]
 

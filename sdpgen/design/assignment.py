@@ -1,6 +1,6 @@
 """The design stage: nonlinear pole assignment, solved algebraically.
 
-For the SDP model of :mod:`sdpgen.model` and design poles p_1..p_N
+For the SDP model of :mod:`sdpgen.design.symbolic` and design poles p_1..p_N
 (N = n + tau), the pole assignment Sigma_k v_k = beta_k of the paper is solved
 by the recursion of ``general-pole-assignment.md`` (never by inverting
 Sigma_k, never expanded into one formula):
@@ -24,7 +24,7 @@ from typing import Any, Callable, Sequence
 
 import sympy as sp
 
-from .model import Sdp, SymbolicModel, shift, signal_of, signal_symbol
+from .symbolic import Sdp, SymbolicModel, shift, signal_of, signal_symbol
 
 __all__ = [
     "Assignment",
@@ -269,107 +269,31 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
     """
     n, tau = model.n, model.delay
     d = characteristic_polynomial(poles)
-
-    def value(sdp: Sdp, s: int) -> sp.Expr:
-        return sdp.expression if sdp.constant else _sdp_value_symbol(sdp, s)
-
     solution = pole_assignment(
         n,
         tau,
-        lambda m, s: value(model.a[m - 1], s),
-        lambda s: value(model.b, s),
+        lambda m, s: _sdp_value(model.a[m - 1], s),
+        lambda s: _sdp_value(model.b, s),
         [sp.Float(c) for c in d],
     )
-
-    # Previous-sample values the incremental law needs.
-    previous_f = tuple(sp.Symbol(f"{f.name}_prev", real=True) for f in solution.fbar)
-    previous_bg = tuple(sp.Symbol(f"{g.name}_prev", real=True) for g in solution.bg)
-    previous_divisor = sp.Symbol("divisor_prev", real=True)
+    sdps = _stored_sdps(model)
+    future, design_filter = _future_outputs(model, sdps, d)
+    assignments, constants = _fold_constant_gains(solution)
+    numerator, previous = _incremental_law(model, solution, constants)
     y = [signal_symbol("y", lag) for lag in range(n + 1)]
-    u = [signal_symbol("u", lag) for lag in range(tau + 1)]
-    numerator = (
-        previous_divisor * u[1]
-        - sp.Add(*(solution.fbar[i] * y[i] - previous_f[i] * y[i + 1] for i in range(n)))
-        - sp.Add(*(solution.bg[i - 1] * u[i] - previous_bg[i - 1] * u[i + 1] for i in range(1, tau)))
-        + solution.dc_gain * (R_SYMBOL - y[0])
-    )
-    # Each non-constant SDP is evaluated from measurements once per sample,
-    # at shift f = min(tau, smallest y lag); its values at shifts f-1 .. 0 are
-    # those of earlier samples (shift 0 serves the one-step prediction of y_k
-    # when a measurement is missing). Shifts f+1 .. tau need predicted outputs
-    # and are recomputed every sample.
-    future_index = {sdp: min([tau] + _lags(sdp.expression, "y")) for sdp in model.parameters}
-    horizon = max([tau - f for sdp, f in future_index.items() if not sdp.constant] + [0])
-    mode = model.future_outputs
-
-    def with_predictions(expression: sp.Expr) -> sp.Expr:
-        replacements = {}
-        for symbol in expression.free_symbols:
-            signal = signal_of(symbol)
-            if signal and signal[0] == "y" and signal[1] < 0:
-                replacements[symbol] = predicted_output(-signal[1])
-        return expression.xreplace(replacements)
-
-    sdps = tuple(
-        StoredSdp(
-            sdp=sdp,
-            shift=future_index[sdp],
-            fresh=_sdp_value_symbol(sdp, future_index[sdp]),
-            fresh_value=shift(sdp.expression, future_index[sdp]),
-            history=tuple(_sdp_value_symbol(sdp, s) for s in range(future_index[sdp] - 1, -1, -1)),
-            predicted=tuple(
-                (_sdp_value_symbol(sdp, s), with_predictions(shift(sdp.expression, s))) for s in range(future_index[sdp] + 1, tau + 1)
-            ),
-        )
-        for sdp in model.parameters
-        if not sdp.constant
-    )
-    prediction = -sp.Add(*(value(model.a[m - 1], 0) * y[m] for m in range(1, n + 1)))
-    prediction += value(model.b, 0) * u[tau]
-
-    # Outputs before they are measured (section 3.3), and the SDP values that use them.
-    future: list[Assignment] = []
-    design_filter = None
-    if horizon:
-        if mode == "design":
-            # y_d[k+tau-1] = -sum d_i y_d[k+tau-1-i] + D(1) r_{k-1}; y_d[k+j] = stored or new
-            design_filter = -sp.Add(*(sp.Float(c) * design_history(i) for i, c in enumerate(d))) + sp.Float(1.0 + sum(d)) * R_LAST
-            for j in range(1, horizon + 1):
-                future.append(Assignment(predicted_output(j), DESIGN_NEW if j == tau - 1 else design_history(tau - 2 - j)))
-        for s_ in range(1, tau + 1):
-            future += [Assignment(symbol, expression) for stored in sdps for symbol, expression in stored.predicted if symbol == _sdp_value_symbol(stored.sdp, s_)]
-            if mode == "model" and s_ <= horizon:
-                past = lambda i: signal_symbol("y", -i) if i <= 0 else predicted_output(i)  # noqa: E731
-                estimate = -sp.Add(*(value(model.a[m - 1], s_) * past(s_ - m) for m in range(1, n + 1)))
-                estimate += value(model.b, s_) * signal_symbol("u", tau - s_)
-                future.append(Assignment(predicted_output(s_), estimate))
+    prediction = -sp.Add(*(_sdp_value(model.a[m - 1], 0) * y[m] for m in range(1, n + 1)))
+    prediction += _sdp_value(model.b, 0) * signal_symbol("u", tau)
 
     def history_needed(name: str, floor: int) -> int:
         needed = [max(_lags(stored.fresh_value, name) + [0]) for stored in sdps]
         needed += [max(_lags(expression, name) + [0]) for stored in sdps for _, expression in stored.predicted]
         return max([floor] + needed)
 
-    # Fold gains that do not depend on any signal (e.g. a linear model): they
-    # become constants in the code instead of run-time arithmetic.
-    constants: dict[sp.Symbol, sp.Expr] = {}
-    kept: list[Assignment] = []
-    for assignment in solution.assignments:
-        folded = assignment.value.xreplace(constants)
-        if folded.free_symbols:
-            kept.append(Assignment(assignment.target, folded))
-        else:
-            constants[assignment.target] = folded
-    numerator = numerator.xreplace(constants)
-
-    previous = tuple(zip(previous_f, (f.xreplace(constants) for f in solution.fbar)))
-    previous += tuple(zip(previous_bg, (g.xreplace(constants) for g in solution.bg)))
-    previous += ((previous_divisor, solution.divisor),)
-
     return Design(
         model=model,
         d=d,
         solution=solution,
-        assignments=tuple(kept),
+        assignments=assignments,
         sdps=sdps,
         numerator=numerator,
         previous=previous,
@@ -383,3 +307,102 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         signal_history=tuple((name, history_needed(name, 1)) for name in model.signals),
     )
 
+
+def _sdp_value(sdp: Sdp, s: int) -> sp.Expr:
+    """The SDP at chi[k+s]: its expression when constant, else the symbol of its stored or fresh value."""
+    return sdp.expression if sdp.constant else _sdp_value_symbol(sdp, s)
+
+
+def _incremental_law(model: SymbolicModel, solution: Solution, constants: dict[sp.Symbol, sp.Expr]) -> tuple[sp.Expr, tuple]:
+    """The incremental law (general eq. 18) times b(tau), and the previous-sample values it reads."""
+    n, tau = model.n, model.delay
+    previous_f = tuple(sp.Symbol(f"{f.name}_prev", real=True) for f in solution.fbar)
+    previous_bg = tuple(sp.Symbol(f"{g.name}_prev", real=True) for g in solution.bg)
+    previous_divisor = sp.Symbol("divisor_prev", real=True)
+    y = [signal_symbol("y", lag) for lag in range(n + 1)]
+    u = [signal_symbol("u", lag) for lag in range(tau + 1)]
+    numerator = (
+        previous_divisor * u[1]
+        - sp.Add(*(solution.fbar[i] * y[i] - previous_f[i] * y[i + 1] for i in range(n)))
+        - sp.Add(*(solution.bg[i - 1] * u[i] - previous_bg[i - 1] * u[i + 1] for i in range(1, tau)))
+        + solution.dc_gain * (R_SYMBOL - y[0])
+    )
+    previous = tuple(zip(previous_f, (f.xreplace(constants) for f in solution.fbar)))
+    previous += tuple(zip(previous_bg, (g.xreplace(constants) for g in solution.bg)))
+    previous += ((previous_divisor, solution.divisor),)
+    return numerator.xreplace(constants), previous
+
+
+def _fold_constant_gains(solution: Solution) -> tuple[tuple[Assignment, ...], dict[sp.Symbol, sp.Expr]]:
+    """Gains that depend on no signal (e.g. a linear model) become constants in the code
+    instead of run-time arithmetic: the assignments kept, and the folded values."""
+    constants: dict[sp.Symbol, sp.Expr] = {}
+    kept: list[Assignment] = []
+    for assignment in solution.assignments:
+        folded = assignment.value.xreplace(constants)
+        if folded.free_symbols:
+            kept.append(Assignment(assignment.target, folded))
+        else:
+            constants[assignment.target] = folded
+    return tuple(kept), constants
+
+
+def _fresh_shift(model: SymbolicModel, sdp: Sdp) -> int:
+    """Where a non-constant SDP is evaluated from measurements once per sample:
+    shift f = min(tau, smallest y lag). Its values at shifts f-1 .. 0 are those of
+    earlier samples (shift 0 serves the one-step prediction of y_k when a
+    measurement is missing); shifts f+1 .. tau need predicted outputs and are
+    recomputed every sample."""
+    return min([model.delay] + _lags(sdp.expression, "y"))
+
+
+def _with_predictions(expression: sp.Expr) -> sp.Expr:
+    replacements = {}
+    for symbol in expression.free_symbols:
+        signal = signal_of(symbol)
+        if signal and signal[0] == "y" and signal[1] < 0:
+            replacements[symbol] = predicted_output(-signal[1])
+    return expression.xreplace(replacements)
+
+
+def _stored_sdps(model: SymbolicModel) -> tuple[StoredSdp, ...]:
+    tau = model.delay
+    stored = []
+    for sdp in model.parameters:
+        if sdp.constant:
+            continue
+        f = _fresh_shift(model, sdp)
+        stored.append(StoredSdp(
+            sdp=sdp,
+            shift=f,
+            fresh=_sdp_value_symbol(sdp, f),
+            fresh_value=shift(sdp.expression, f),
+            history=tuple(_sdp_value_symbol(sdp, s) for s in range(f - 1, -1, -1)),
+            predicted=tuple((_sdp_value_symbol(sdp, s), _with_predictions(shift(sdp.expression, s))) for s in range(f + 1, tau + 1)),
+        ))
+    return tuple(stored)
+
+
+def _future_outputs(model: SymbolicModel, sdps: tuple[StoredSdp, ...], d: tuple[float, ...]) -> tuple[list[Assignment], sp.Expr | None]:
+    """Outputs before they are measured (section 3.3), and the SDP values that use them;
+    with ``future_outputs = "design"`` also the design response filter."""
+    n, tau = model.n, model.delay
+    horizon = max([tau - stored.shift for stored in sdps] + [0])
+    future: list[Assignment] = []
+    design_filter = None
+    if not horizon:
+        return future, design_filter
+    mode = model.future_outputs
+    if mode == "design":
+        # y_d[k+tau-1] = -sum d_i y_d[k+tau-1-i] + D(1) r_{k-1}; y_d[k+j] = stored or new
+        design_filter = -sp.Add(*(sp.Float(c) * design_history(i) for i, c in enumerate(d))) + sp.Float(1.0 + sum(d)) * R_LAST
+        for j in range(1, horizon + 1):
+            future.append(Assignment(predicted_output(j), DESIGN_NEW if j == tau - 1 else design_history(tau - 2 - j)))
+    for s_ in range(1, tau + 1):
+        future += [Assignment(symbol, expression) for stored in sdps for symbol, expression in stored.predicted if symbol == _sdp_value_symbol(stored.sdp, s_)]
+        if mode == "model" and s_ <= horizon:
+            past = lambda i: signal_symbol("y", -i) if i <= 0 else predicted_output(i)  # noqa: E731
+            estimate = -sp.Add(*(_sdp_value(model.a[m - 1], s_) * past(s_ - m) for m in range(1, n + 1)))
+            estimate += _sdp_value(model.b, s_) * signal_symbol("u", tau - s_)
+            future.append(Assignment(predicted_output(s_), estimate))
+    return future, design_filter

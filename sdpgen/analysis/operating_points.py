@@ -1,0 +1,140 @@
+"""Operating points: problem regions of a run (scan), equilibria and linearisation."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .. import expr as ex
+from ..errors import DesignError
+from ..sim import Trace, sdp_series
+from ..spec import ModelSection, Spec
+
+__all__ = ["Scan", "scan", "equilibrium_input", "linearize"]
+
+
+@dataclass(frozen=True)
+class Scan:
+    """Where pole assignability nearly fails, and how large u gets (section 3.1)."""
+
+    min_abs_b: float  # over the trajectory, b_tau{chi_{k+tau}}
+    min_abs_b_sample: int
+    near_samples: tuple[int, ...]  # samples with |b_tau| below the margin
+    margin: float
+    max_abs_u: float
+    max_abs_u_sample: int
+    grid: tuple[tuple[float, float, float], ...]  # (y0, u0, b) at constant operating points
+    warnings: tuple[str, ...]
+
+
+def scan(model: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequence[float] = ()) -> Scan:
+    """Off-line investigation of problem regions over a closed-loop trajectory (and a grid)."""
+    tau = model.model.delay
+    b_tau = sdp_series(model, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
+    b_zero = ex.compile_numeric(model.model.b)(lambda name, lag: 0.0)
+    margin = max(10.0 * model.codegen.b_min, 0.1 * abs(b_zero))
+    magnitude = np.abs(b_tau)
+    finite = np.where(np.isfinite(magnitude), magnitude, np.inf)
+    weakest = int(np.argmin(finite))
+    near = tuple(int(k) for k in np.nonzero(finite < margin)[0])
+    u_abs = np.where(np.isfinite(trace.u), np.abs(trace.u), np.inf)
+    largest = int(np.argmax(u_abs))
+    warnings = []
+    if near:
+        warnings.append(
+            f"|b_tau| below {margin:.3g} (10 b_min or 10 % of |b| at zero) at {len(near)} samples, first at k = {near[0]}: "
+            "pole assignability nearly fails; gains are held below b_min"
+        )
+    if not np.all(np.isfinite(trace.u)):
+        warnings.append("u is not finite somewhere on the trajectory")
+    b_function = ex.compile_numeric(model.model.b)
+    grid = []
+    for y0 in grid_y:
+        for u0 in grid_u:
+            value = b_function(_at_rest(y0, u0))
+            grid.append((float(y0), float(u0), float(value)))
+            if not math.isfinite(value) or abs(value) < margin:
+                warnings.append(f"operating point y = {y0:g}, u = {u0:g}: |b| = {abs(value):.3g} below {margin:.3g}")
+    return Scan(
+        min_abs_b=float(finite[weakest]),
+        min_abs_b_sample=weakest,
+        near_samples=near,
+        margin=margin,
+        max_abs_u=float(u_abs[largest]),
+        max_abs_u_sample=largest,
+        grid=tuple(grid),
+        warnings=tuple(warnings),
+    )
+
+
+# ---------------------------------------------------------------- linearisation
+
+
+def _at_rest(y0: float, u0: float) -> Callable[[str, int], float]:
+    """Signal lookup of a constant operating point: every y is y0, every u is u0, measured signals 0."""
+    return lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0)
+
+
+def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float = 100.0) -> float:
+    """The input u0 that holds the model at rest at y = y0 (all signals constant, measured signals 0).
+
+    Solves y0 = -sum a_m(y0, u0) y0 + b(y0, u0) u0 for u0 in [low, high]: a
+    scan for a sign change, then bisection to full precision.
+
+    Raises
+    ------
+    DesignError
+        If no equilibrium input lies in the interval.
+    """
+    a = [ex.compile_numeric(tree) for tree in model.model.a]
+    b = ex.compile_numeric(model.model.b)
+
+    def residual(u0: float) -> float:
+        lookup = _at_rest(y0, u0)
+        return -sum(f(lookup) for f in a) * y0 + b(lookup) * u0 - y0
+
+    grid = np.linspace(low, high, 2001)
+    values = [residual(float(u)) for u in grid]
+    for left, right, f_left, f_right in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+        if f_left == 0.0:
+            return float(left)
+        if math.isfinite(f_left) and math.isfinite(f_right) and (f_left < 0) != (f_right < 0):
+            left, right = float(left), float(right)
+            for _ in range(200):
+                middle = 0.5 * (left + right)
+                if (residual(middle) < 0) == (f_left < 0):
+                    left = middle
+                else:
+                    right = middle
+            return 0.5 * (left + right)
+    raise DesignError(f"{model.source}: model: no input in [{low}, {high}] holds the model at y = {y0}")
+
+
+def linearize(model: Spec, y0: float, u0: float) -> Spec:
+    """A model with constant parameters: every SDP evaluated at y = y0, u = u0 (signals 0).
+
+    The nonlinear model becomes the ``[plant]`` of the result (unless the file
+    already had one), so the linear design is verified and simulated against
+    the nonlinear plant.
+    """
+
+    def at(tree: ex.Expr) -> ex.Number:
+        value = ex.compile_numeric(tree)(_at_rest(y0, u0))
+        if not math.isfinite(value):
+            raise DesignError(f"{model.source}: model: an SDP is not finite at y = {y0}, u = {u0} (got {value})")
+        return ex.Number(value)
+
+    section = model.model
+    linear = ModelSection(
+        n=section.n,
+        delay=section.delay,
+        a=tuple(at(tree) for tree in section.a),
+        b=at(section.b),
+        a_text=tuple(repr(at(tree).value) for tree in section.a),
+        b_text=repr(at(section.b).value),
+        signals=section.signals,
+    )
+    return replace(model, name=f"{model.name}_linear", model=linear, plant=model.plant or section)

@@ -1,0 +1,259 @@
+"""The whitelisted parser: model-file expression text to an :data:`~sdpgen.expr.tree.Expr` tree.
+
+Text is parsed with :mod:`ast` and only a fixed set of node types is
+accepted; nothing the user wrote is ever evaluated as code. Constant
+sub-expressions are folded in double precision on the way, so non-finite
+constants and huge integer exponents are refused before SymPy sees them.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from typing import Callable
+
+from ..errors import SpecError, located
+from .functions import FUNCTIONS, FUNCTION_ARITY, STRICT_BINARY
+from .tree import (
+    MAX_EXPONENT, MAX_LAG, MAX_TEXT, Binary, Call, Expr, NamedConstant, Number, Signal, Table, TableReader, Unary, table_problem,
+)
+
+__all__ = ["parse_expression", "number_expression"]
+
+_BINARY_OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
+_UNARY_OPS = {ast.USub: "-", ast.UAdd: "+"}
+
+
+class _Refused(Exception):
+    """Internal: carries a reason out of the recursive walk (never escapes this module)."""
+
+
+def number_expression(value: float, source: str, field: str) -> Number:
+    """Wrap a plain TOML number as an expression, refusing non-finite values."""
+    try:
+        number = float(value)
+    except OverflowError:  # an integer too large for a double
+        number = math.inf
+    if not math.isfinite(number):
+        raise SpecError(located(source, field, f"constant is not a finite double (expected a finite number, got {value!r})"))
+    return Number(number, integer=isinstance(value, int))
+
+
+def parse_expression(
+    text: str,
+    source: str,
+    field: str,
+    signals: tuple[str, ...] = ("y", "u"),
+    read_table: TableReader | None = None,
+) -> Expr:
+    """Parse SDP expression text into an :data:`Expr` tree.
+
+    Parameters
+    ----------
+    text : str
+        The expression as written in the model file, e.g. ``"0.2*y[k-3] - 0.7"``.
+    source, field : str
+        File name and dotted TOML field, used in error messages.
+    signals : tuple of str
+        Signal names that may be indexed as ``name[k-L]``.
+    read_table : callable, optional
+        ``read_table(file) -> (x, v)`` for ``table(..., file="...")``; the spec
+        loader supplies it (it is the only code that reads files).
+
+    Returns
+    -------
+    Expr
+        The parsed tree. Constant sub-expressions have been checked to be finite
+        doubles, and integer exponents to be at most ``MAX_EXPONENT`` in magnitude.
+
+    Raises
+    ------
+    SpecError
+        On any syntax outside the whitelist, naming the field and the text.
+    """
+
+    def refuse(reason: str) -> SpecError:
+        return SpecError(located(source, field, f"invalid expression {text!r}: {reason}"))
+
+    if len(text) > MAX_TEXT:
+        raise SpecError(located(source, field, f"expression too long (expected at most {MAX_TEXT} characters, got {len(text)})"))
+    if not text.strip():
+        raise SpecError(located(source, field, "empty expression (expected an SDP expression, got '')"))
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise refuse(f"syntax error: {exc.msg}") from None
+    except (RecursionError, MemoryError, ValueError):
+        raise refuse("expression too deeply nested or malformed") from None
+    try:
+        return _Builder(signals, read_table).build(tree.body)
+    except _Refused as exc:
+        raise refuse(str(exc)) from None
+    except RecursionError:
+        raise refuse("expression too deeply nested") from None
+
+
+class _Builder:
+    """Turns whitelisted ``ast`` nodes into :data:`Expr`.
+
+    Alongside each node it folds the value of constant sub-expressions in
+    double precision, so non-finite constants and huge integer exponents are
+    refused before SymPy ever sees them.
+    """
+
+    def __init__(self, signals: tuple[str, ...], read_table: TableReader | None = None):
+        self.signals = signals
+        self.read_table = read_table
+
+    def build(self, node: ast.AST) -> Expr:
+        return self._node(node)[0]
+
+    def _node(self, node: ast.AST) -> tuple[Expr, float | None]:
+        """Return the tree and, for a constant sub-expression, its value."""
+        if isinstance(node, ast.Constant):
+            number = self._constant(node.value)
+            return number, number.value
+        if isinstance(node, ast.Name):
+            if node.id == "pi":
+                return NamedConstant("pi"), math.pi
+            if node.id in self.signals:
+                raise _Refused(f"signal '{node.id}' needs a lag (expected {node.id}[k-L])")
+            if node.id in FUNCTION_ARITY:
+                raise _Refused(f"function '{node.id}' used without arguments")
+            raise _Refused(
+                f"unknown name '{node.id}' (expected a number, pi, a function call "
+                f"or a signal {'/'.join(self.signals)}[k-L])"
+            )
+        if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY_OPS:
+            operand, value = self._node(node.operand)
+            op = _UNARY_OPS[type(node.op)]
+            folded = None if value is None else (-value if op == "-" else value)
+            return Unary(op, operand), folded
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY_OPS:
+            left, left_value = self._node(node.left)
+            right, right_value = self._node(node.right)
+            op = _BINARY_OPS[type(node.op)]
+            if op == "**" and right_value is not None and right_value == int(right_value):
+                if abs(right_value) > MAX_EXPONENT:
+                    raise _Refused(
+                        f"integer power too large (expected |exponent| <= {MAX_EXPONENT}, got {right_value:g})"
+                    )
+            folded = None
+            if left_value is not None and right_value is not None:
+                folded = _fold(STRICT_BINARY[op], left_value, right_value)
+            return Binary(op, left, right), folded
+        if isinstance(node, ast.Call):
+            return self._call(node)
+        if isinstance(node, ast.Subscript):
+            return self._signal(node), None
+        raise _Refused(
+            f"unsupported syntax {type(node).__name__} (expected numbers, pi, + - * / **, "
+            f"parentheses, functions {', '.join(FUNCTION_ARITY)} and signals)"
+        )
+
+    def _constant(self, value: object) -> Number:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _Refused(f"unsupported constant {value!r} (expected a real number)")
+        try:
+            number = float(value)
+        except OverflowError:
+            raise _Refused(f"constant is not a finite double (expected a finite number, got {value})") from None
+        if not math.isfinite(number):
+            raise _Refused(f"constant is not a finite double (expected a finite number, got {value})")
+        # Integers that a double cannot hold exactly are kept as doubles.
+        exact = isinstance(value, int) and abs(value) <= 2**53
+        return Number(number, integer=exact)
+
+    def _call(self, node: ast.Call) -> tuple[Expr, float | None]:
+        if not isinstance(node.func, ast.Name):
+            raise _Refused("only plain function names may be called")
+        name = node.func.id
+        if name == "table":
+            return self._table(node), None
+        if name not in FUNCTION_ARITY:
+            raise _Refused(f"unknown function '{name}' (expected one of {', '.join(FUNCTION_ARITY)}, table)")
+        if node.keywords:
+            raise _Refused(f"function '{name}' takes no keyword arguments")
+        if any(isinstance(arg, ast.Starred) for arg in node.args):
+            raise _Refused("starred arguments are not allowed")
+        low, high = FUNCTION_ARITY[name]
+        count = len(node.args)
+        if count < low or (high is not None and count > high):
+            wanted = f"{low}" if low == high else f"at least {low}"
+            raise _Refused(f"function '{name}' takes {wanted} argument(s), got {count}")
+        built = [self._node(arg) for arg in node.args]
+        values = [value for _, value in built]
+        folded = None
+        if all(value is not None for value in values):
+            folded = _fold(FUNCTIONS[name].strict, *values)
+        return Call(name, tuple(arg for arg, _ in built)), folded
+
+    def _numbers(self, node: ast.AST, key: str) -> tuple[float, ...]:
+        if not isinstance(node, (ast.List, ast.Tuple)):
+            raise _Refused(f"table {key}= must be a list of numbers")
+        values = []
+        for element in node.elts:
+            _, value = self._node(element)
+            if value is None:
+                raise _Refused(f"table {key}= must hold constant numbers")
+            values.append(value)
+        return tuple(values)
+
+    def _table(self, node: ast.Call) -> Table:
+        usage = 'table(ARG, x=[...], v=[...]) or table(ARG, file="name.csv")'
+        if len(node.args) != 1 or any(isinstance(arg, ast.Starred) for arg in node.args):
+            raise _Refused(f"table takes one argument and its data (expected {usage})")
+        keywords = {keyword.arg: keyword.value for keyword in node.keywords}
+        if None in keywords or len(keywords) != len(node.keywords):
+            raise _Refused(f"table takes named data only (expected {usage})")
+        arg, _ = self._node(node.args[0])
+        if set(keywords) == {"x", "v"}:
+            x, v = self._numbers(keywords["x"], "x"), self._numbers(keywords["v"], "v")
+        elif set(keywords) == {"file"}:
+            file = keywords["file"]
+            if not (isinstance(file, ast.Constant) and isinstance(file.value, str)):
+                raise _Refused(f'table file= must be a string (expected {usage})')
+            if self.read_table is None:
+                raise _Refused("table file= needs a model file to be relative to")
+            x, v = self.read_table(file.value)
+        else:
+            raise _Refused(f"table data must be x= and v=, or file= (expected {usage}, got {', '.join(sorted(map(str, keywords))) or 'none'})")
+        reason = table_problem(x, v)
+        if reason:
+            raise _Refused(f"table {reason}")
+        return Table(arg, x, v)
+
+    def _signal(self, node: ast.Subscript) -> Signal:
+        if not isinstance(node.value, ast.Name) or node.value.id not in self.signals:
+            raise _Refused(f"only signals {', '.join(self.signals)} may be indexed")
+        name = node.value.id
+        index = node.slice
+        lag = None
+        if isinstance(index, ast.Name) and index.id == "k":
+            lag = 0
+        elif (
+            isinstance(index, ast.BinOp)
+            and isinstance(index.op, (ast.Sub, ast.Add))
+            and isinstance(index.left, ast.Name)
+            and index.left.id == "k"
+            and isinstance(index.right, ast.Constant)
+            and type(index.right.value) is int
+        ):
+            lag = index.right.value if isinstance(index.op, ast.Sub) else -index.right.value
+        if lag is None:
+            raise _Refused(f"signal index must be k-L with an integer literal L (expected {name}[k-L])")
+        if abs(lag) > MAX_LAG:
+            raise _Refused(f"lag too large (expected at most {MAX_LAG}, got {lag})")
+        return Signal(name, lag)
+
+
+def _fold(func: Callable[..., float], *values: float) -> float:
+    """Evaluate a constant operation in double precision; refuse a non-finite result."""
+    try:
+        result = float(func(*values))
+    except (ArithmeticError, ValueError, TypeError):
+        raise _Refused("a constant sub-expression is not a finite double (expected a finite value, got an error)") from None
+    if not math.isfinite(result):
+        raise _Refused(f"a constant sub-expression is not a finite double (expected a finite value, got {result})")
+    return result
+

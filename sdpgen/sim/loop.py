@@ -1,0 +1,112 @@
+"""The closed loop: a controller against a plant, sample by sample, recorded as a :class:`Trace`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..design.assignment import characteristic_polynomial
+from ..spec import Spec
+from ..writer import write_csv
+from .controller import ControllerBase
+from .plants import PlantProtocol
+from .profiles import as_reference, design_response, profile_value, sdp_series, signal_profiles
+
+__all__ = ["Trace", "closed_loop"]
+
+
+@dataclass(frozen=True)
+class Trace:
+    """A closed-loop run; arrays indexed by sample k."""
+
+    model: Spec  # the controller's model file
+    k: np.ndarray  # 0 .. steps-1
+    r: np.ndarray  # command r_k
+    y: np.ndarray  # measured output y_k
+    u: np.ndarray  # applied input u_k
+    y_design: np.ndarray  # D(1)/D(z^-1) r_{k-tau}: what Theorem 2 says y should be
+    sdp_names: tuple[str, ...]  # "a1" .. "an", "b"
+    sdp_values: np.ndarray  # (steps, n + 1): each SDP at chi_k, from the controller's model
+    signals: dict[str, np.ndarray] = field(default_factory=dict)  # measured signals by name
+
+    def sdp(self, name: str) -> np.ndarray:
+        """The values of one SDP (``"a1"`` .. ``"b"``) over the run."""
+        return self.sdp_values[:, self.sdp_names.index(name)]
+
+    def columns(self) -> tuple[list[str], np.ndarray]:
+        """Column names and a (steps, columns) array: k, r, y, y_design, u and every SDP."""
+        names = ["k", "r", "y", "y_design", "u", *self.signals, *self.sdp_names]
+        data = np.column_stack([self.k, self.r, self.y, self.y_design, self.u, *self.signals.values(), self.sdp_values])
+        return names, data
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the trace as CSV: a header row, then one row per sample."""
+        names, data = self.columns()
+        return write_csv(path, names, data)
+
+
+def closed_loop(
+    controller: ControllerBase,
+    plant: PlantProtocol,
+    reference: Any = None,
+    steps: int | None = None,
+    signals: dict[str, Any] | None = None,
+) -> Trace:
+    """Run ``controller`` against ``plant`` in closed loop.
+
+    Each sample k: ``y = plant.measure(k)``, ``u = controller.step(y, r_k)``,
+    ``plant.apply(k, u)``. Both are reset first.
+
+    Parameters
+    ----------
+    controller : Controller or ReferenceController
+        Anything with ``step``, ``reset`` and ``model``.
+    plant : object
+        Anything with ``reset()``, ``measure(k)`` and ``apply(k, u)``; see :class:`Plant`.
+    reference : sequence, optional
+        The model file's [sample, value] pairs, or an array of r_k. Default:
+        the model file's ``[simulation] reference``.
+    steps : int, optional
+        Number of samples. Default: the model file's ``[simulation] steps``
+        (or the length of a reference array).
+    signals : dict, optional
+        The declared measured signals, name -> [sample, value] pairs or array,
+        passed to the controller each sample. Default: the model file's
+        ``[simulation] signals``. (A plant made by :meth:`Plant.from_model`
+        follows its own profiles, the same by default.)
+
+    Returns
+    -------
+    Trace
+    """
+    model = controller.model
+    if reference is None:
+        reference = model.simulation.reference
+    r = as_reference(reference, steps, model.simulation.steps)
+    count = len(r)
+    profiles = signal_profiles(model, signals)
+    measured = {name: np.array([profile_value(profiles[name], k) for k in range(count)]) for name in model.model.signals}
+    columns = [measured[name] for name in model.model.signals]
+    controller.reset()
+    plant.reset()
+    y = np.zeros(count)
+    u = np.zeros(count)
+    for k in range(count):
+        y[k] = plant.measure(k)
+        u[k] = controller.step(y[k], r[k], *(column[k] for column in columns))
+        plant.apply(k, u[k])
+    d = characteristic_polynomial(model.design.poles)
+    return Trace(
+        model=model,
+        k=np.arange(count),
+        r=r,
+        y=y,
+        u=u,
+        y_design=design_response(d, model.model.delay, r),
+        sdp_names=tuple(f"a{m}" for m in range(1, model.model.n + 1)) + ("b",),
+        sdp_values=sdp_series(model, y, u, signals=measured),
+        signals=measured,
+    )

@@ -1,0 +1,150 @@
+"""Plants: the model file's SDP model simulated, or any Python function of the past."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Protocol
+
+import numpy as np
+
+from ..expr import compile_numeric
+from ..spec import Spec
+from .profiles import profile_value, signal_profiles
+
+__all__ = ["PlantProtocol", "PastValues", "Plant", "ModelPlant", "FunctionPlant"]
+
+
+class _History:
+    """Signal values by absolute sample index; zero before the start."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, list[float]] = {"y": [], "u": []}
+
+    def at(self, name: str, index: int) -> float:
+        if index < 0:
+            return 0.0
+        return self.values[name][index]
+
+
+class PlantProtocol(Protocol):
+    """What :func:`closed_loop` needs of a plant; called reset, then measure/apply each sample."""
+
+    def reset(self) -> None: ...
+
+    def measure(self, k: int) -> float: ...
+
+    def apply(self, k: int, u: float) -> None: ...
+
+
+class PastValues:
+    """Past samples of one signal, most recent first: ``past[j]`` is x_{k-1-j}.
+
+    Indexing before the start of the run gives 0.0 (zero history). ``len``
+    is the number of samples recorded so far. Slices give numpy arrays.
+    """
+
+    def __init__(self, values: list[float]):
+        self._values = values
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __getitem__(self, index: int | slice) -> Any:
+        if isinstance(index, slice):
+            stop = len(self._values) if index.stop is None else index.stop
+            return np.array([self[j] for j in range(index.start or 0, stop, index.step or 1)])
+        if index < 0:
+            raise IndexError(f"past values are indexed 0 (most recent) upwards, got {index}")
+        position = len(self._values) - 1 - index
+        return self._values[position] if position >= 0 else 0.0
+
+    def __repr__(self) -> str:
+        return f"PastValues({list(reversed(self._values))!r})"
+
+
+class Plant:
+    """Ready-made plants for :func:`closed_loop`.
+
+    Any object with ``reset()``, ``measure(k) -> y_k`` and ``apply(k, u_k)``
+    is a plant; these are two common ones.
+    """
+
+    def reset(self) -> None:
+        """Zero history."""
+        raise NotImplementedError
+
+    def measure(self, k: int) -> float:
+        """y_k (called once per sample, before :meth:`apply`)."""
+        raise NotImplementedError
+
+    def apply(self, k: int, u: float) -> None:
+        """Record u_k as applied."""
+        raise NotImplementedError
+
+    @staticmethod
+    def from_model(model: Spec, signals: dict[str, Any] | None = None) -> "ModelPlant":
+        """The model file's plant: its ``[plant]`` section if it has one, else its SDP model
+        (zero mismatch). Measured signals follow ``signals`` (name -> [sample, value]
+        pairs or array), by default the file's ``[simulation] signals``."""
+        return ModelPlant(model, signals)
+
+    @staticmethod
+    def from_function(function: Callable[[int, PastValues, PastValues], float]) -> "FunctionPlant":
+        """A plant from ``f(k, y_past, u_past) -> y_k``.
+
+        ``y_past[j]`` is y_{k-1-j} and ``u_past[j]`` is u_{k-1-j} (most recent
+        first, 0.0 before the start); see :class:`PastValues`.
+        """
+        return FunctionPlant(function)
+
+
+class ModelPlant(Plant):
+    """An SDP model as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
+
+    def __init__(self, model: Spec, signals: dict[str, Any] | None = None):
+        self.model = model
+        self.section = model.plant or model.model
+        self._a = [compile_numeric(tree) for tree in self.section.a]
+        self._b = compile_numeric(self.section.b)
+        self._profiles = signal_profiles(model, signals)
+        self.reset()
+
+    def reset(self) -> None:
+        self._history = _History()
+
+    def measure(self, k: int) -> float:
+        history = self._history
+        if k != len(history.values["y"]):
+            raise ValueError(f"measure({k}) out of order: expected sample {len(history.values['y'])}")
+
+        def lookup(name: str, lag: int) -> float:
+            if name in ("y", "u"):
+                return history.at(name, k - lag)
+            return profile_value(self._profiles[name], k - lag) if k - lag >= 0 else 0.0
+
+        y = -sum(f(lookup) * history.at("y", k - m) for m, f in enumerate(self._a, start=1))
+        y += self._b(lookup) * history.at("u", k - self.section.delay)
+        history.values["y"].append(y)
+        return y
+
+    def apply(self, k: int, u: float) -> None:
+        self._history.values["u"].append(float(u))
+
+
+class FunctionPlant(Plant):
+    """A plant given by ``f(k, y_past, u_past) -> y_k``."""
+
+    def __init__(self, function: Callable[[int, PastValues, PastValues], float]):
+        self.function = function
+        self.reset()
+
+    def reset(self) -> None:
+        self._y: list[float] = []
+        self._u: list[float] = []
+
+    def measure(self, k: int) -> float:
+        y = float(self.function(k, PastValues(self._y), PastValues(self._u)))
+        self._y.append(y)
+        return y
+
+    def apply(self, k: int, u: float) -> None:
+        self._u.append(float(u))

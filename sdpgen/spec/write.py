@@ -1,0 +1,61 @@
+"""The model-file writer: a :class:`~sdpgen.spec.schema.Spec` back to TOML text.
+
+The text reads back (:func:`sdpgen.spec.load.spec_from_mapping`) to an equal
+spec; :mod:`sdpgen.writer` puts it on disk.
+"""
+
+from __future__ import annotations
+
+import json
+
+from .schema import ModelSection, Spec
+
+__all__ = ["model_file_text"]
+
+
+def _toml_string(text: str) -> str:
+    return json.dumps(text)  # a JSON string is a valid TOML basic string
+
+
+def _pole_text(pole: complex) -> str:
+    return repr(pole.real) if pole.imag == 0 else _toml_string(f"{pole.real!r}{pole.imag:+}j")
+
+
+def model_file_text(model: Spec) -> str:
+    """The model file of ``model`` as TOML text (what ``sdpgen linearize`` writes)."""
+
+    def section(label: str, part: ModelSection) -> list[str]:
+        lines = [f"[{label}]", f"n = {part.n}", f"delay = {part.delay}"]
+        lines.append("a = [" + ", ".join(_toml_string(text) for text in part.a_text) + "]")
+        lines.append(f"b = {_toml_string(part.b_text)}")
+        if label == "model" and part.signals:
+            lines.append("signals = [" + ", ".join(_toml_string(name) for name in part.signals) + "]")
+        return lines + [""]
+
+    options = model.codegen
+    lines = [f"# written by sdpgen linearize from {model.source}", "format = 1", f"name = {_toml_string(model.name)}", ""]
+    lines += section("model", model.model)
+    lines += ["[design]", "poles = [" + ", ".join(_pole_text(pole) for pole in model.design.poles) + "]"]
+    if model.design.future_outputs != "error":
+        lines.append(f"future_outputs = {_toml_string(model.design.future_outputs)}")
+    lines += ["", "[codegen]", f"real = {_toml_string(options.real)}", f"b_min = {options.b_min!r}"]
+    for key in ("u_min", "u_max", "du_max"):
+        if getattr(options, key) is not None:
+            lines.append(f"{key} = {getattr(options, key)!r}")
+    if options.real == "fixed":
+        fixed = options.fixed
+        lines += ["", "[codegen.fixed]", f"word = {fixed.word}", f"rounding = {_toml_string(fixed.rounding)}"]
+        lines += [f"headroom = {fixed.headroom!r}", f"table_size = {fixed.table_size}", f"tolerance = {fixed.tolerance!r}"]
+        lines += [f"montecarlo_runs = {fixed.montecarlo_runs}", f"montecarlo_spread = {fixed.montecarlo_spread!r}"]
+        lines += [f"montecarlo_noise = {fixed.montecarlo_noise!r}", f"montecarlo_seed = {fixed.montecarlo_seed}"]
+        lines += [f"range_{name} = [{low!r}, {high!r}]" for name, (low, high) in fixed.ranges]
+    simulation = model.simulation
+    lines += ["", "[simulation]", f"steps = {simulation.steps}"]
+    lines.append("reference = [" + ", ".join(f"[{sample}, {value!r}]" for sample, value in simulation.reference) + "]")
+    if simulation.signals:
+        profiles = ", ".join(f"{name} = [" + ", ".join(f"[{k}, {v!r}]" for k, v in profile) + "]" for name, profile in simulation.signals)
+        lines.append(f"signals = {{ {profiles} }}")
+    lines.append("")
+    if model.plant is not None:
+        lines += section("plant", model.plant)
+    return "\n".join(lines)
