@@ -64,7 +64,7 @@ def fixed_twin(controller: FixedController) -> FixedTwin:
     """
     if not isinstance(controller, FixedController):
         raise TypeError(f"fixed_twin() needs a FixedController (real = \"fixed\"), got {type(controller).__name__}")
-    return FixedTwin(controller.model, controller.program)
+    return FixedTwin(controller.spec, controller.program)
 
 
 def generate(spec: Spec) -> GeneratedSources:

@@ -32,7 +32,7 @@ def assert_follows_design(trace: Trace, atol: float = 1e-9) -> None:
     first = int(np.argmax(bad))
     worst = int(np.argmax(np.where(np.isfinite(error), error, np.inf)))
     raise AssertionError(
-        f"{trace.model.name}: the output left the design response (atol = {atol:.3g}): "
+        f"{trace.spec.name}: the output left the design response (atol = {atol:.3g}): "
         f"first at sample {first}, |y - y_d| = {error[first]:.3g} (y = {trace.y[first]:.6g}, y_d = {trace.y_design[first]:.6g}); "
         f"worst at sample {worst}, |y - y_d| = {error[worst]:.3g} (y = {trace.y[worst]:.6g}, y_d = {trace.y_design[worst]:.6g}); "
         f"{int(np.sum(bad))} of {len(error)} samples out of tolerance"

@@ -101,13 +101,13 @@ class Verification:
 
 def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
     """Judge a closed-loop run by Theorem 2 and by the reference controller's u on the same history."""
-    model = trace.model
-    bound = model.codegen.fixed.tolerance if model.codegen.real == "fixed" else tolerance(model.codegen.real)
+    spec = trace.spec
+    bound = spec.codegen.fixed.tolerance if spec.codegen.real == "fixed" else tolerance(spec.codegen.real)
     max_u = _max_abs(trace.u)
-    b_tau = sdp_series(model, trace.y, trace.u, shift=model.model.delay, signals=trace.signals)[:, -1]
+    b_tau = sdp_series(spec, trace.y, trace.u, shift=spec.model.delay, signals=trace.signals)[:, -1]
     return Verification(
-        name=model.name,
-        real=model.codegen.real,
+        name=spec.name,
+        real=spec.codegen.real,
         steps=len(trace.y),
         max_y_error=_max_abs(trace.y - trace.y_design),
         y_bound=bound * max(1.0, _max_abs(trace.r)),
@@ -116,7 +116,7 @@ def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
         u_bound=bound * max(1.0, max_u),
         min_abs_b=_min_abs_finite(b_tau),
         max_abs_u=max_u,
-        theorem2=model.plant is None,
+        theorem2=spec.plant is None,
     )
 
 
@@ -139,7 +139,7 @@ def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
     Both replay the run from zero history; u and the status flags must agree
     exactly (u_bound is 0). The twin also measures each variable's headroom.
     """
-    spec = controller.model
+    spec = controller.spec
     u_c, flags_c = controller.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
     twin = watching_twin(spec, controller.program)
     u_twin, flags_twin = twin.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)

@@ -87,7 +87,7 @@ class MonteCarlo:
 
 
 def monte_carlo(
-    model: Spec,
+    spec: Spec,
     controller_factory: Callable[[], Any],
     runs: int,
     spread: float = 0.1,
@@ -104,14 +104,14 @@ def monte_carlo(
     each run has its own controller (``controller_factory()``, e.g. the
     generated C). The same seed gives the same result.
     """
-    steps = model.simulation.steps
-    r = reference_signal(model.simulation.reference, steps)
+    steps = spec.simulation.steps
+    r = reference_signal(spec.simulation.reference, steps)
     controllers = [controller_factory() for _ in range(runs)]
-    y, _ = perturbed_closed_loops(model, controllers, spread, noise, seed, progress)
-    y_design = design_response(characteristic_polynomial(model.design.poles), model.model.delay, r)
+    y, _ = perturbed_closed_loops(spec, controllers, spread, noise, seed, progress)
+    y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r)
     with np.errstate(all="ignore"):
         error = r[None, :] - y
-        diverged = diverged_runs(model, y)
+        diverged = diverged_runs(spec, y)
         rms = np.sqrt(np.mean(error**2, axis=1))
         worst = np.max(np.abs(error), axis=1)
         deviation = np.sqrt(np.mean((y - y_design[None, :]) ** 2, axis=1))

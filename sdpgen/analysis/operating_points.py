@@ -30,12 +30,12 @@ class Scan:
     warnings: tuple[str, ...]
 
 
-def scan(model: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequence[float] = ()) -> Scan:
+def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequence[float] = ()) -> Scan:
     """Off-line investigation of problem regions over a closed-loop trajectory (and a grid)."""
-    tau = model.model.delay
-    b_tau = sdp_series(model, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
-    b_zero = ex.compile_numeric(model.model.b)(lambda name, lag: 0.0)
-    margin = max(10.0 * model.codegen.b_min, 0.1 * abs(b_zero))
+    tau = spec.model.delay
+    b_tau = sdp_series(spec, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
+    b_zero = ex.compile_numeric(spec.model.b)(lambda name, lag: 0.0)
+    margin = max(10.0 * spec.codegen.b_min, 0.1 * abs(b_zero))
     magnitude = np.abs(b_tau)
     finite = np.where(np.isfinite(magnitude), magnitude, np.inf)
     weakest = int(np.argmin(finite))
@@ -50,7 +50,7 @@ def scan(model: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequen
         )
     if not np.all(np.isfinite(trace.u)):
         warnings.append("u is not finite somewhere on the trajectory")
-    b_function = ex.compile_numeric(model.model.b)
+    b_function = ex.compile_numeric(spec.model.b)
     grid = []
     for y0 in grid_y:
         for u0 in grid_u:
@@ -78,7 +78,7 @@ def _at_rest(y0: float, u0: float) -> Callable[[str, int], float]:
     return lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0)
 
 
-def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float = 100.0) -> float:
+def equilibrium_input(spec: Spec, y0: float, low: float = -100.0, high: float = 100.0) -> float:
     """The input u0 that holds the model at rest at y = y0 (all signals constant, measured signals 0).
 
     Solves y0 = -sum a_m(y0, u0) y0 + b(y0, u0) u0 for u0 in [low, high]: a
@@ -89,8 +89,8 @@ def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float =
     DesignError
         If no equilibrium input lies in the interval.
     """
-    a = [ex.compile_numeric(tree) for tree in model.model.a]
-    b = ex.compile_numeric(model.model.b)
+    a = [ex.compile_numeric(tree) for tree in spec.model.a]
+    b = ex.compile_numeric(spec.model.b)
 
     def residual(u0: float) -> float:
         lookup = _at_rest(y0, u0)
@@ -110,10 +110,10 @@ def equilibrium_input(model: Spec, y0: float, low: float = -100.0, high: float =
                 else:
                     right = middle
             return 0.5 * (left + right)
-    raise DesignError(f"{model.source}: model: no input in [{low}, {high}] holds the model at y = {y0}")
+    raise DesignError(f"{spec.source}: model: no input in [{low}, {high}] holds the model at y = {y0}")
 
 
-def linearize(model: Spec, y0: float, u0: float) -> Spec:
+def linearize(spec: Spec, y0: float, u0: float) -> Spec:
     """A model with constant parameters: every SDP evaluated at y = y0, u = u0 (signals 0).
 
     The nonlinear model becomes the ``[plant]`` of the result (unless the file
@@ -124,10 +124,10 @@ def linearize(model: Spec, y0: float, u0: float) -> Spec:
     def at(tree: ex.Expr) -> ex.Number:
         value = ex.compile_numeric(tree)(_at_rest(y0, u0))
         if not math.isfinite(value):
-            raise DesignError(f"{model.source}: model: an SDP is not finite at y = {y0}, u = {u0} (got {value})")
+            raise DesignError(f"{spec.source}: model: an SDP is not finite at y = {y0}, u = {u0} (got {value})")
         return ex.Number(value)
 
-    section = model.model
+    section = spec.model
     linear = ModelSection(
         n=section.n,
         delay=section.delay,
@@ -137,4 +137,4 @@ def linearize(model: Spec, y0: float, u0: float) -> Spec:
         b_text=repr(at(section.b).value),
         signals=section.signals,
     )
-    return replace(model, name=f"{model.name}_linear", model=linear, plant=model.plant or section)
+    return replace(spec, name=f"{spec.name}_linear", model=linear, plant=spec.plant or section)

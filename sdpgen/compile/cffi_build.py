@@ -67,8 +67,8 @@ class Controller(ControllerBase):
         The cffi module built from the model's generated C.
     """
 
-    def __init__(self, model: Spec, compiled: CompiledController):
-        self.model = model
+    def __init__(self, spec: Spec, compiled: CompiledController):
+        self.spec = spec
         self.compiled = compiled
         self._state = compiled.ffi.new(f"{compiled.name}_state *")
         self._init = getattr(compiled.lib, f"{compiled.name}_init")
@@ -80,7 +80,7 @@ class Controller(ControllerBase):
 
     def clone(self) -> "Controller":
         """Another controller of the same compiled model, with its own state (zero history)."""
-        return Controller(self.model, self.compiled)
+        return Controller(self.spec, self.compiled)
 
     @property
     def real(self) -> str:
@@ -114,7 +114,7 @@ class Controller(ControllerBase):
         self._state.u[0] = u_applied
 
     def __repr__(self) -> str:
-        return f"<sdpgen.Controller {self.model.name} ({self.real}) from {self.model.source}>"
+        return f"<sdpgen.Controller {self.spec.name} ({self.real}) from {self.spec.source}>"
 
 
 class FixedController(Controller):
@@ -126,16 +126,16 @@ class FixedController(Controller):
     program both the C and :class:`sdpgen.fixedpoint.FixedTwin` were made from.
     """
 
-    def __init__(self, model: Spec, compiled: CompiledController, program: Any):
+    def __init__(self, spec: Spec, compiled: CompiledController, program: Any):
         self.program = program
         lib, name = compiled.lib, compiled.name
-        self._from_real = {signal: getattr(lib, f"{name}_{signal}_from_real") for signal in ("y", "r", "u") + model.model.signals}
+        self._from_real = {signal: getattr(lib, f"{name}_{signal}_from_real") for signal in ("y", "r", "u") + spec.model.signals}
         self._u_to_real = getattr(lib, f"{name}_u_to_real")
-        super().__init__(model, compiled)
+        super().__init__(spec, compiled)
 
     def clone(self) -> "FixedController":
         """Another controller of the same compiled model, with its own state (zero history)."""
-        return FixedController(self.model, self.compiled, self.program)
+        return FixedController(self.spec, self.compiled, self.program)
 
     def _integers(self, signals: tuple[float, ...]) -> list[int]:
         return [self._from_real[name](value) for name, value in zip(self.signals, signals)]
@@ -173,7 +173,7 @@ class FixedController(Controller):
         self._state.u[0] = self._from_real["u"](u_applied)
 
     def __repr__(self) -> str:
-        return f"<sdpgen.FixedController {self.model.name} (Q, {self.program.word}-bit) from {self.model.source}>"
+        return f"<sdpgen.FixedController {self.spec.name} (Q, {self.program.word}-bit) from {self.spec.source}>"
 
 
 def compiler_command() -> list[str]:

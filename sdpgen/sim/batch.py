@@ -67,7 +67,7 @@ def _vector_numeric(tree: ex.Expr, factor: Callable[[], np.ndarray]) -> Callable
 
 
 def perturbed_closed_loops(
-    model: Spec,
+    spec: Spec,
     controllers: Sequence[ControllerBase],
     spread: float,
     noise: float = 0.0,
@@ -85,10 +85,10 @@ def perturbed_closed_loops(
     """
     runs = len(controllers)
     rng = np.random.default_rng(seed)
-    section = model.plant or model.model
-    steps = model.simulation.steps
-    r = reference_signal(model.simulation.reference, steps)
-    signals = {name: reference_signal(profile, steps) for name, profile in model.simulation.signals}
+    section = spec.plant or spec.model
+    steps = spec.simulation.steps
+    r = reference_signal(spec.simulation.reference, steps)
+    signals = {name: reference_signal(profile, steps) for name, profile in spec.simulation.signals}
 
     def factor() -> np.ndarray:
         return 1.0 + spread * rng.uniform(-1.0, 1.0, runs)
@@ -118,7 +118,7 @@ def perturbed_closed_loops(
             y_k = y_k + b_function(lookup) * lookup("u", section.delay)
         y[:, k] = y_k
         measured = y_k + noise_samples[:, k]
-        extra = [signals[name][k] for name in model.model.signals]
+        extra = [signals[name][k] for name in spec.model.signals]
         for run, controller in enumerate(controllers):
             u[run, k] = controller.step(measured[run], r[k], *extra)
         if progress is not None and (k % ticks == 0 or k == steps - 1):
@@ -130,11 +130,11 @@ def perturbed_closed_loops(
     return y, u
 
 
-def diverged_runs(model: Spec, y: np.ndarray) -> np.ndarray:
+def diverged_runs(spec: Spec, y: np.ndarray) -> np.ndarray:
     """Which runs (rows of ``y``) diverged: not finite, or more than 10 max(1, max|r|) from the design response."""
     steps = y.shape[1]
-    r = reference_signal(model.simulation.reference, steps)
-    y_design = design_response(characteristic_polynomial(model.design.poles), model.model.delay, r)
+    r = reference_signal(spec.simulation.reference, steps)
+    y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r)
     scale = max(1.0, float(np.max(np.abs(r))))
     with np.errstate(all="ignore"):
         return ~np.all(np.isfinite(y), axis=1) | (np.nanmax(np.abs(y - y_design[None, :]), axis=1) > DIVERGENCE_FACTOR * scale)

@@ -20,13 +20,22 @@ class ControllerBase(ABC):
     input by the one actually applied).
     """
 
-    #: The validated model file the controller was designed from.
-    model: Spec
+    #: The validated model file (the spec) the controller was designed from.
+    spec: Spec
+
+    @property
+    def model(self) -> Spec:
+        """The spec under its public name (``sdpgen.Model``); the same object as :attr:`spec`."""
+        return self.spec
+
+    @model.setter
+    def model(self, spec: Spec) -> None:
+        self.spec = spec
 
     @property
     def signals(self) -> tuple[str, ...]:
         """Names of the measured signals ``step`` takes after r, in order."""
-        return self.model.model.signals
+        return self.spec.model.signals
 
     @abstractmethod
     def reset(self) -> None:
@@ -61,7 +70,7 @@ class ControllerBase(ABC):
             expected = ", ".join(("y", "r") + self.signals)
             declared = f"signals {', '.join(self.signals)}" if self.signals else "no measured signals declared"
             raise TypeError(
-                f"{self.model.name}.step() takes {expected} ({declared}), got {2 + len(signals)} values"
+                f"{self.spec.name}.step() takes {expected} ({declared}), got {2 + len(signals)} values"
             )
 
     def step(self, y: float, r: float, *signals: float) -> float:

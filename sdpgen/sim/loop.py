@@ -22,7 +22,7 @@ __all__ = ["Trace", "closed_loop"]
 class Trace:
     """A closed-loop run; arrays indexed by sample k."""
 
-    model: Spec  # the controller's model file
+    spec: Spec  # the controller's model file
     k: np.ndarray  # 0 .. steps-1
     r: np.ndarray  # command r_k
     y: np.ndarray  # measured output y_k
@@ -31,6 +31,11 @@ class Trace:
     sdp_names: tuple[str, ...]  # "a1" .. "an", "b"
     sdp_values: np.ndarray  # (steps, n + 1): each SDP at chi_k, from the controller's model
     signals: dict[str, np.ndarray] = field(default_factory=dict)  # measured signals by name
+
+    @property
+    def model(self) -> Spec:
+        """The spec under its public name (``sdpgen.Model``); the same object as :attr:`spec`."""
+        return self.spec
 
     def sdp(self, name: str) -> np.ndarray:
         """The values of one SDP (``"a1"`` .. ``"b"``) over the run."""
@@ -82,14 +87,14 @@ def closed_loop(
     -------
     Trace
     """
-    model = controller.model
+    spec = controller.spec
     if reference is None:
-        reference = model.simulation.reference
-    r = as_reference(reference, steps, model.simulation.steps)
+        reference = spec.simulation.reference
+    r = as_reference(reference, steps, spec.simulation.steps)
     count = len(r)
-    profiles = signal_profiles(model, signals)
-    measured = {name: np.array([profile_value(profiles[name], k) for k in range(count)]) for name in model.model.signals}
-    columns = [measured[name] for name in model.model.signals]
+    profiles = signal_profiles(spec, signals)
+    measured = {name: np.array([profile_value(profiles[name], k) for k in range(count)]) for name in spec.model.signals}
+    columns = [measured[name] for name in spec.model.signals]
     controller.reset()
     plant.reset()
     y = np.zeros(count)
@@ -98,15 +103,15 @@ def closed_loop(
         y[k] = plant.measure(k)
         u[k] = controller.step(y[k], r[k], *(column[k] for column in columns))
         plant.apply(k, u[k])
-    d = characteristic_polynomial(model.design.poles)
+    d = characteristic_polynomial(spec.design.poles)
     return Trace(
-        model=model,
+        spec=spec,
         k=np.arange(count),
         r=r,
         y=y,
         u=u,
-        y_design=design_response(d, model.model.delay, r),
-        sdp_names=tuple(f"a{m}" for m in range(1, model.model.n + 1)) + ("b",),
-        sdp_values=sdp_series(model, y, u, signals=measured),
+        y_design=design_response(d, spec.model.delay, r),
+        sdp_names=tuple(f"a{m}" for m in range(1, spec.model.n + 1)) + ("b",),
+        sdp_values=sdp_series(spec, y, u, signals=measured),
         signals=measured,
     )

@@ -100,12 +100,12 @@ class Plant:
 class ModelPlant(Plant):
     """An SDP model as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
 
-    def __init__(self, model: Spec, signals: dict[str, Any] | None = None):
-        self.model = model
-        self.section = model.plant or model.model
+    def __init__(self, spec: Spec, signals: dict[str, Any] | None = None):
+        self.spec = spec
+        self.section = spec.plant or spec.model
         self._a = [compile_numeric(tree) for tree in self.section.a]
         self._b = compile_numeric(self.section.b)
-        self._profiles = signal_profiles(model, signals)
+        self._profiles = signal_profiles(spec, signals)
         self.reset()
 
     def reset(self) -> None:

@@ -47,10 +47,10 @@ def profile_value(profile: Any, k: int) -> float:
     return float(values[min(k, len(values) - 1)])
 
 
-def signal_profiles(model: Spec, signals: dict[str, Any] | None) -> dict[str, Any]:
-    profiles = dict(model.simulation.signals) if signals is None else dict(signals)
-    if set(profiles) != set(model.model.signals):
-        raise ValueError(f"signals must be exactly {', '.join(model.model.signals) or 'none'}, got {', '.join(profiles) or 'none'}")
+def signal_profiles(spec: Spec, signals: dict[str, Any] | None) -> dict[str, Any]:
+    profiles = dict(spec.simulation.signals) if signals is None else dict(signals)
+    if set(profiles) != set(spec.model.signals):
+        raise ValueError(f"signals must be exactly {', '.join(spec.model.signals) or 'none'}, got {', '.join(profiles) or 'none'}")
     return profiles
 
 
@@ -68,7 +68,7 @@ def design_response(d: Sequence[float], delay: int, r: np.ndarray) -> np.ndarray
 
 
 def sdp_series(
-    model: Spec, y: Sequence[float], u: Sequence[float], shift: int = 0, signals: dict[str, Sequence[float]] | None = None
+    spec: Spec, y: Sequence[float], u: Sequence[float], shift: int = 0, signals: dict[str, Sequence[float]] | None = None
 ) -> np.ndarray:
     """Every SDP of ``model`` along a recorded run, evaluated at chi_{k+shift}.
 
@@ -76,7 +76,7 @@ def sdp_series(
     before sample 0 are zero; a value that would need a signal after the
     record is NaN.
     """
-    functions = [compile_numeric(tree) for tree in model.model.a + (model.model.b,)]
+    functions = [compile_numeric(tree) for tree in spec.model.a + (spec.model.b,)]
     y_values, u_values = list(map(float, y)), list(map(float, u))
     series = {"y": y_values, "u": u_values}
     for name, values in (signals or {}).items():

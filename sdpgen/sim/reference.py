@@ -45,14 +45,14 @@ class ReferenceController(ControllerBase):
     :class:`sdpgen.Controller`.
     """
 
-    def __init__(self, model: Spec):
-        self.model = model
-        self.n = model.model.n
-        self.delay = model.model.delay
-        self.options = model.codegen
-        self.mode = model.design.future_outputs
-        self.d = characteristic_polynomial(model.design.poles)
-        trees = model.model.a + (model.model.b,)
+    def __init__(self, spec: Spec):
+        self.spec = spec
+        self.n = spec.model.n
+        self.delay = spec.model.delay
+        self.options = spec.codegen
+        self.mode = spec.design.future_outputs
+        self.d = characteristic_polynomial(spec.design.poles)
+        trees = spec.model.a + (spec.model.b,)
         self._sdps = [compile_numeric(tree) for tree in trees]
         # highest shift each SDP can be evaluated at from measurements alone
         self._shift = [min([self.delay] + [sig.lag for sig in signals_in(tree) if sig.name == "y"]) for tree in trees]
@@ -271,7 +271,7 @@ class ReferenceController(ControllerBase):
         self._series["u"][-1] = u_applied
 
     def __repr__(self) -> str:
-        return f"<sdpgen reference controller {self.model.name} from {self.model.source}>"
+        return f"<sdpgen reference controller {self.spec.name} from {self.spec.source}>"
 
 
 def reference_controller(model: Spec) -> ReferenceController:

@@ -21,7 +21,7 @@ def _pole_text(pole: complex) -> str:
     return repr(pole.real) if pole.imag == 0 else _toml_string(f"{pole.real!r}{pole.imag:+}j")
 
 
-def model_file_text(model: Spec) -> str:
+def model_file_text(spec: Spec) -> str:
     """The model file of ``model`` as TOML text (what ``sdpgen linearize`` writes)."""
 
     def section(label: str, part: ModelSection) -> list[str]:
@@ -32,12 +32,12 @@ def model_file_text(model: Spec) -> str:
             lines.append("signals = [" + ", ".join(_toml_string(name) for name in part.signals) + "]")
         return lines + [""]
 
-    options = model.codegen
-    lines = [f"# written by sdpgen linearize from {model.source}", "format = 1", f"name = {_toml_string(model.name)}", ""]
-    lines += section("model", model.model)
-    lines += ["[design]", "poles = [" + ", ".join(_pole_text(pole) for pole in model.design.poles) + "]"]
-    if model.design.future_outputs != "error":
-        lines.append(f"future_outputs = {_toml_string(model.design.future_outputs)}")
+    options = spec.codegen
+    lines = [f"# written by sdpgen linearize from {spec.source}", "format = 1", f"name = {_toml_string(spec.name)}", ""]
+    lines += section("model", spec.model)
+    lines += ["[design]", "poles = [" + ", ".join(_pole_text(pole) for pole in spec.design.poles) + "]"]
+    if spec.design.future_outputs != "error":
+        lines.append(f"future_outputs = {_toml_string(spec.design.future_outputs)}")
     lines += ["", "[codegen]", f"real = {_toml_string(options.real)}", f"b_min = {options.b_min!r}"]
     for key in ("u_min", "u_max", "du_max"):
         if getattr(options, key) is not None:
@@ -49,13 +49,13 @@ def model_file_text(model: Spec) -> str:
         lines += [f"montecarlo_runs = {fixed.montecarlo_runs}", f"montecarlo_spread = {fixed.montecarlo_spread!r}"]
         lines += [f"montecarlo_noise = {fixed.montecarlo_noise!r}", f"montecarlo_seed = {fixed.montecarlo_seed}"]
         lines += [f"range_{name} = [{low!r}, {high!r}]" for name, (low, high) in fixed.ranges]
-    simulation = model.simulation
+    simulation = spec.simulation
     lines += ["", "[simulation]", f"steps = {simulation.steps}"]
     lines.append("reference = [" + ", ".join(f"[{sample}, {value!r}]" for sample, value in simulation.reference) + "]")
     if simulation.signals:
         profiles = ", ".join(f"{name} = [" + ", ".join(f"[{k}, {v!r}]" for k, v in profile) + "]" for name, profile in simulation.signals)
         lines.append(f"signals = {{ {profiles} }}")
     lines.append("")
-    if model.plant is not None:
-        lines += section("plant", model.plant)
+    if spec.plant is not None:
+        lines += section("plant", spec.plant)
     return "\n".join(lines)
