@@ -7,6 +7,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..contract import FIXED_STATUS_FLAGS
 from ..spec import Spec
 
 __all__ = ["ControllerBase"]
@@ -56,6 +57,13 @@ class ControllerBase(ABC):
     def status(self) -> int:
         """``NAME_STATUS_*`` flags of the last step (U_LIMIT 1, RATE_LIMIT 2, GAINS_HELD 4,
         INPUT_FAULT 8, NUMERIC_FAULT 16; SATURATED 32 in fixed point); not sticky."""
+
+    @property
+    def status_names(self) -> tuple[str, ...]:
+        """The flags of :attr:`status` by name (``"U_LIMIT"`` ...), in the contract's order
+        (:data:`sdpgen.contract.FIXED_STATUS_FLAGS`)."""
+        status = self.status
+        return tuple(flag.name for flag in FIXED_STATUS_FLAGS if status & flag.value)
 
     @abstractmethod
     def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:

@@ -138,3 +138,16 @@ def test_layout_limits():
 @pytest.mark.parametrize("unit", sorted(RANK))
 def test_every_layer_exists(unit):
     assert (PACKAGE / f"{unit}.py").exists() or (PACKAGE / unit / "__init__.py").exists()
+
+
+def test_the_contract_is_the_one_source_of_the_flags():
+    import sdpgen
+    from sdpgen import contract
+    from sdpgen.codegen import flag_macros
+
+    assert [flag.value for flag in contract.FIXED_STATUS_FLAGS] == [1, 2, 4, 8, 16, 32]
+    assert [m.macro for m in flag_macros("X", contract.FIXED_STATUS_FLAGS)][-1] == "X_STATUS_SATURATED"
+    assert contract.STEP_ORDER == ("condition", "gains", "hold", "law", "limits", "commit")
+    controller = sdpgen.reference_controller(sdpgen.load_model(PACKAGE.parent / "examples" / "paper_example.toml"))
+    controller.step(float("nan"), 1.0)
+    assert controller.status_names == ("INPUT_FAULT",)
