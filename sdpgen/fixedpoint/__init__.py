@@ -1,24 +1,52 @@
-"""The fixed-point stage: a design lowered to an integer program, scaled, planned, and its twin."""
+"""The fixed-point stage: a :class:`~sdpgen.design.Design` becomes an integer program.
 
-from .program import (
-    FixedProgram,
-    FixedTable,
-    FixedTwin,
-    Node,
-    RangeReport,
-    fixed_program,
-    frac_bits,
-    headroom_report,
-    interval_ranges,
-    interval_widening_bits,
-    lower_design,
-    plan_program,
-    scale_program,
-    to_integer,
-    to_real,
-    watching_twin,
-)
+``real = "fixed"`` adds one stage between design and codegen::
+
+    design -> lower (IR) -> scale (ranges from a double run) -> plan (shifts) -> C / Python twin
+
+Modules, in import order (each imports only those above it):
+
+* :mod:`.formats` -- :func:`frac_bits`, :func:`to_integer`, :func:`to_real`:
+  Q formats and the conversions of ``NAME_*_from_real``;
+* :mod:`.ir` -- :func:`lower_design` turns the design's SymPy assignments into
+  a flat, hash-consed list of elementary operations (:class:`Node`): loads of
+  the state, constants, sums, products, quotients, negation, abs/min/max and
+  one-argument functions (tabulated);
+* :mod:`.machine` -- the controller's state machine (gains, hold, law,
+  commit) shared by the scaling run and the twin;
+* :mod:`.scaling` -- :func:`scale_program` runs the IR in double arithmetic in
+  closed loop against the model file's plant and records every node's range;
+* :mod:`.arithmetic` -- the integer semantics of the C helpers (shifts,
+  saturation, division, table interpolation);
+* :mod:`.plans` -- :func:`plan_program` gives each node its Q format (its
+  range times the headroom, or an explicit range) and fixes every shift,
+  rounding and saturation as a typed plan: a :class:`FixedProgram`;
+* :mod:`.intervals` -- :func:`interval_ranges`, :func:`interval_widening_bits`:
+  naive interval propagation, a cross-check of the scaling run;
+* :mod:`.twin` -- :class:`FixedTwin`, the integer controller in Python, and
+  the headroom report (:func:`watching_twin`, :func:`headroom_report`).
+
+The C of :mod:`sdpgen.codegen.fixed` (through
+:mod:`sdpgen.codegen.fixed_printer`) and the twin both read the plans, each
+with its own rule per plan type, so they compute the same integers; that
+the two independent rules agree is the bit-exactness check.
+
+In the import order this stage follows :mod:`sdpgen.sim` (its scaling run is
+a closed-loop simulation) and precedes :mod:`sdpgen.codegen.fixed`.
+
+Arithmetic: a value of ``word`` bits with ``f`` fraction bits stands for
+``integer * 2**-f``; results saturate to +-(2**(word-1) - 1) (symmetric, so
+negation never overflows) and set ``STATUS_SATURATED``; intermediates use
+``2*word`` bits and are bounded by construction.
+"""
+
 from ..contract import SATURATED
+from .formats import frac_bits, to_integer, to_real
+from .intervals import interval_ranges, interval_widening_bits
+from .ir import Node, lower_design
+from .plans import FixedProgram, FixedTable, fixed_program, plan_program
+from .scaling import scale_program
+from .twin import FixedTwin, RangeReport, headroom_report, watching_twin
 
 __all__ = [
     "Node", "FixedTable", "FixedProgram", "FixedTwin",

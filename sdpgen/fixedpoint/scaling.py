@@ -1,0 +1,190 @@
+"""The scaling run: the IR in double arithmetic, in closed loop, recording every node's range.
+
+:func:`scale_program` runs the model file's verification loop (and any extra
+or Monte Carlo loops); the planner takes each node's Q format from the range
+it records times the headroom.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ..design import Design
+from ..errors import DesignError
+from ..expr import table_lookup
+from ..expr.functions import TABULATED_FUNCTIONS
+from ..sim import Plant, closed_loop, diverged_runs, perturbed_closed_loops
+from .ir import Lowered, Node
+from .machine import _Machine
+
+__all__ = ["scale_program"]
+
+_FUNCTIONS = TABULATED_FUNCTIONS
+
+
+class _Recorder:
+    """Per-node (min, max) over everything evaluated."""
+
+    def __init__(self, count: int):
+        self.low = np.full(count, np.inf)
+        self.high = np.full(count, -np.inf)
+
+    def see(self, index: int, value: float) -> None:
+        if value < self.low[index]:
+            self.low[index] = value
+        if value > self.high[index]:
+            self.high[index] = value
+
+
+class _ScalingRun(_Machine):
+    """The IR in double arithmetic, recording every node's range (the scaling run)."""
+
+    def __init__(self, model, lowered: Lowered, strict: bool = True):
+        self._recorder = _Recorder(len(lowered.nodes))
+        self.inputs = {"y": [math.inf, -math.inf], "r": [math.inf, -math.inf], "u": [math.inf, -math.inf]}
+        self.strict = strict  # a non-finite value raises; else it marks the run failed
+        self.failed = False
+        self._setup(model, lowered)
+
+    def absorb(self, other: "_ScalingRun") -> None:
+        """Take in another run's ranges."""
+        self._recorder.low = np.minimum(self._recorder.low, other._recorder.low)
+        self._recorder.high = np.maximum(self._recorder.high, other._recorder.high)
+        for slot, (low, high) in other.inputs.items():
+            self._see_input(slot, low)
+            self._see_input(slot, high)
+
+    def _see_input(self, slot: str, value: float) -> None:
+        low_high = self.inputs.setdefault(slot, [math.inf, -math.inf])
+        low_high[0] = min(low_high[0], value)
+        low_high[1] = max(low_high[1], value)
+
+    def _input(self, slot: str, value: float) -> float:
+        self._see_input(slot, value)
+        return value
+
+    def _loaded(self, index: int, value: float) -> None:
+        self._recorder.see(index, value)
+
+    def _evaluate(self, index: int, node: Node, values: dict) -> float:
+        operands = [values[i] for i in node.operands]
+        kind = node.kind
+        if kind == "const":
+            value = node.value
+        elif kind == "sum":
+            value = math.fsum(operands)
+        elif kind == "product":
+            value = operands[0] * operands[1]
+        elif kind == "quotient":
+            value = operands[0] / operands[1] if operands[1] != 0.0 else math.copysign(math.inf, operands[0])
+        elif kind == "negate":
+            value = -operands[0]
+        elif kind == "abs":
+            value = abs(operands[0])
+        elif kind == "min":
+            value = min(operands)
+        elif kind == "max":
+            value = max(operands)
+        else:
+            try:
+                value = _true_function(self.lowered.design, node)(operands[0])
+            except (ValueError, OverflowError, ZeroDivisionError):  # outside the function's domain
+                value = math.nan
+        if not math.isfinite(value):
+            if not self.strict:
+                self.failed = True
+                return value
+            model = self.lowered.design.model
+            raise DesignError(
+                f"{model.source}: simulation: the double scaling run of the fixed-point controller is not finite "
+                f"(expected finite values to scale from, got {value!r} in a {kind}); give [codegen.fixed] ranges or change the run"
+            )
+        self._recorder.see(index, value)
+        return value
+
+    def _assignable(self, divisor: float) -> bool:
+        return abs(divisor) >= self.model.codegen.b_min
+
+    def reset(self) -> None:
+        self.init_at(0.0, 0.0, *([0.0] * len(self.lowered.design.signal_history)))
+
+    def init_at(self, y0: float, u0: float, *signals: float) -> None:
+        signals = tuple(self._input(f"signal{i}", value) for i, value in enumerate(signals))
+        self._settle(self._input("y", y0), self._input("u", u0), signals, y0, y0, 0.0)
+        self._status = 0
+
+    def track(self, y: float, r: float, u_applied: float, *signals: float) -> None:
+        signals = tuple(self._input(f"signal{i}", value) for i, value in enumerate(signals))
+        y, r = self._input("y", y), self._input("r", r)
+        fresh, yd, gains, self._status = self._prepare(y, signals)
+        self._commit(fresh, yd, gains, y, r, self._input("u", u_applied), signals)
+
+    def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
+        signals = tuple(self._input(f"signal{i}", value) for i, value in enumerate(signals))
+        y, r = self._input("y", y), self._input("r", r)
+        fresh, yd, gains, status = self._prepare(y, signals)
+        u = self._law(y, r, signals, gains)
+        options = self.model.codegen
+        if options.du_max is not None:
+            u = min(max(u, self.u[0] - options.du_max), self.u[0] + options.du_max)
+        if options.u_max is not None:
+            u = min(u, options.u_max)
+        if options.u_min is not None:
+            u = max(u, options.u_min)
+        self._commit(fresh, yd, gains, y, r, u, signals)
+        self._status = status
+        return u
+
+
+def _true_function(design: Design, node: Node) -> Callable[[float], float]:
+    name = node.function
+    if name == "power":
+        exponent = node.value
+        return lambda x: math.pow(x, exponent)
+    if name == "exponential":
+        base = node.value
+        return lambda x: math.pow(base, x)
+    if name.startswith("table"):
+        return table_lookup(design.model.tables[int(name[5:])])
+    return _FUNCTIONS[name]
+
+
+def _describe_function(node: Node) -> str:
+    if node.function == "power":
+        return f"x**{node.value!r}"
+    if node.function == "exponential":
+        return f"{node.value!r}**x"
+    return f"{node.function}(x)"
+
+
+def scale_program(model, lowered: Lowered, runs: Sequence[tuple[Any, Any]] = ()) -> _ScalingRun:
+    """Run the IR in double arithmetic over the model file's verification run, then ``runs``.
+
+    Parameters
+    ----------
+    model : Spec
+    lowered : Lowered
+    runs : sequence of (plant, reference)
+        More closed loops to observe ranges over (e.g. Monte Carlo plants from
+        :meth:`sdpgen.Plant.from_function`); ``reference`` as for
+        :func:`sdpgen.closed_loop` (None: the model file's).
+
+    Returns
+    -------
+    The run, whose recorder holds every node's (min, max) over all runs.
+    """
+    run = _ScalingRun(model, lowered)
+    closed_loop(run, Plant.from_model(model))
+    for plant, reference in runs:
+        closed_loop(run, plant, reference)
+    options = model.codegen.fixed
+    if options.montecarlo_runs:
+        perturbed = [_ScalingRun(model, lowered, strict=False) for _ in range(options.montecarlo_runs)]
+        y, _ = perturbed_closed_loops(model, perturbed, options.montecarlo_spread, options.montecarlo_noise, options.montecarlo_seed)
+        for other, diverged in zip(perturbed, diverged_runs(model, y)):
+            if not (diverged or other.failed):
+                run.absorb(other)
+    return run

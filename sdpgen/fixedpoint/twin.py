@@ -1,0 +1,206 @@
+"""The twin: the integer controller in Python, bit for bit the generated C, and its headroom report."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..contract import RATE_LIMIT, U_LIMIT
+from .arithmetic import _divide, _down, _interpolate, _narrow, _scale
+from .formats import to_integer, to_real
+from .ir import Node, _slot
+from .machine import _Machine
+from .plans import FixedProgram
+
+__all__ = ["FixedTwin", "RangeReport", "watching_twin", "headroom_report"]
+
+
+class FixedTwin(_Machine):
+    """The integer controller in Python, bit for bit the generated C.
+
+    Reads the same :class:`FixedProgram` plans as the C. ``step`` and friends
+    take and return reals, converted exactly as ``NAME_*_from_real`` and
+    ``NAME_u_to_real`` do; ``step_integer`` works on the integers.
+    """
+
+    def __init__(self, model, program: FixedProgram):
+        self.program = program
+        self._flags = [0]
+        self._setup(model, program.lowered)
+
+    # conversions ---------------------------------------------------------
+    def frac(self, slot: str) -> int:
+        """Fraction bits of ``slot`` ("y", "r", "u", "signal0", ...)."""
+        return self.program.slot_frac(slot)
+
+    def _input(self, slot: str, value: float) -> int:
+        return to_integer(value, self.frac(slot), self.program.word)
+
+    def _clip(self, value: int) -> int:
+        return _narrow(int(value), self.program.limit, self._flags)
+
+    # arithmetic ----------------------------------------------------------
+    def _evaluate(self, index: int, node: Node, values: dict) -> int:
+        program = self.program
+        plan = program.plans[index]
+        kind = plan[0]
+        flags = self._flags
+        rounding, limit, wide = program.rounding, program.limit, program.wide_limit
+        if kind == "const":
+            return plan[1]
+        if kind == "negate":
+            return -values[plan[1]]
+        if kind == "abs":
+            return abs(values[plan[1]])
+        if kind == "fused":
+            return 0  # accumulated inside its sum; never read
+        if kind == "sum":
+            total = 0
+            for a, b, sign, shift in plan[1]:
+                value = values[a] if b is None else values[a] * values[b]
+                value = _down(value, shift, rounding) if shift > 0 else value << -shift  # left shifts fit by construction
+                total += value if sign > 0 else -value
+            return self._result(_scale(total, plan[2], rounding, wide, flags), plan[3])
+        if kind == "product":
+            return self._result(_scale(values[plan[1]] * values[plan[2]], plan[3], rounding, wide, flags), plan[4])
+        if kind == "quotient":
+            numerator = values[plan[1]] << plan[3]
+            divisor = values[plan[2]]
+            rest = plan[4]
+            divisor = _down(divisor, rest, rounding) if rest > 0 else divisor << -rest
+            return _divide(numerator, divisor, limit, rounding, flags)
+        if kind in ("min", "max"):
+            candidates = [_narrow(_scale(values[operand], -shift, rounding, wide, flags), limit, flags) for operand, shift in plan[1]]
+            return min(candidates) if kind == "min" else max(candidates)
+        table = program.tables[plan[2]]
+        return _interpolate(table.values, table.start, table.step_bits, values[plan[1]], rounding, flags)
+
+    def _result(self, value: int, checked: bool) -> int:
+        """A sum's or product's result: saturated where it may overflow, else proven to fit."""
+        if checked:
+            return _narrow(value, self.program.limit, self._flags)
+        if abs(value) > self.program.limit:  # the C would wrap: the plan's proof is wrong
+            raise AssertionError(f"unchecked fixed-point result {value} exceeds the {self.program.word}-bit range")
+        return value
+
+    def _assignable(self, divisor: int) -> bool:
+        return abs(divisor) >= self.program.b_min
+
+    def _convert(self, value: int, source: str, target: str) -> int:
+        """A stored value re-expressed in another slot's format (settle: y0 as r and as y_d)."""
+        shift = self.frac(source) - self.frac(target)
+        return _narrow(_scale(value, shift, self.program.rounding, self.program.wide_limit, self._flags), self.program.limit, self._flags)
+
+    # the C functions -----------------------------------------------------
+    def reset(self) -> None:
+        self.init_at_integer(0, 0, *([0] * len(self.lowered.design.signal_history)))
+
+    def init_at_integer(self, y0: int, u0: int, *signals: int) -> None:
+        """``NAME_init_at`` on integers."""
+        self._flags = [0]
+        y0, u0 = self._clip(y0), self._clip(u0)
+        signals = tuple(self._clip(value) for value in signals)
+        yd0 = self._convert(y0, "y", "yd") if self.lowered.yd_new is not None else 0
+        self._settle(y0, u0, signals, self._convert(y0, "y", "r"), yd0, 0)
+        self._status = self._flags[0]
+
+    def init_at(self, y0: float, u0: float, *signals: float) -> None:
+        self._check_signals(signals)
+        self.init_at_integer(self._input("y", y0), self._input("u", u0), *self._signal_inputs(signals))
+
+    def _signal_inputs(self, signals) -> tuple[int, ...]:
+        return tuple(self._input(f"signal{i}", value) for i, value in enumerate(signals))
+
+    def step_integer(self, y: int, r: int, *signals: int) -> int:
+        """``NAME_step`` on integers: y and r in their formats, u in its format."""
+        self._flags = [0]
+        program = self.program
+        y, r = self._clip(y), self._clip(r)
+        signals = tuple(self._clip(value) for value in signals)
+        fresh, yd, gains, status = self._prepare(y, signals)
+        u = self._law(y, r, signals, gains)
+        if program.du_max is not None:
+            if u > self.u[0] + program.du_max:
+                u = _narrow(self.u[0] + program.du_max, program.limit, self._flags)
+                status |= RATE_LIMIT
+            if u < self.u[0] - program.du_max:
+                u = _narrow(self.u[0] - program.du_max, program.limit, self._flags)
+                status |= RATE_LIMIT
+        if program.u_max is not None and u > program.u_max:
+            u = program.u_max
+            status |= U_LIMIT
+        if program.u_min is not None and u < program.u_min:
+            u = program.u_min
+            status |= U_LIMIT
+        self._commit(fresh, yd, gains, y, r, u, signals)
+        self._status = status | self._flags[0]
+        return u
+
+    def track_integer(self, y: int, r: int, u_applied: int, *signals: int) -> None:
+        """``NAME_track`` on integers."""
+        self._flags = [0]
+        y, r, u_applied = self._clip(y), self._clip(r), self._clip(u_applied)
+        signals = tuple(self._clip(value) for value in signals)
+        fresh, yd, gains, status = self._prepare(y, signals)
+        self._commit(fresh, yd, gains, y, r, u_applied, signals)
+        self._status = status | self._flags[0]
+
+    def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
+        u = self.step_integer(self._input("y", y), self._input("r", r), *self._signal_inputs(signals))
+        return to_real(u, self.frac("u"))
+
+    def track(self, y: float, r: float, u_applied: float, *signals: float) -> None:
+        self._check_signals(signals)
+        self.track_integer(self._input("y", y), self._input("r", r), self._input("u", u_applied), *self._signal_inputs(signals))
+
+    def __repr__(self) -> str:
+        return f"<sdpgen.FixedTwin {self.model.name} (Q, {self.program.word}-bit) from {self.model.source}>"
+
+
+@dataclass(frozen=True)
+class RangeReport:
+    """How close a run came to each format's limit."""
+
+    min_headroom_bits: float  # smallest log2(format limit / largest |integer| seen) over all variables
+    tightest: str  # which variable: vN as in the generated C, or a stored signal
+    per_node: dict[int, float]  # headroom in bits of every node that was ever non-zero
+
+
+class _Watching(FixedTwin):
+    """A twin that also records each node's largest |integer|."""
+
+    def __init__(self, model, program: FixedProgram):
+        self.largest = [0] * len(program.nodes)
+        super().__init__(model, program)
+
+    def _evaluate(self, index: int, node: Node, values: dict) -> int:
+        value = super()._evaluate(index, node, values)
+        self._loaded(index, value)
+        return value
+
+    def _loaded(self, index: int, value: int) -> None:
+        if abs(value) > self.largest[index]:
+            self.largest[index] = abs(value)
+
+
+def watching_twin(model, program: FixedProgram) -> _Watching:
+    """A :class:`FixedTwin` that records every node's largest |integer| (for headroom reports)."""
+    return _Watching(model, program)
+
+
+def headroom_report(twin: _Watching) -> RangeReport:
+    """Smallest headroom, in bits, between the values a run produced and their formats."""
+    program = twin.program
+    best = math.inf
+    tightest = "none"
+    per_node = {}
+    for index, node in enumerate(program.nodes):
+        if node.kind == "const" or twin.largest[index] == 0:
+            continue
+        bits = math.log2(program.limit / twin.largest[index])
+        per_node[index] = bits
+        if bits < best:
+            frac = program.fracs[index]
+            what = f"stored {_slot(node.ref)}" if node.kind == "load" else f"v{index}, {node.kind}"
+            best, tightest = bits, f"{what}, Q{program.word - 1 - frac}.{frac}"
+    return RangeReport(best, tightest, per_node=per_node)
