@@ -1,12 +1,27 @@
 """The fixed-point C printer: one planned node of a :class:`~sdpgen.fixedpoint.FixedProgram` to C text.
 
-Each plan kind has one rule here, mirroring the twin's rule in
-:mod:`sdpgen.fixedpoint` (that mirroring is the bit-exactness check).
+Each plan type of :mod:`sdpgen.fixedpoint.plans` has one rule here (the
+``_RULES`` table), mirroring the twin's rule in :mod:`sdpgen.fixedpoint.twin`;
+the two are independent code, and their agreement is the bit-exactness check.
 """
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from ..fixedpoint import FixedProgram
+from ..fixedpoint.plans import (
+    AbsPlan,
+    ConstPlan,
+    FusedPlan,
+    LoadPlan,
+    LookupPlan,
+    MinMaxPlan,
+    NegatePlan,
+    ProductPlan,
+    QuotientPlan,
+    SumPlan,
+)
 from .floating import Statement
 
 __all__ = ["FixedPrinter", "literal", "power_literal"]
@@ -57,11 +72,12 @@ class FixedPrinter:
         return f"s->previous.{member}" if kind == "previous" else f"{sample}gains.{member}"
 
     def operand(self, index: int) -> str:
+        """A node where it is read: a load's place, a constant's literal, else its variable."""
         plan = self.program.plans[index]
-        if plan[0] == "load":
-            return self.ref(plan[1])
-        if plan[0] == "const":
-            return literal(plan[1], self.program.word)
+        if isinstance(plan, LoadPlan):
+            return self.ref(plan.ref)
+        if isinstance(plan, ConstPlan):
+            return literal(plan.value, self.program.word)
         return f"v{index}"
 
     def wide_operand(self, index: int) -> str:
@@ -87,66 +103,105 @@ class FixedPrinter:
         return literal(1 << bits, 2 * self.program.word)
 
     def expression(self, index: int) -> str:
+        """The C expression of a computed node."""
         plan = self.program.plans[index]
-        kind = plan[0]
-        if kind == "negate":
-            return f"({self.integer})-{self.operand(plan[1])}"
-        if kind == "abs":
-            operand = self.operand(plan[1])
-            return f"({operand} < 0 ? ({self.integer})-{operand} : {operand})"
-        if kind == "sum":
-            total = ""
-            for a, b, sign, shift in plan[1]:
-                text = self.wide_operand(a) if b is None else f"{self.wide_operand(a)} * {self.operand(b)}"
-                if shift > 0:
-                    text = self.scale(text, shift)
-                elif shift < 0:
-                    text = f"{text} * {self.power(-shift)}"  # fits by construction: no saturation needed
-                if not total:
-                    total = text if sign > 0 else f"-({text})"
-                else:
-                    total += f" + {text}" if sign > 0 else f" - {text}"
-            return self.result(self.scale(f"({total})" if plan[2] else total, plan[2]), plan[3])
-        if kind == "product":
-            return self.result(self.scale(f"{self.wide_operand(plan[1])} * {self.operand(plan[2])}", plan[3]), plan[4])
-        if kind == "quotient":
-            self.used.add("divide")
-            numerator = self.wide_operand(plan[1])
-            if plan[3]:
-                numerator += f" * {self.power(plan[3])}"
-            divisor = self.wide_operand(plan[2])
-            if plan[4] > 0:
-                divisor = self.scale(divisor, plan[4])
-            elif plan[4] < 0:
-                divisor = f"{divisor} * {self.power(-plan[4])}"
-            return f"{self.name}_divide({numerator}, {divisor}, status)"
-        if kind in ("min", "max"):
-            candidates = [self.narrow(self.scale(self.wide_operand(operand), -shift)) for operand, shift in plan[1]]
-            result = candidates[0]
-            for candidate in candidates[1:]:
-                result = f"{self.name}_{kind}({result}, {candidate})"  # a function: each argument evaluated once
-                self.used.add(kind)
-            return result
-        if kind == "table":
-            self.used.add("lookup")
-            table = self.program.tables[plan[2]]
-            return (
-                f"{self.name}_lookup({self.name}_table{plan[2]}, {len(table.values) - 1}, "
-                f"{literal(table.start, 2 * self.program.word)}, {table.step_bits}, {self.operand(plan[1])}, status)"
-            )
-        raise AssertionError(f"no C form for plan {kind}")
+        rule = _RULES.get(type(plan))
+        if rule is None:
+            raise AssertionError(f"no C form for plan {type(plan).__name__}")
+        return rule(self, plan)
 
     def statements(self, order: list[int]) -> list[Statement]:
         lines = []
         for index in order:
-            kind = self.program.plans[index][0]
-            if kind in ("load", "const", "fused"):
+            plan = self.program.plans[index]
+            if isinstance(plan, _INLINE):
                 continue
-            node = self.program.nodes[index]
             comment = ""
             frac = self.program.fracs[index]
             q = f"Q{self.program.word - 1 - frac}.{frac}"
-            if node.kind == "function":
-                comment = f"{self.program.tables[index].function} from table {index}"
+            if isinstance(plan, LookupPlan):
+                comment = f"{self.program.tables[plan.table].function} from table {index}"
             lines.append(Statement(f"const {self.integer} v{index} = {self.expression(index)}; /* {q} */", comment))
         return lines
+
+
+#: Plans with no statement of their own: read in place, or accumulated inside their sum.
+_INLINE = (LoadPlan, ConstPlan, FusedPlan)
+
+
+# ---------------------------------------------------------------- one rule per plan type
+# Each mirrors the twin's rule for the same plan in sdpgen.fixedpoint.twin.
+
+
+def _negate(printer: FixedPrinter, plan: NegatePlan) -> str:
+    return f"({printer.integer})-{printer.operand(plan.operand)}"
+
+
+def _abs(printer: FixedPrinter, plan: AbsPlan) -> str:
+    operand = printer.operand(plan.operand)
+    return f"({operand} < 0 ? ({printer.integer})-{operand} : {operand})"
+
+
+def _sum(printer: FixedPrinter, plan: SumPlan) -> str:
+    total = ""
+    for term in plan.terms:
+        text = printer.wide_operand(term.operand)
+        if term.factor is not None:
+            text = f"{text} * {printer.operand(term.factor)}"
+        if term.shift > 0:
+            text = printer.scale(text, term.shift)
+        elif term.shift < 0:
+            text = f"{text} * {printer.power(-term.shift)}"  # fits by construction: no saturation needed
+        if not total:
+            total = text if term.sign > 0 else f"-({text})"
+        else:
+            total += f" + {text}" if term.sign > 0 else f" - {text}"
+    return printer.result(printer.scale(f"({total})" if plan.shift else total, plan.shift), plan.checked)
+
+
+def _product(printer: FixedPrinter, plan: ProductPlan) -> str:
+    return printer.result(printer.scale(f"{printer.wide_operand(plan.a)} * {printer.operand(plan.b)}", plan.shift), plan.checked)
+
+
+def _quotient(printer: FixedPrinter, plan: QuotientPlan) -> str:
+    printer.used.add("divide")
+    numerator = printer.wide_operand(plan.numerator)
+    if plan.scale_up:
+        numerator += f" * {printer.power(plan.scale_up)}"
+    divisor = printer.wide_operand(plan.divisor)
+    if plan.rest > 0:
+        divisor = printer.scale(divisor, plan.rest)
+    elif plan.rest < 0:
+        divisor = f"{divisor} * {printer.power(-plan.rest)}"
+    return f"{printer.name}_divide({numerator}, {divisor}, status)"
+
+
+def _min_max(printer: FixedPrinter, plan: MinMaxPlan) -> str:
+    candidates = [printer.narrow(printer.scale(printer.wide_operand(term.operand), -term.align)) for term in plan.operands]
+    result = candidates[0]
+    for candidate in candidates[1:]:
+        result = f"{printer.name}_{plan.pick}({result}, {candidate})"  # a function: each argument evaluated once
+        printer.used.add(plan.pick)
+    return result
+
+
+def _lookup(printer: FixedPrinter, plan: LookupPlan) -> str:
+    printer.used.add("lookup")
+    table = printer.program.tables[plan.table]
+    word = printer.program.word
+    return (
+        f"{printer.name}_lookup({printer.name}_table{plan.table}, {len(table.values) - 1}, "
+        f"{literal(table.start, 2 * word)}, {table.step_bits}, {printer.operand(plan.argument)}, status)"
+    )
+
+
+#: Plan type -> its C expression.
+_RULES: dict[type, Callable[[FixedPrinter, Any], str]] = {
+    NegatePlan: _negate,
+    AbsPlan: _abs,
+    SumPlan: _sum,
+    ProductPlan: _product,
+    QuotientPlan: _quotient,
+    MinMaxPlan: _min_max,
+    LookupPlan: _lookup,
+}

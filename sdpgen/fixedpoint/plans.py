@@ -1,37 +1,137 @@
 """The plans: every node's format and every shift, rounding and saturation, fixed once.
 
 :func:`plan_program` chooses each node's Q format from the scaling run and
-fixes its plan: a :class:`FixedProgram`, which the C printer
-(:mod:`sdpgen.codegen.fixed_printer`) and the twin (:mod:`.twin`) both read.
+fixes its plan, one typed frozen dataclass per kind of operation (the
+``*Plan`` classes below): a :class:`FixedProgram`. The C printer
+(:mod:`sdpgen.codegen.fixed_printer`) and the twin (:mod:`.twin`) both read
+these plans, each with its own table from plan type to rule, so a new kind
+is one class here and one entry per consumer.
+
+Every shift is clamped to 2*word - 2 bits: beyond that, a wide value becomes
+at most one unit (divisions) or saturates (multiplications).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence, Union
 
 from ..design import Design
-from ..errors import DesignError
-from .arithmetic import _interpolate
-from .formats import frac_bits, to_integer, to_real
+from .formats import frac_bits, to_integer
 from .ir import Lowered, Node, _slot, lower_design
-from .scaling import _describe_function, _ScalingRun, _true_function, scale_program
+from .scaling import _ScalingRun, scale_program
+from .tables import FixedTable, _make_table
 
-__all__ = ["FixedTable", "FixedProgram", "plan_program", "fixed_program"]
+__all__ = [
+    "FixedTable", "FixedProgram", "plan_program", "fixed_program", "Plan",
+    "LoadPlan", "ConstPlan", "FusedPlan", "NegatePlan", "AbsPlan", "SumTerm", "SumPlan",
+    "ProductPlan", "QuotientPlan", "Aligned", "MinMaxPlan", "LookupPlan",
+]
+
+
+# ---------------------------------------------------------------- plan types
+# A shift s > 0 divides by 2**s (rounded as [codegen.fixed] rounding says);
+# s < 0 multiplies by 2**-s. Operands are node indices.
 
 
 @dataclass(frozen=True)
-class FixedTable:
-    """A one-argument function tabulated on a power-of-two grid of its argument's integers."""
+class LoadPlan:
+    """A stored or input value, read in place (no statement of its own)."""
 
-    function: str  # what it replaces, for comments ("atan", "table0", "power 0.5")
-    start: int  # argument integer of entry 0
-    step_bits: int  # entries are 2**step_bits argument integers apart
-    values: tuple[int, ...]  # function values in the node's format
-    low: float  # the real span covered
-    high: float
-    max_error: float  # largest |table - function| over the span, in real units
+    ref: tuple  # the storage place, as Node.ref: ("y",), ("sdp", row, index), ("gain", "fbar", i), ...
+
+
+@dataclass(frozen=True)
+class ConstPlan:
+    """A constant, written as a literal where it is used."""
+
+    value: int  # the constant in the node's format
+
+
+@dataclass(frozen=True)
+class FusedPlan:
+    """A product or negation accumulated inside the one sum that uses it (never evaluated alone)."""
+
+
+@dataclass(frozen=True)
+class NegatePlan:
+    """``-operand`` in the operand's format (saturation is symmetric: it cannot overflow)."""
+
+    operand: int
+
+
+@dataclass(frozen=True)
+class AbsPlan:
+    """``|operand|`` in the operand's format."""
+
+    operand: int
+
+
+@dataclass(frozen=True)
+class SumTerm:
+    """One term of a sum, brought to the sum's working format in the wide type."""
+
+    operand: int  # the term, or the first factor of a fused product
+    factor: int | None  # the second factor of a fused product (exact wide product), None for a plain term
+    sign: int  # +1 added, -1 subtracted
+    shift: int  # to the working format; s < 0 fits by construction (no saturation)
+
+
+@dataclass(frozen=True)
+class SumPlan:
+    """A sum of terms in the finest working format whose worst case fits the wide type."""
+
+    terms: tuple[SumTerm, ...]
+    shift: int  # working format to the node's format (s < 0 saturating)
+    checked: bool  # saturate to word bits; False where the operands' bounds prove the result fits
+
+
+@dataclass(frozen=True)
+class ProductPlan:
+    """``a*b`` (exact in the wide type) brought to the node's format."""
+
+    a: int
+    b: int
+    shift: int  # wide product to the node's format (s < 0 saturating)
+    checked: bool  # as SumPlan.checked
+
+
+@dataclass(frozen=True)
+class QuotientPlan:
+    """``(numerator * 2**scale_up) / divisor'`` rounded, saturated, and divisor 0 saturating."""
+
+    numerator: int
+    divisor: int
+    scale_up: int  # 0 <= scale_up <= word - 1: the numerator's left shift in the wide type
+    rest: int  # divisor' = divisor shifted by rest (at most word - 1 up)
+
+
+@dataclass(frozen=True)
+class Aligned:
+    """A min/max operand brought to the node's format."""
+
+    operand: int
+    align: int  # > 0: times 2**align (saturating); < 0: divided by 2**-align (rounded)
+
+
+@dataclass(frozen=True)
+class MinMaxPlan:
+    """The least or greatest of the aligned operands."""
+
+    pick: str  # "min" or "max", as the node kind and the C helper NAME_min / NAME_max
+    operands: tuple[Aligned, ...]
+
+
+@dataclass(frozen=True)
+class LookupPlan:
+    """A one-argument function, linearly interpolated in its table."""
+
+    argument: int
+    table: int  # index into FixedProgram.tables (the node's own index)
+
+
+Plan = Union[LoadPlan, ConstPlan, FusedPlan, NegatePlan, AbsPlan, SumPlan, ProductPlan, QuotientPlan, MinMaxPlan, LookupPlan]
 
 
 @dataclass(frozen=True)
@@ -42,7 +142,7 @@ class FixedProgram:
     word: int
     rounding: str
     fracs: tuple[int, ...]  # per node
-    plans: tuple[tuple, ...]  # per node, see _plan
+    plans: tuple[Plan, ...]  # per node
     slot_fracs: tuple[tuple[str, int], ...]  # per storage slot
     tables: tuple[FixedTable | None, ...]  # per node (None unless a function node)
     b_min: int  # in the divisor's format, >= 1
@@ -72,20 +172,72 @@ class FixedProgram:
         return self.lowered.design
 
 
+# ---------------------------------------------------------------- the planner
+
+
 def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
-    """Choose every node's format and fix every shift: the :class:`FixedProgram`."""
+    """Choose every node's format and fix every shift: the :class:`FixedProgram`.
+
+    Parameters
+    ----------
+    model : Spec
+        The model file (its ``[codegen]`` and ``[codegen.fixed]`` options).
+    lowered : Lowered
+        The IR, from :func:`~sdpgen.fixedpoint.lower_design`.
+    run : scaling run
+        From :func:`~sdpgen.fixedpoint.scale_program`: every node's observed range.
+
+    Returns
+    -------
+    FixedProgram
+    """
     options = model.codegen.fixed
     word = options.word
-    headroom = options.headroom
-    nodes = lowered.nodes
+    external = _external_fracs(options, lowered, run)
+    formats = _Formats(lowered, run, options, external)
+    formats.resolve()
+    fracs = [formats.known[index] for index in range(len(lowered.nodes))]
+    tables = [formats.tables.get(index) for index in range(len(lowered.nodes))]
+    slot_fracs = formats.slot_fracs
+    for slot, index in formats.writers.items():
+        slot_fracs.setdefault(slot, fracs[index])
+    _check_slots(lowered, fracs, slot_fracs)
+
+    planning = _Planning(fracs, word, _fused_terms(lowered))
+    for index, node in enumerate(lowered.nodes):
+        planning.plans.append(planning.plan(index, node))
+    codegen = model.codegen
+    u_frac = external["u"]
+    limited = lambda value: None if value is None else to_integer(value, u_frac, word)  # noqa: E731
     low, high = run._recorder.low, run._recorder.high
+    return FixedProgram(
+        lowered=lowered,
+        word=word,
+        rounding=options.rounding,
+        fracs=tuple(fracs),
+        plans=tuple(planning.plans),
+        slot_fracs=tuple(sorted(slot_fracs.items())),
+        tables=tuple(tables),
+        b_min=max(1, to_integer(codegen.b_min, slot_fracs["divisor0"], word)),
+        u_min=limited(codegen.u_min),
+        u_max=limited(codegen.u_max),
+        du_max=None if codegen.du_max is None else max(1, to_integer(codegen.du_max, u_frac, word)),
+        observed=tuple(zip(low.tolist(), high.tolist())),
+        headroom=options.headroom,
+    )
 
-    def magnitude(low_value: float, high_value: float) -> float:
-        if not (math.isfinite(low_value) and math.isfinite(high_value)):
-            return 0.0
-        return max(abs(low_value), abs(high_value))
 
-    # Slots read from outside: y, r, u and the signals, explicit or observed.
+def _magnitude(low_value: float, high_value: float) -> float:
+    """The largest |value| of an observed range (0 for a range never seen or not finite)."""
+    if not (math.isfinite(low_value) and math.isfinite(high_value)):
+        return 0.0
+    return max(abs(low_value), abs(high_value))
+
+
+def _external_fracs(options, lowered: Lowered, run: _ScalingRun) -> dict[str, int]:
+    """Formats of the slots read from outside: y, r, u and the signals, explicit or observed."""
+    word, headroom = options.word, options.headroom
+    low, high = run._recorder.low, run._recorder.high
     external: dict[str, int] = {}
     names = {"y": "y", "r": "r", "u": "u"}
     names.update({f"signal{i}": name for i, (name, _) in enumerate(lowered.design.signal_history)})
@@ -97,81 +249,99 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
             observed = run.inputs.get(slot, [0.0, 0.0])
             if slot == "u":  # the quotient before the limits
                 observed = [min(observed[0], low[lowered.u]), max(observed[1], high[lowered.u])]
-            external[slot] = frac_bits(headroom * magnitude(*observed), word)
+            external[slot] = frac_bits(headroom * _magnitude(*observed), word)
+    return external
 
-    # Formats: observed nodes first; loads take their slot's, negation and abs their
-    # operand's, tables follow their argument; slots written by nodes (SDP rows,
-    # gains, y_d) take the writing node's. Resolved in passes until complete.
-    writers = {f"sdp{row}": index for row, index in enumerate(lowered.fresh)}
-    for kind, outputs in (("fbar", lowered.fbar), ("bg", lowered.bg), ("divisor", (lowered.divisor,))):
-        writers.update({f"{kind}{position}": index for position, index in enumerate(outputs)})
-    if lowered.yd_new is not None:
-        writers["yd"] = lowered.yd_new
-    fracs_known: dict[int, int] = {}
-    tables_made: dict[int, FixedTable] = {}
-    slot_fracs: dict[str, int] = dict(external)
-    pending = list(range(len(nodes)))
-    while pending:
-        waiting = []
-        for index in pending:
-            node = nodes[index]
-            frac = None
-            if index == lowered.u:
-                frac = external["u"]
-            elif node.kind == "load":
-                slot = _slot(node.ref)
-                if slot not in slot_fracs and writers.get(slot) in fracs_known:
-                    slot_fracs[slot] = fracs_known[writers[slot]]
-                frac = slot_fracs.get(slot)
-            elif node.kind == "const":
-                frac = frac_bits(abs(node.value), word) if node.value else word - 1
-            elif node.kind in ("negate", "abs"):
-                frac = fracs_known.get(node.operands[0])
-            elif node.kind == "function":
-                argument = node.operands[0]
-                if argument in fracs_known:
-                    tables_made[index], frac = _make_table(
-                        lowered.design, node, fracs_known[argument], low[argument], high[argument],
-                        magnitude(low[index], high[index]) * headroom, options, word,
-                    )
-            else:
-                frac = frac_bits(headroom * magnitude(low[index], high[index]), word)
-            if frac is None:
-                waiting.append(index)
-            else:
-                fracs_known[index] = frac
-        if len(waiting) == len(pending):
-            raise AssertionError(f"fixed-point formats do not resolve: nodes {waiting}")
-        pending = waiting
-    fracs = [fracs_known[index] for index in range(len(nodes))]
-    tables = [tables_made.get(index) for index in range(len(nodes))]
-    for slot, index in writers.items():
-        slot_fracs.setdefault(slot, fracs[index])
-    _check_slots(lowered, fracs, slot_fracs)
 
-    fused = _fused_terms(lowered)
-    plans: list[tuple] = []
-    for index, node in enumerate(nodes):
-        plans.append(_plan(index, node, fracs, word, plans, fused))
-    codegen = model.codegen
-    u_frac = external["u"]
-    divisor_frac = slot_fracs["divisor0"]
-    limited = lambda value: None if value is None else to_integer(value, u_frac, word)  # noqa: E731
-    return FixedProgram(
-        lowered=lowered,
-        word=word,
-        rounding=options.rounding,
-        fracs=tuple(fracs),
-        plans=tuple(plans),
-        slot_fracs=tuple(sorted(slot_fracs.items())),
-        tables=tuple(tables),
-        b_min=max(1, to_integer(codegen.b_min, divisor_frac, word)),
-        u_min=limited(codegen.u_min),
-        u_max=limited(codegen.u_max),
-        du_max=None if codegen.du_max is None else max(1, to_integer(codegen.du_max, u_frac, word)),
-        observed=tuple(zip(low.tolist(), high.tolist())),
-        headroom=headroom,
+class _Formats:
+    """Every node's format, resolved in passes: a node whose format follows another's waits for it.
+
+    Observed nodes take their range's; loads their slot's, negation and abs
+    their operand's, tables follow their argument; slots written by nodes
+    (SDP rows, gains, y_d) take the writing node's.
+    """
+
+    def __init__(self, lowered: Lowered, run: _ScalingRun, options, external: dict[str, int]):
+        self.lowered = lowered
+        self.options = options
+        self.word, self.headroom = options.word, options.headroom
+        self.low, self.high = run._recorder.low, run._recorder.high
+        self.slot_fracs: dict[str, int] = dict(external)
+        self.known: dict[int, int] = {}  # node -> fraction bits
+        self.tables: dict[int, FixedTable] = {}
+        self.writers = {f"sdp{row}": index for row, index in enumerate(lowered.fresh)}
+        for kind, outputs in (("fbar", lowered.fbar), ("bg", lowered.bg), ("divisor", (lowered.divisor,))):
+            self.writers.update({f"{kind}{position}": index for position, index in enumerate(outputs)})
+        if lowered.yd_new is not None:
+            self.writers["yd"] = lowered.yd_new
+
+    def magnitude(self, index: int) -> float:
+        return _magnitude(self.low[index], self.high[index])
+
+    def resolve(self) -> None:
+        lowered = self.lowered
+        pending = list(range(len(lowered.nodes)))
+        while pending:
+            waiting = []
+            for index in pending:
+                node = lowered.nodes[index]
+                if index == lowered.u:  # u is an output slot: its format is u's
+                    frac = self.slot_fracs["u"]
+                else:
+                    frac = _FORMAT_RULES[node.kind](self, index, node)
+                if frac is None:
+                    waiting.append(index)
+                else:
+                    self.known[index] = frac
+            if len(waiting) == len(pending):
+                raise AssertionError(f"fixed-point formats do not resolve: nodes {waiting}")
+            pending = waiting
+
+
+def _format_load(formats: _Formats, index: int, node: Node) -> int | None:
+    slot = _slot(node.ref)
+    writer = formats.writers.get(slot)
+    if slot not in formats.slot_fracs and writer in formats.known:
+        formats.slot_fracs[slot] = formats.known[writer]
+    return formats.slot_fracs.get(slot)
+
+
+def _format_const(formats: _Formats, index: int, node: Node) -> int | None:
+    return frac_bits(abs(node.value), formats.word) if node.value else formats.word - 1
+
+
+def _format_operand(formats: _Formats, index: int, node: Node) -> int | None:
+    return formats.known.get(node.operands[0])
+
+
+def _format_function(formats: _Formats, index: int, node: Node) -> int | None:
+    argument = node.operands[0]
+    if argument not in formats.known:
+        return None
+    formats.tables[index], frac = _make_table(
+        formats.lowered.design, node, formats.known[argument], formats.low[argument], formats.high[argument],
+        formats.magnitude(index) * formats.headroom, formats.options, formats.word,
     )
+    return frac
+
+
+def _format_observed(formats: _Formats, index: int, node: Node) -> int | None:
+    return frac_bits(formats.headroom * formats.magnitude(index), formats.word)
+
+
+#: Node kind -> its format: fraction bits, or None while what it follows is unknown.
+_FORMAT_RULES: dict[str, Callable[[_Formats, int, Node], int | None]] = {
+    "load": _format_load,
+    "const": _format_const,
+    "negate": _format_operand,
+    "abs": _format_operand,
+    "function": _format_function,
+    "sum": _format_observed,
+    "product": _format_observed,
+    "quotient": _format_observed,
+    "min": _format_observed,
+    "max": _format_observed,
+}
 
 
 def _check_slots(lowered: Lowered, fracs: list[int], slot_fracs: dict[str, int]) -> None:
@@ -181,76 +351,6 @@ def _check_slots(lowered: Lowered, fracs: list[int], slot_fracs: dict[str, int])
     for kind, outputs in (("fbar", lowered.fbar), ("bg", lowered.bg), ("divisor", (lowered.divisor,))):
         for position, index in enumerate(outputs):
             assert fracs[index] == slot_fracs[f"{kind}{position}"], f"{kind}{position}"
-
-
-def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_magnitude: float, options, word: int):
-    """Tabulate a one-argument function over its argument's widened range."""
-    function = _true_function(design, node)
-    size = options.table_size
-    limit = (1 << (word - 1)) - 1
-    if not (math.isfinite(low) and math.isfinite(high)):
-        low = high = 0.0
-    centre, half = (low + high) / 2.0, (high - low) / 2.0
-    resolution = math.ldexp(1.0, -arg_frac)
-    half = max(half, resolution * (size - 1) / 2.0) * options.headroom
-    reach = to_real(limit, arg_frac)  # the largest |argument| its format holds
-
-    def grid(span_low: float, span_high: float):
-        count = max(1.0, math.ldexp(span_high - span_low, arg_frac) / (size - 1))
-        step_bits = min(word - 3, max(0, math.ceil(math.log2(count))))  # (v[i+1]-v[i]) * rest stays in the wide type
-        start = max(-limit, min(limit, math.floor(math.ldexp(span_low, arg_frac))))
-        # the power-of-two step may cover the span in fewer than table_size entries: keep only those
-        needed = math.ceil((math.ldexp(span_high, arg_frac) - start) / (1 << step_bits)) + 1
-        points = [to_real(start + (i << step_bits), arg_frac) for i in range(max(2, min(size, needed)))]
-        # entries the argument cannot reach hold the reachable end's value: they must not widen the output format
-        values = [function(max(-reach, min(reach, x))) for x in points]
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError
-        return start, step_bits, points, values
-
-    # Widened, but never across zero where the run stayed on one side (exp(-u**2),
-    # sqrt, log: the far side would only waste the table and the output format),
-    # and never past the argument format's own range.
-    span_low, span_high = centre - half, centre + half
-    if low >= 0.0:
-        span_low = max(span_low, 0.0)
-    if high <= 0.0:
-        span_high = min(span_high, 0.0)
-    span_low, span_high = max(span_low, -reach), min(span_high, reach)
-    try:
-        start, step_bits, points, values = grid(span_low, span_high)
-    except (ValueError, OverflowError, ZeroDivisionError):
-        try:  # outside the function's domain: the observed range only
-            start, step_bits, points, values = grid(low, max(high, low + resolution * (size - 1)))
-        except (ValueError, OverflowError, ZeroDivisionError):
-            raise DesignError(
-                f"{design.model.source}: codegen.fixed: {_describe_function(node)} cannot be tabulated over its observed "
-                f"argument range (expected a function finite on [{low!r}, {high!r}], got a non-finite value)"
-            ) from None
-    frac = frac_bits(max([out_magnitude] + [abs(v) for v in values]), word)
-    integers = tuple(to_integer(v, frac, word) for v in values)
-    # the largest error of the interpolated table, 8 points per interval
-    error = 0.0
-    for i in range(len(integers) - 1):
-        for j in range(8):
-            offset = (j << step_bits) // 8
-            x_int = start + (i << step_bits) + offset
-            if abs(x_int) > limit:
-                continue  # not reachable
-            x = to_real(x_int, arg_frac)
-            try:
-                exact = function(x)
-            except (ValueError, OverflowError, ZeroDivisionError):
-                continue
-            approx = to_real(_interpolate(integers, start, step_bits, x_int, options.rounding, [0]), frac)
-            error = max(error, abs(approx - exact))
-    table = FixedTable(
-        function=_describe_function(node), start=start, step_bits=step_bits, values=integers,
-        low=points[0], high=points[-1], max_error=error,
-    )
-    return table, frac
-
-
 def _fused_terms(lowered: Lowered) -> dict[int, tuple[int, int, int | None]]:
     """Sum operands folded into their sum: node -> (sign, a, b), b None for a plain term.
 
@@ -288,91 +388,128 @@ def _fused_terms(lowered: Lowered) -> dict[int, tuple[int, int, int | None]]:
     return fused
 
 
-def _plan(index: int, node: Node, fracs: list[int], word: int, plans_so_far: list[tuple], fused: dict) -> tuple:
-    """Every shift of one node, fixed once for the C and the Python twin.
 
-    * ``("sum", ((a, b, sign, shift), ...), final, checked)``: each term,
-      ``a`` or the exact wide product ``a*b`` (b not None), divided by
-      2**shift (shift > 0, rounded) or multiplied by 2**-shift, then added
-      with its sign; the working format is the finest the operands' formats
-      allow without any overflow of the wide sum. The sum is then divided by
-      2**final (final > 0, rounded) or multiplied by 2**-final (saturating);
-    * ``("fused",)``: a product or negation accumulated inside its sum;
-    * ``("product", a, b, shift, checked)``: a*b divided by 2**shift (> 0) or
-      multiplied by 2**-shift (< 0, saturating);
-    * ``checked`` is False where the operands' formats prove the result fits
-      its own: saturation only where overflow is possible;
-    * ``("quotient", a, b, scale_up, rest)``: (a * 2**scale_up) / b', with b'
-      = b divided by 2**rest (> 0) or times 2**-rest (< 0);
-    * ``("min"/"max", ((operand, align), ...))``: each operand times 2**align
-      (saturating) or divided by 2**-align, then compared;
-    * ``("table", argument, node)``, ``("load", ref)``, ``("const", integer)``,
-      ``("negate"/"abs", operand)``.
 
-    Every shift is clamped to 2*word - 2 bits: beyond that, a wide value
-    becomes at most one unit (divisions) or saturates (multiplications).
-    """
-    kind = node.kind
-    frac = fracs[index]
-    most = 2 * word - 2
-    limit = (1 << (word - 1)) - 1
+class _Planning:
+    """What every planning rule reads: the formats, the plans made so far, the fused terms."""
 
-    def clamp(shift: int) -> int:
-        return max(-most, min(most, shift))
+    def __init__(self, fracs: list[int], word: int, fused: dict[int, tuple[int, int, int | None]]):
+        self.fracs = fracs
+        self.word = word
+        self.fused = fused
+        self.plans: list[Plan] = []  # of the nodes before the one being planned
+        self.most = 2 * word - 2
+        self.limit = (1 << (word - 1)) - 1
 
-    def bound(operand: int) -> float:
+    def plan(self, index: int, node: Node) -> Plan:
+        """Every shift of one node, fixed once for the C and the Python twin."""
+        if node.kind not in ("load", "const") and index in self.fused:
+            return FusedPlan()
+        return _PLAN_RULES[node.kind](self, index, node)
+
+    def clamp(self, shift: int) -> int:
+        return max(-self.most, min(self.most, shift))
+
+    def bound(self, operand: int) -> float:
         """The largest magnitude ``operand`` can have: its constant, or its format's limit."""
-        if plans_so_far[operand][0] == "const":
-            return abs(plans_so_far[operand][1]) * 2.0 ** -fracs[operand]
-        return limit * 2.0 ** -fracs[operand]
+        plan = self.plans[operand]
+        if isinstance(plan, ConstPlan):
+            return abs(plan.value) * 2.0 ** -self.fracs[operand]
+        return self.limit * 2.0 ** -self.fracs[operand]
 
-    def may_overflow(magnitude: float, roundings: int) -> bool:
+    def may_overflow(self, index: int, magnitude: float, roundings: int) -> bool:
         # each rounding may add one unit of the result; margin for the float estimate itself
-        return magnitude * 2.0**frac * (1 + 2.0**-40) + roundings >= limit
+        return magnitude * 2.0 ** self.fracs[index] * (1 + 2.0**-40) + roundings >= self.limit
 
-    if kind == "load":
-        return ("load", node.ref)
-    if kind == "const":
-        return ("const", to_integer(node.value, frac, word))
-    if index in fused:
-        return ("fused",)
-    if kind in ("negate", "abs"):
-        return (kind, node.operands[0])
-    if kind == "sum":
-        terms = []  # (a, b, sign, frac of the exact term, bound)
-        for operand in node.operands:
-            sign, a, b = fused.get(operand, (1, operand, None))
-            if b is None:
-                terms.append((a, None, sign, fracs[a], bound(a)))
-            else:
-                terms.append((a, b, sign, fracs[a] + fracs[b], bound(a) * bound(b)))
-        total = math.fsum(term[4] for term in terms)
-        wide_limit = (1 << (2 * word - 2)) - 1
-        finest = max(term[3] for term in terms)
-        # the finest working format whose worst-case sum (each rounding one unit) still fits
-        work = finest if total == 0.0 else min(finest, math.floor(math.log2((wide_limit - len(terms) - 1) / (total * (1 + 2.0**-40)))))
-        planned = tuple((a, b, sign, min(most, term_frac - work)) for a, b, sign, term_frac, _ in terms)
-        return ("sum", planned, clamp(work - frac), may_overflow(total, len(terms) + 1))
-    if kind == "product":
-        a, b = node.operands
-        return ("product", a, b, clamp(fracs[a] + fracs[b] - frac), may_overflow(bound(a) * bound(b), 1))
-    if kind == "quotient":
-        a, b = node.operands
-        total = frac + fracs[b] - fracs[a]  # quotient integer = a * 2**total / b
-        scale_up = max(0, min(total, word - 1))
-        rest = total - scale_up  # > 0: divisor shifted down; < 0: divisor shifted up (at most word - 1)
-        rest = max(-(word - 1), min(most, rest))
-        return ("quotient", a, b, scale_up, rest)
-    if kind in ("min", "max"):
-        return (kind, tuple((t, clamp(frac - fracs[t])) for t in node.operands))
-    return ("table", node.operands[0], index)
+
+def _plan_load(planning: _Planning, index: int, node: Node) -> Plan:
+    return LoadPlan(node.ref)
+
+
+def _plan_const(planning: _Planning, index: int, node: Node) -> Plan:
+    return ConstPlan(to_integer(node.value, planning.fracs[index], planning.word))
+
+
+def _plan_negate(planning: _Planning, index: int, node: Node) -> Plan:
+    return NegatePlan(node.operands[0])
+
+
+def _plan_abs(planning: _Planning, index: int, node: Node) -> Plan:
+    return AbsPlan(node.operands[0])
+
+
+def _plan_sum(planning: _Planning, index: int, node: Node) -> Plan:
+    fracs, word = planning.fracs, planning.word
+    terms = []  # (operand, factor, sign, frac of the exact term, bound)
+    for operand in node.operands:
+        sign, a, b = planning.fused.get(operand, (1, operand, None))
+        if b is None:
+            terms.append((a, None, sign, fracs[a], planning.bound(a)))
+        else:
+            terms.append((a, b, sign, fracs[a] + fracs[b], planning.bound(a) * planning.bound(b)))
+    total = math.fsum(term[4] for term in terms)
+    wide_limit = (1 << (2 * word - 2)) - 1
+    finest = max(term[3] for term in terms)
+    # the finest working format whose worst-case sum (each rounding one unit) still fits
+    work = finest if total == 0.0 else min(finest, math.floor(math.log2((wide_limit - len(terms) - 1) / (total * (1 + 2.0**-40)))))
+    planned = tuple(SumTerm(a, b, sign, min(planning.most, term_frac - work)) for a, b, sign, term_frac, _ in terms)
+    return SumPlan(planned, planning.clamp(work - fracs[index]), planning.may_overflow(index, total, len(terms) + 1))
+
+
+def _plan_product(planning: _Planning, index: int, node: Node) -> Plan:
+    fracs = planning.fracs
+    a, b = node.operands
+    shift = planning.clamp(fracs[a] + fracs[b] - fracs[index])
+    return ProductPlan(a, b, shift, planning.may_overflow(index, planning.bound(a) * planning.bound(b), 1))
+
+
+def _plan_quotient(planning: _Planning, index: int, node: Node) -> Plan:
+    fracs, word = planning.fracs, planning.word
+    a, b = node.operands
+    total = fracs[index] + fracs[b] - fracs[a]  # quotient integer = a * 2**total / b
+    scale_up = max(0, min(total, word - 1))
+    rest = total - scale_up  # > 0: divisor shifted down; < 0: divisor shifted up (at most word - 1)
+    return QuotientPlan(a, b, scale_up, max(-(word - 1), min(planning.most, rest)))
+
+
+def _plan_min_max(planning: _Planning, index: int, node: Node) -> Plan:
+    frac = planning.fracs[index]
+    return MinMaxPlan(node.kind, tuple(Aligned(t, planning.clamp(frac - planning.fracs[t])) for t in node.operands))
+
+
+def _plan_function(planning: _Planning, index: int, node: Node) -> Plan:
+    return LookupPlan(node.operands[0], index)
+
+
+#: Node kind -> its plan (the one place a node kind becomes a plan type).
+_PLAN_RULES: dict[str, Callable[[_Planning, int, Node], Plan]] = {
+    "load": _plan_load,
+    "const": _plan_const,
+    "negate": _plan_negate,
+    "abs": _plan_abs,
+    "sum": _plan_sum,
+    "product": _plan_product,
+    "quotient": _plan_quotient,
+    "min": _plan_min_max,
+    "max": _plan_min_max,
+    "function": _plan_function,
+}
 
 
 def fixed_program(model, design: Design, runs: Sequence[tuple[Any, Any]] = ()) -> FixedProgram:
     """Lower, scale and plan ``design``: the whole fixed-point stage.
 
-    ``runs`` are extra (plant, reference) closed loops whose ranges the
-    formats must also cover (see :func:`scale_program`).
+    Parameters
+    ----------
+    model : Spec
+    design : Design
+    runs : sequence of (plant, reference)
+        Extra closed loops whose ranges the formats must also cover (see
+        :func:`~sdpgen.fixedpoint.scale_program`).
+
+    Returns
+    -------
+    FixedProgram
     """
     lowered = lower_design(design)
     run = scale_program(model, lowered, runs)

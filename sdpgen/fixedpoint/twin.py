@@ -4,13 +4,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Callable
 
 from ..contract import RATE_LIMIT, U_LIMIT
 from .arithmetic import _divide, _down, _interpolate, _narrow, _scale
 from .formats import to_integer, to_real
 from .ir import Node, _slot
 from .machine import _Machine
-from .plans import FixedProgram
+from .plans import (
+    AbsPlan,
+    ConstPlan,
+    FixedProgram,
+    FusedPlan,
+    LookupPlan,
+    MinMaxPlan,
+    NegatePlan,
+    ProductPlan,
+    QuotientPlan,
+    SumPlan,
+)
 
 __all__ = ["FixedTwin", "RangeReport", "watching_twin", "headroom_report"]
 
@@ -41,39 +53,8 @@ class FixedTwin(_Machine):
 
     # arithmetic ----------------------------------------------------------
     def _evaluate(self, index: int, node: Node, values: dict) -> int:
-        program = self.program
-        plan = program.plans[index]
-        kind = plan[0]
-        flags = self._flags
-        rounding, limit, wide = program.rounding, program.limit, program.wide_limit
-        if kind == "const":
-            return plan[1]
-        if kind == "negate":
-            return -values[plan[1]]
-        if kind == "abs":
-            return abs(values[plan[1]])
-        if kind == "fused":
-            return 0  # accumulated inside its sum; never read
-        if kind == "sum":
-            total = 0
-            for a, b, sign, shift in plan[1]:
-                value = values[a] if b is None else values[a] * values[b]
-                value = _down(value, shift, rounding) if shift > 0 else value << -shift  # left shifts fit by construction
-                total += value if sign > 0 else -value
-            return self._result(_scale(total, plan[2], rounding, wide, flags), plan[3])
-        if kind == "product":
-            return self._result(_scale(values[plan[1]] * values[plan[2]], plan[3], rounding, wide, flags), plan[4])
-        if kind == "quotient":
-            numerator = values[plan[1]] << plan[3]
-            divisor = values[plan[2]]
-            rest = plan[4]
-            divisor = _down(divisor, rest, rounding) if rest > 0 else divisor << -rest
-            return _divide(numerator, divisor, limit, rounding, flags)
-        if kind in ("min", "max"):
-            candidates = [_narrow(_scale(values[operand], -shift, rounding, wide, flags), limit, flags) for operand, shift in plan[1]]
-            return min(candidates) if kind == "min" else max(candidates)
-        table = program.tables[plan[2]]
-        return _interpolate(table.values, table.start, table.step_bits, values[plan[1]], rounding, flags)
+        plan = self.program.plans[index]
+        return _RULES[type(plan)](self, plan, values)
 
     def _result(self, value: int, checked: bool) -> int:
         """A sum's or product's result: saturated where it may overflow, else proven to fit."""
@@ -155,6 +136,80 @@ class FixedTwin(_Machine):
 
     def __repr__(self) -> str:
         return f"<sdpgen.FixedTwin {self.model.name} (Q, {self.program.word}-bit) from {self.model.source}>"
+
+
+# ---------------------------------------------------------------- one rule per plan type
+# Each mirrors the C text of the same plan in sdpgen.codegen.fixed_printer;
+# that the two independent rules agree is the bit-exactness check.
+
+
+def _const(twin: FixedTwin, plan: ConstPlan, values: dict) -> int:
+    return plan.value
+
+
+def _fused(twin: FixedTwin, plan: FusedPlan, values: dict) -> int:
+    return 0  # accumulated inside its sum; never read
+
+
+def _negate(twin: FixedTwin, plan: NegatePlan, values: dict) -> int:
+    return -values[plan.operand]
+
+
+def _abs(twin: FixedTwin, plan: AbsPlan, values: dict) -> int:
+    return abs(values[plan.operand])
+
+
+def _sum(twin: FixedTwin, plan: SumPlan, values: dict) -> int:
+    program = twin.program
+    rounding = program.rounding
+    total = 0
+    for term in plan.terms:
+        value = values[term.operand] if term.factor is None else values[term.operand] * values[term.factor]
+        value = _down(value, term.shift, rounding) if term.shift > 0 else value << -term.shift  # left shifts fit by construction
+        total += value if term.sign > 0 else -value
+    return twin._result(_scale(total, plan.shift, rounding, program.wide_limit, twin._flags), plan.checked)
+
+
+def _product(twin: FixedTwin, plan: ProductPlan, values: dict) -> int:
+    program = twin.program
+    product = values[plan.a] * values[plan.b]
+    return twin._result(_scale(product, plan.shift, program.rounding, program.wide_limit, twin._flags), plan.checked)
+
+
+def _quotient(twin: FixedTwin, plan: QuotientPlan, values: dict) -> int:
+    program = twin.program
+    numerator = values[plan.numerator] << plan.scale_up
+    divisor = values[plan.divisor]
+    divisor = _down(divisor, plan.rest, program.rounding) if plan.rest > 0 else divisor << -plan.rest
+    return _divide(numerator, divisor, program.limit, program.rounding, twin._flags)
+
+
+def _min_max(twin: FixedTwin, plan: MinMaxPlan, values: dict) -> int:
+    program, flags = twin.program, twin._flags
+    candidates = [
+        _narrow(_scale(values[term.operand], -term.align, program.rounding, program.wide_limit, flags), program.limit, flags)
+        for term in plan.operands
+    ]
+    return min(candidates) if plan.pick == "min" else max(candidates)
+
+
+def _lookup(twin: FixedTwin, plan: LookupPlan, values: dict) -> int:
+    table = twin.program.tables[plan.table]
+    return _interpolate(table.values, table.start, table.step_bits, values[plan.argument], twin.program.rounding, twin._flags)
+
+
+#: Plan type -> its integer evaluation (loads are read by the state machine, not here).
+_RULES: dict[type, Callable[[FixedTwin, Any, dict], int]] = {
+    ConstPlan: _const,
+    FusedPlan: _fused,
+    NegatePlan: _negate,
+    AbsPlan: _abs,
+    SumPlan: _sum,
+    ProductPlan: _product,
+    QuotientPlan: _quotient,
+    MinMaxPlan: _min_max,
+    LookupPlan: _lookup,
+}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,100 @@
+"""Tables: a one-argument function tabulated on a power-of-two grid of its argument's integers.
+
+The planner tabulates every function node (atan, a [[table]], a non-integer
+power) over its argument's widened observed range; the C and the twin
+interpolate it linearly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..errors import DesignError
+from .arithmetic import _interpolate
+from .formats import frac_bits, to_integer, to_real
+from .ir import Node
+from .scaling import _describe_function, _true_function
+
+__all__ = ["FixedTable"]
+
+
+@dataclass(frozen=True)
+class FixedTable:
+    """A one-argument function tabulated on a power-of-two grid of its argument's integers."""
+
+    function: str  # what it replaces, for comments ("atan", "table0", "power 0.5")
+    start: int  # argument integer of entry 0
+    step_bits: int  # entries are 2**step_bits argument integers apart
+    values: tuple[int, ...]  # function values in the node's format
+    low: float  # the real span covered
+    high: float
+    max_error: float  # largest |table - function| over the span, in real units
+
+
+def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_magnitude: float, options, word: int):
+    """Tabulate a one-argument function over its argument's widened range."""
+    function = _true_function(design, node)
+    size = options.table_size
+    limit = (1 << (word - 1)) - 1
+    if not (math.isfinite(low) and math.isfinite(high)):
+        low = high = 0.0
+    centre, half = (low + high) / 2.0, (high - low) / 2.0
+    resolution = math.ldexp(1.0, -arg_frac)
+    half = max(half, resolution * (size - 1) / 2.0) * options.headroom
+    reach = to_real(limit, arg_frac)  # the largest |argument| its format holds
+
+    def grid(span_low: float, span_high: float):
+        count = max(1.0, math.ldexp(span_high - span_low, arg_frac) / (size - 1))
+        step_bits = min(word - 3, max(0, math.ceil(math.log2(count))))  # (v[i+1]-v[i]) * rest stays in the wide type
+        start = max(-limit, min(limit, math.floor(math.ldexp(span_low, arg_frac))))
+        # the power-of-two step may cover the span in fewer than table_size entries: keep only those
+        needed = math.ceil((math.ldexp(span_high, arg_frac) - start) / (1 << step_bits)) + 1
+        points = [to_real(start + (i << step_bits), arg_frac) for i in range(max(2, min(size, needed)))]
+        # entries the argument cannot reach hold the reachable end's value: they must not widen the output format
+        values = [function(max(-reach, min(reach, x))) for x in points]
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError
+        return start, step_bits, points, values
+
+    # Widened, but never across zero where the run stayed on one side (exp(-u**2),
+    # sqrt, log: the far side would only waste the table and the output format),
+    # and never past the argument format's own range.
+    span_low, span_high = centre - half, centre + half
+    if low >= 0.0:
+        span_low = max(span_low, 0.0)
+    if high <= 0.0:
+        span_high = min(span_high, 0.0)
+    span_low, span_high = max(span_low, -reach), min(span_high, reach)
+    try:
+        start, step_bits, points, values = grid(span_low, span_high)
+    except (ValueError, OverflowError, ZeroDivisionError):
+        try:  # outside the function's domain: the observed range only
+            start, step_bits, points, values = grid(low, max(high, low + resolution * (size - 1)))
+        except (ValueError, OverflowError, ZeroDivisionError):
+            raise DesignError(
+                f"{design.model.source}: codegen.fixed: {_describe_function(node)} cannot be tabulated over its observed "
+                f"argument range (expected a function finite on [{low!r}, {high!r}], got a non-finite value)"
+            ) from None
+    frac = frac_bits(max([out_magnitude] + [abs(v) for v in values]), word)
+    integers = tuple(to_integer(v, frac, word) for v in values)
+    # the largest error of the interpolated table, 8 points per interval
+    error = 0.0
+    for i in range(len(integers) - 1):
+        for j in range(8):
+            offset = (j << step_bits) // 8
+            x_int = start + (i << step_bits) + offset
+            if abs(x_int) > limit:
+                continue  # not reachable
+            x = to_real(x_int, arg_frac)
+            try:
+                exact = function(x)
+            except (ValueError, OverflowError, ZeroDivisionError):
+                continue
+            approx = to_real(_interpolate(integers, start, step_bits, x_int, options.rounding, [0]), frac)
+            error = max(error, abs(approx - exact))
+    table = FixedTable(
+        function=_describe_function(node), start=start, step_bits=step_bits, values=integers,
+        low=points[0], high=points[-1], max_error=error,
+    )
+    return table, frac
