@@ -18,9 +18,12 @@ Modules, in import order (each imports only those above it):
   closed loop against the model file's plant and records every node's range;
 * :mod:`.arithmetic` -- the integer semantics of the C helpers (shifts,
   saturation, division, table interpolation);
+* :mod:`.tables` -- :class:`FixedTable`: a one-argument function tabulated
+  over its argument's widened range, with its interpolation error;
 * :mod:`.plans` -- :func:`plan_program` gives each node its Q format (its
   range times the headroom, or an explicit range) and fixes every shift,
-  rounding and saturation as a typed plan: a :class:`FixedProgram`;
+  rounding and saturation as a typed plan (one frozen dataclass per kind: ``LoadPlan``, ``SumPlan``,
+  ...): a :class:`FixedProgram`;
 * :mod:`.intervals` -- :func:`interval_ranges`, :func:`interval_widening_bits`:
   naive interval propagation, a cross-check of the scaling run;
 * :mod:`.twin` -- :class:`FixedTwin`, the integer controller in Python, and

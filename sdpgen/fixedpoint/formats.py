@@ -11,7 +11,20 @@ __all__ = ["frac_bits", "to_integer", "to_real"]
 
 
 def frac_bits(magnitude: float, word: int) -> int:
-    """Fraction bits of the ``word``-bit format whose range just exceeds ``magnitude``."""
+    """Fraction bits of the ``word``-bit format whose range just exceeds ``magnitude``.
+
+    Parameters
+    ----------
+    magnitude : float
+        The largest |value| to hold (0, inf or NaN: taken as 1).
+    word : int
+        Bits per value, sign included.
+
+    Returns
+    -------
+    int
+        Between ``-word`` and ``2*word - 2``.
+    """
     if magnitude <= 0.0 or not math.isfinite(magnitude):
         magnitude = 1.0
     exponent = math.frexp(magnitude)[1]  # magnitude < 2**exponent
@@ -19,7 +32,20 @@ def frac_bits(magnitude: float, word: int) -> int:
 
 
 def to_integer(value: float, frac: int, word: int) -> int:
-    """``value * 2**frac`` rounded half away from zero, saturated; NaN -> 0 (what NAME_*_from_real does)."""
+    """``value * 2**frac`` rounded half away from zero, saturated; NaN -> 0 (what NAME_*_from_real does).
+
+    Parameters
+    ----------
+    value : float
+    frac : int
+        Fraction bits of the target format.
+    word : int
+        Bits per value: the result lies in +-(2**(word-1) - 1).
+
+    Returns
+    -------
+    int
+    """
     limit = (1 << (word - 1)) - 1
     if value != value:
         return 0
@@ -38,5 +64,16 @@ def to_integer(value: float, frac: int, word: int) -> int:
 
 
 def to_real(value: int, frac: int) -> float:
-    """The real a ``frac``-fraction-bit integer stands for (exact in double)."""
+    """The real a ``frac``-fraction-bit integer stands for (exact in double).
+
+    Parameters
+    ----------
+    value : int
+    frac : int
+
+    Returns
+    -------
+    float
+        ``value * 2**-frac``.
+    """
     return math.ldexp(float(value), -frac)

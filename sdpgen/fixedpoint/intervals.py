@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 from .formats import to_real
+from .ir import Node
 from .plans import FixedProgram
 
 __all__ = ["interval_ranges", "interval_widening_bits"]
@@ -18,46 +20,83 @@ def interval_ranges(program: FixedProgram) -> tuple[tuple[float, float], ...]:
     table's values). It encloses every observed value, and through the f-bar
     recursion it is far wider than what the run saw, which is why formats
     come from the run: this is only a cross-check of the scaling run.
+
+    Parameters
+    ----------
+    program : FixedProgram
+
+    Returns
+    -------
+    tuple of (low, high)
+        Per node, in real units.
     """
     intervals: list[tuple[float, float]] = []
     for index, node in enumerate(program.nodes):
         operands = [intervals[i] for i in node.operands]
-        kind = node.kind
-        if kind == "load":
-            interval = program.observed[index]
-        elif kind == "const":
-            interval = (node.value, node.value)
-        elif kind == "sum":
-            interval = (math.fsum(low for low, _ in operands), math.fsum(high for _, high in operands))
-        elif kind == "product":
-            (a, b), (c, d) = operands
-            corners = [a * c, a * d, b * c, b * d]
-            interval = (min(corners), max(corners))
-        elif kind == "quotient":
-            (a, b), (c, d) = operands
-            if c <= 0.0 <= d:
-                interval = (-math.inf, math.inf)
-            else:
-                corners = [a / c, a / d, b / c, b / d]
-                interval = (min(corners), max(corners))
-        elif kind == "negate":
-            interval = (-operands[0][1], -operands[0][0])
-        elif kind == "abs":
-            low, high = operands[0]
-            interval = (0.0 if low <= 0.0 <= high else min(abs(low), abs(high)), max(abs(low), abs(high)))
-        elif kind in ("min", "max"):
-            pick = min if kind == "min" else max
-            interval = (pick(low for low, _ in operands), pick(high for _, high in operands))
-        else:
-            table = program.tables[index]
-            values = [to_real(value, program.fracs[index]) for value in table.values]
-            interval = (min(values), max(values))
-        intervals.append(interval)
+        intervals.append(_INTERVAL_RULES[node.kind](program, index, node, operands))
     return tuple(intervals)
 
 
+Interval = tuple[float, float]
+
+
+def _product(program: FixedProgram, index: int, node: Node, operands: list[Interval]) -> Interval:
+    (a, b), (c, d) = operands
+    corners = [a * c, a * d, b * c, b * d]
+    return (min(corners), max(corners))
+
+
+def _quotient(program: FixedProgram, index: int, node: Node, operands: list[Interval]) -> Interval:
+    (a, b), (c, d) = operands
+    if c <= 0.0 <= d:
+        return (-math.inf, math.inf)
+    corners = [a / c, a / d, b / c, b / d]
+    return (min(corners), max(corners))
+
+
+def _abs(program: FixedProgram, index: int, node: Node, operands: list[Interval]) -> Interval:
+    low, high = operands[0]
+    return (0.0 if low <= 0.0 <= high else min(abs(low), abs(high)), max(abs(low), abs(high)))
+
+
+def _min_max(program: FixedProgram, index: int, node: Node, operands: list[Interval]) -> Interval:
+    pick = min if node.kind == "min" else max
+    return (pick(low for low, _ in operands), pick(high for _, high in operands))
+
+
+def _function(program: FixedProgram, index: int, node: Node, operands: list[Interval]) -> Interval:
+    values = [to_real(value, program.fracs[index]) for value in program.tables[index].values]
+    return (min(values), max(values))
+
+
+#: Node kind -> its interval from its operands' (a load: its observed range).
+_INTERVAL_RULES: dict[str, Callable[[FixedProgram, int, Node, list[Interval]], Interval]] = {
+    "load": lambda program, index, node, operands: program.observed[index],
+    "const": lambda program, index, node, operands: (node.value, node.value),
+    "sum": lambda program, index, node, operands: (math.fsum(low for low, _ in operands), math.fsum(high for _, high in operands)),
+    "product": _product,
+    "quotient": _quotient,
+    "negate": lambda program, index, node, operands: (-operands[0][1], -operands[0][0]),
+    "abs": _abs,
+    "min": _min_max,
+    "max": _min_max,
+    "function": _function,
+}
+
+
 def interval_widening_bits(program: FixedProgram) -> tuple[float, int]:
-    """The most bits naive intervals would add to any node's format, and that node."""
+    """The most bits naive intervals would add to any node's format, and that node.
+
+    Parameters
+    ----------
+    program : FixedProgram
+
+    Returns
+    -------
+    (bits, node) : (float, int)
+        ``bits`` may be inf (an interval through a division by zero); node -1
+        when no computed node was ever non-zero.
+    """
     worst, where = 0.0, -1
     for index, ((low, high), (seen_low, seen_high)) in enumerate(zip(interval_ranges(program), program.observed)):
         seen = max(abs(seen_low), abs(seen_high))

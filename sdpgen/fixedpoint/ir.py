@@ -175,6 +175,15 @@ class _Lowering:
 def lower_design(design: Design) -> Lowered:
     """The per-sample computation of ``design`` as IR nodes.
 
+    Parameters
+    ----------
+    design : Design
+
+    Returns
+    -------
+    Lowered
+        The nodes (operands before users) and the outputs each C function computes.
+
     Raises
     ------
     DesignError

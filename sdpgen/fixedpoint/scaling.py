@@ -72,27 +72,7 @@ class _ScalingRun(_Machine):
     def _evaluate(self, index: int, node: Node, values: dict) -> float:
         operands = [values[i] for i in node.operands]
         kind = node.kind
-        if kind == "const":
-            value = node.value
-        elif kind == "sum":
-            value = math.fsum(operands)
-        elif kind == "product":
-            value = operands[0] * operands[1]
-        elif kind == "quotient":
-            value = operands[0] / operands[1] if operands[1] != 0.0 else math.copysign(math.inf, operands[0])
-        elif kind == "negate":
-            value = -operands[0]
-        elif kind == "abs":
-            value = abs(operands[0])
-        elif kind == "min":
-            value = min(operands)
-        elif kind == "max":
-            value = max(operands)
-        else:
-            try:
-                value = _true_function(self.lowered.design, node)(operands[0])
-            except (ValueError, OverflowError, ZeroDivisionError):  # outside the function's domain
-                value = math.nan
+        value = _DOUBLE_RULES[kind](self.lowered.design, node, operands)
         if not math.isfinite(value):
             if not self.strict:
                 self.failed = True
@@ -150,6 +130,32 @@ def _true_function(design: Design, node: Node) -> Callable[[float], float]:
     if name.startswith("table"):
         return table_lookup(design.model.tables[int(name[5:])])
     return _FUNCTIONS[name]
+
+
+def _double_quotient(design: Design, node: Node, operands: list[float]) -> float:
+    numerator, divisor = operands
+    return numerator / divisor if divisor != 0.0 else math.copysign(math.inf, numerator)
+
+
+def _double_function(design: Design, node: Node, operands: list[float]) -> float:
+    try:
+        return _true_function(design, node)(operands[0])
+    except (ValueError, OverflowError, ZeroDivisionError):  # outside the function's domain
+        return math.nan
+
+
+#: Node kind -> its value in double arithmetic (loads are read by the state machine).
+_DOUBLE_RULES: dict[str, Callable[[Design, Node, list[float]], float]] = {
+    "const": lambda design, node, operands: node.value,
+    "sum": lambda design, node, operands: math.fsum(operands),
+    "product": lambda design, node, operands: operands[0] * operands[1],
+    "quotient": _double_quotient,
+    "negate": lambda design, node, operands: -operands[0],
+    "abs": lambda design, node, operands: abs(operands[0]),
+    "min": lambda design, node, operands: min(operands),
+    "max": lambda design, node, operands: max(operands),
+    "function": _double_function,
+}
 
 
 def _describe_function(node: Node) -> str:

@@ -239,12 +239,33 @@ class _Watching(FixedTwin):
 
 
 def watching_twin(model, program: FixedProgram) -> _Watching:
-    """A :class:`FixedTwin` that records every node's largest |integer| (for headroom reports)."""
+    """A :class:`FixedTwin` that records every node's largest |integer| (for headroom reports).
+
+    Parameters
+    ----------
+    model : Spec
+    program : FixedProgram
+
+    Returns
+    -------
+    FixedTwin
+        Run it like any twin, then pass it to :func:`headroom_report`.
+    """
     return _Watching(model, program)
 
 
 def headroom_report(twin: _Watching) -> RangeReport:
-    """Smallest headroom, in bits, between the values a run produced and their formats."""
+    """Smallest headroom, in bits, between the values a run produced and their formats.
+
+    Parameters
+    ----------
+    twin : FixedTwin
+        From :func:`watching_twin`, after the run.
+
+    Returns
+    -------
+    RangeReport
+    """
     program = twin.program
     best = math.inf
     tightest = "none"
