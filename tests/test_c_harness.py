@@ -13,7 +13,7 @@ import pytest
 import sdpgen
 from sdpgen.pipeline import generate
 from sdpgen.spec import spec_from_mapping, with_real
-from toolchain import require
+from tests.conftest import require
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,13 +13,7 @@ import sdpgen
 from sdpgen.pipeline import generate, verify
 from sdpgen.spec import load_spec, spec_from_mapping, with_real
 from sdpgen.testing import assert_follows_design
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory):
-    return tmp_path_factory.mktemp("build")
+from tests.conftest import EXAMPLES
 
 
 @pytest.mark.parametrize(

@@ -13,11 +13,9 @@ import numpy as np
 import pytest
 
 import sdpgen
-from toolchain import require
+from tests.conftest import EXAMPLES, GENERATED, ROOT, require
 
-ROOT = Path(__file__).resolve().parent.parent
-FIRMWARE = ROOT / "examples" / "firmware"
-GENERATED = ROOT / "generated"
+FIRMWARE = EXAMPLES / "firmware"
 
 
 def report_module():

@@ -5,16 +5,15 @@ from __future__ import annotations
 import subprocess
 import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import sdpgen
-from sdpgen.build import Controller, compile_controller
-from toolchain import require
+from sdpgen import Controller
+from sdpgen.build import compile_controller
+from tests.conftest import ROOT, require
 
-ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
 
 from online_solve import online_sources  # noqa: E402

@@ -1,0 +1,1 @@
+"""Closed loop against the plant: Theorem 2, verify, property tests."""

@@ -1,0 +1,1 @@
+"""Generated code: golden files, structure, determinism."""
