@@ -1,33 +1,14 @@
-"""The command line as a user runs it: exit codes, one-line errors, both-or-neither output."""
+"""The command line as a user runs it: exit codes, one-line errors, both-or-neither output (no C compiler needed)."""
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-EXAMPLES = ROOT / "examples"
-
-
-def sdpgen(*arguments: str, env: dict | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "sdpgen.cli", *arguments],
-        capture_output=True, text=True, env=env, cwd=cwd,
-    )
-
-
-def assert_one_line_error(result: subprocess.CompletedProcess, code: int, *fragments: str) -> None:
-    assert result.returncode == code, (result.stdout, result.stderr)
-    assert "Traceback" not in result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
+from tests.conftest import EXAMPLES
+from tests.helpers.cli import assert_one_line_error, sdpgen
 
 
 def test_generate_writes_both_files(tmp_path):
@@ -78,49 +59,6 @@ def test_failed_write_leaves_neither_file(tmp_path):
     assert_one_line_error(result, 2, str(out))
     assert sorted(p.name for p in out.iterdir()) == ["paper_example.c"]
     assert (out / "paper_example.c").is_dir()
-
-
-def test_verify_passes_and_reports(tmp_path):
-    result = sdpgen("verify", str(EXAMPLES / "paper_example.toml"))
-    assert result.returncode == 0, result.stderr
-    assert "PASS" in result.stdout and "max |y - y_d|" in result.stdout and "min |b_tau|" in result.stdout
-
-
-def test_verify_json(tmp_path):
-    result = sdpgen("verify", str(EXAMPLES / "paper_example.toml"), "--real", "float", "--json")
-    assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout)
-    assert report["real"] == "float" and report["passed"] is True
-    assert report["max_abs_y_error"] <= report["y_bound"] == pytest.approx(2e-4)
-    assert report["min_abs_b_tau"] > 2.3
-    assert set(report) == {
-        "name", "real", "steps", "max_abs_y_error", "y_bound", "max_abs_u_error", "u_bound", "min_abs_b_tau", "max_abs_u", "theorem2", "passed",
-            "min_headroom_bits", "saturated", "relative_y_error",
-    }
-
-
-def test_verify_out_of_tolerance_exits_1(tmp_path):
-    spec = tmp_path / "breaks.toml"
-    spec.write_text(
-        'name = "breaks"\n[model]\nn = 1\ndelay = 1\na = [-0.5]\nb = "1 - y[k-1]"\n[design]\npoles = [0, 0]\n'
-    )
-    result = sdpgen("verify", str(spec), "--json")
-    assert result.returncode == 1, result.stderr
-    report = json.loads(result.stdout)  # strict JSON even for a diverged run
-    assert report["passed"] is False
-
-
-def test_verify_fixed_point_reports_the_twin_and_headroom(tmp_path):
-    result = sdpgen("verify", str(EXAMPLES / "paper_example_q.toml"))
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert "paper_example_q (fixed, 200 samples): PASS" in result.stdout
-    assert "C = Python twin  : bit for bit" in result.stdout
-    assert "min headroom     = 1.00 bits" in result.stdout and "saturated        = no" in result.stdout
-    report = json.loads(sdpgen("verify", str(EXAMPLES / "paper_example_q.toml"), "--json").stdout)
-    assert report["real"] == "fixed" and report["max_abs_u_error"] == 0.0 and report["relative_y_error"] <= 1e-3
-    generated = sdpgen("generate", str(EXAMPLES / "paper_example.toml"), "--real", "fixed", "-o", str(tmp_path))
-    assert generated.returncode == 0, generated.stderr
-    assert "typedef int32_t paper_example_int;" in (tmp_path / "paper_example.h").read_text()
 
 
 def test_bad_fixed_point_option_exits_2_and_writes_nothing(tmp_path):
@@ -183,13 +121,3 @@ def test_writer_rolls_back_when_the_second_rename_fails(tmp_path, monkeypatch):
     assert (tmp_path / "paper_example.h").read_text() == "old header"
     assert (tmp_path / "paper_example.c").read_text() == "old source"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper_example.c", "paper_example.h"]
-
-
-def test_outputs_get_ordinary_permissions_and_unwritable_plots_exit_2(tmp_path):
-    result = sdpgen("generate", str(EXAMPLES / "paper_example.toml"), "-o", str(tmp_path))
-    assert result.returncode == 0
-    mask = os.umask(0)
-    os.umask(mask)
-    assert (tmp_path / "paper_example.c").stat().st_mode & 0o777 == 0o666 & ~mask
-    result = sdpgen("simulate", str(EXAMPLES / "paper_example.toml"), "--plot", str(tmp_path / "missing" / "fig.png"))
-    assert_one_line_error(result, 2, "fig.png", "cannot write")

@@ -1,11 +1,9 @@
-"""The fixed-point controller (real = "fixed"): spec, formats, C against the bit-exact twin, error bound, saturation."""
+"""The fixed-point controller (real = "fixed") in closed loop: error bound, saturation, C against the bit-exact twin."""
 
 from __future__ import annotations
 
 import math
 import re
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,105 +11,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sdpgen
-from sdpgen.build import STRICT_FLAGS, FixedController
-from sdpgen.errors import DesignError, SpecError
-from sdpgen.fixedpoint import SATURATED, FixedTwin, frac_bits, interval_ranges, interval_widening_bits, to_integer, to_real
+from sdpgen.fixedpoint import SATURATED, FixedTwin, to_integer, to_real
 from sdpgen.pipeline import fixed_spec, generate, verify
 from sdpgen.spec import load_spec, spec_from_mapping, with_real
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory):
-    return tmp_path_factory.mktemp("fixed")
-
-
-def _spec(fixed: dict | None = None, codegen: dict | None = None, **model) -> dict:
-    data = {
-        "name": "fx",
-        "model": {"n": 1, "delay": 1, "a": ["-0.5 + 0.1*y[k-1]**2"], "b": "1.0 + 0.2*y[k-1]"} | model,
-        "design": {"poles": [0.5, 0.4]},
-        "codegen": {"real": "fixed"} | (codegen or {}),
-        "simulation": {"steps": 120, "reference": [[0, 0.0], [10, 1.0], [60, -0.5]]},
-    }
-    if fixed is not None:
-        data["codegen"]["fixed"] = fixed
-    return data
-
-
-# ---------------------------------------------------------------- spec
-
-
-@pytest.mark.parametrize(
-    "fixed, codegen, message",
-    [
-        ({"word": 24}, {}, r"m\.toml: codegen\.fixed\.word: wrong value \(expected one of 16, 32, got integer 24\)"),
-        ({"rounding": "up"}, {}, r"codegen\.fixed\.rounding: wrong value \(expected one of 'nearest', 'floor'"),
-        ({"headroom": 0.5}, {}, r"codegen\.fixed\.headroom: wrong value \(expected a finite number in 1\.\.1e6, got float 0\.5\)"),
-        ({"table_size": 4}, {}, r"codegen\.fixed\.table_size: wrong value \(expected an integer in 9\.\.65537"),
-        ({"tolerance": 0}, {}, r"codegen\.fixed\.tolerance: wrong value \(expected a finite number > 0"),
-        ({"range_y": [1.0, -1.0]}, {}, r"codegen\.fixed\.range_y: range out of order \(expected min < max, got \[1\.0, -1\.0\]\)"),
-        ({"range_y": [1.0]}, {}, r"codegen\.fixed\.range_y: wrong value \(expected \[min, max\], two finite numbers"),
-        ({"range_w": [0, 1]}, {}, r"codegen\.fixed\.range_w: unknown key \(expected one of word, rounding"),
-        ({"bits": 32}, {}, r"codegen\.fixed\.bits: unknown key"),
-        ({"montecarlo_runs": -1}, {}, r"codegen\.fixed\.montecarlo_runs: wrong value \(expected an integer in 0\.\.10000, got integer -1\)"),
-        ({"montecarlo_spread": 2}, {}, r"codegen\.fixed\.montecarlo_spread: wrong value \(expected a finite number in 0\.\.1"),
-        ({"montecarlo_noise": -0.1}, {}, r"codegen\.fixed\.montecarlo_noise: wrong value \(expected a finite number >= 0"),
-        ({"montecarlo_seed": 1.5}, {}, r"codegen\.fixed\.montecarlo_seed: wrong value \(expected an integer >= 0"),
-        ({}, {"real": "double"}, r"codegen\.fixed: options of the fixed-point controller without it \(expected real = \"fixed\", got real = 'double'\)"),
-    ],
-)
-def test_fixed_options_errors(fixed, codegen, message):
-    with pytest.raises(SpecError, match=message):
-        spec_from_mapping(_spec(fixed, codegen), "m.toml")
-
-
-def test_fixed_options_defaults_and_signal_ranges():
-    spec = spec_from_mapping(_spec(None), "m.toml")
-    assert spec.codegen.real == "fixed"
-    assert spec.codegen.fixed.word == 32 and spec.codegen.fixed.headroom == 2.0
-    data = _spec({"range_w": [-3, 3], "range_u": [-2, 2]}, a=["-0.5 + 0.1*w[k-1]"])
-    data["model"]["signals"] = ["w"]
-    spec = spec_from_mapping(data, "m.toml")
-    assert spec.codegen.fixed.range_of("w") == (-3.0, 3.0)
-    assert spec.codegen.fixed.range_of("y") is None
-
-
-def test_two_argument_function_has_no_fixed_point_form():
-    spec = spec_from_mapping(_spec(b="1.0 + 0.1*atan2(y[k-1], u[k-2] - 3)"), "m.toml")
-    with pytest.raises(DesignError, match=r"m\.toml: codegen\.real: function atan2 has no fixed-point form"):
-        generate(spec)
-
-
-# ---------------------------------------------------------------- formats
-
-
-def test_frac_bits_cover_the_magnitude():
-    for word in (16, 32):
-        for magnitude in (1e-6, 0.3, 0.5, 1.0, 1.5, 7.9, 8.0, 1000.0):
-            frac = frac_bits(magnitude, word)
-            largest = ((1 << (word - 1)) - 1) * 2.0**-frac
-            assert largest >= magnitude * (1 - 2.0 ** -(word - 2))
-            assert largest < 4 * magnitude or frac == 2 * word - 2  # not wasteful: within two bits
-
-
-def test_conversions_match_the_generated_c(workdir):
-    controller = sdpgen.build(load_spec(EXAMPLES / "paper_example_q.toml"), workdir=workdir)
-    lib = controller.compiled.lib
-    frac = controller.program.slot_frac("y")
-    edge = math.ldexp(0.49999999999999994, -frac)
-    values = [0.0, -0.0, 1.0, -1.0, 0.3, -0.3, edge, -edge, math.ldexp(2.5, -frac), math.ldexp(-2.5, -frac), 1e300, -1e300, math.nan, math.inf, -math.inf]
-    values += list(np.random.default_rng(3).normal(0.0, 2.0, 500))
-    for value in values:
-        assert lib.paper_example_q_y_from_real(value) == to_integer(value, frac, 32), value
-    for integer in (0, 1, -1, 2**31 - 1, -(2**31 - 1), 123456789):
-        assert lib.paper_example_q_y_to_real(integer) == to_real(integer, frac)
+from tests.conftest import EXAMPLES
+from tests.helpers.models import _spec
 
 
 # ---------------------------------------------------------------- the paper example
-
-
 def test_paper_example_q_meets_the_error_target_bit_for_bit(workdir):
     spec = load_spec(EXAMPLES / "paper_example_q.toml")
     verification, trace = verify(spec, workdir)
@@ -145,49 +53,7 @@ def test_long_closed_loop_c_equals_twin_integer_by_integer(workdir):
     assert len(levels) == 2000
 
 
-def test_init_at_and_track_are_bit_exact(workdir):
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
-    controller = sdpgen.build(spec, workdir=workdir)
-    twin = FixedTwin(spec, controller.program)
-    for machine in (controller, twin):
-        machine.init_at(1.0, -0.7013149925)
-    assert controller.status == twin.status
-    for k in range(30):
-        y = 1.0 + 0.01 * math.sin(k)
-        if k % 3 == 0:
-            controller.track(y, 1.0, -0.7)
-            twin.track(y, 1.0, -0.7)
-        else:
-            assert controller.step(y, 1.2) == twin.step(y, 1.2)
-        assert controller.status == twin.status
-
-
-def test_generated_step_has_no_floating_point_and_one_division():
-    source = generate(load_spec(EXAMPLES / "paper_example_q.toml")).source
-    core = source[: source.index("/* value * scale rounded half away from zero")]
-    assert not re.search(r"\b(double|float)\b", core)
-    assert "math.h" not in source
-    step = core[core.index("paper_example_q_int paper_example_q_step("):]
-    step = step[: step.index("\n}\n")]
-    assert step.count("_divide(") == 1
-    assert "atan" in source and "paper_example_q_lookup(" in core  # the table, not libm
-
-
-def test_generated_c_compiles_strictly_for_both_words(tmp_path):
-    for word in (16, 32):
-        sources = generate(spec_from_mapping(_spec({"word": word}, b="1.0 + 0.2*tanh(y[k-1])"), "m.toml"))
-        (tmp_path / sources.header_name).write_text(sources.header)
-        (tmp_path / sources.source_name).write_text(sources.source)
-        result = subprocess.run(
-            ["cc", *STRICT_FLAGS, "-Wconversion", "-Wshadow", "-O2", "-c", sources.source_name, "-o", f"w{word}.o"],
-            cwd=tmp_path, capture_output=True, text=True,
-        )
-        assert result.returncode == 0, result.stderr
-
-
 # ---------------------------------------------------------------- saturation
-
-
 def test_exceeded_ranges_saturate_and_flag_never_wrap(workdir):
     spec = spec_from_mapping(_spec({"range_u": [-0.25, 0.25], "range_y": [-0.5, 0.5]}), "m.toml")
     verification, trace = verify(spec, workdir)
@@ -205,16 +71,7 @@ def test_exceeded_ranges_saturate_and_flag_never_wrap(workdir):
     assert u_low > 0  # a very negative y drives u up, as the law says
 
 
-def test_status_flag_is_declared(workdir):
-    header = generate(load_spec(EXAMPLES / "paper_example_q.toml")).header
-    assert "#define PAPER_EXAMPLE_Q_STATUS_SATURATED 32u" in header
-    assert "#define PAPER_EXAMPLE_Q_Y_FRAC_BITS" in header and "paper_example_q_u_to_real" in header
-    assert re.search(r"atan\(x\) on \[[-0-9.e]+, [-0-9.e]+\]: max error [0-9.e-]+", header)
-
-
 # ---------------------------------------------------------------- other models
-
-
 @pytest.mark.parametrize("example", ["higher_order", "scheduled_fan", "short_lag_prediction", "identified_tables", "hydraulic_manipulator", "ventilation_fan"])
 def test_library_examples_in_fixed_point(example, workdir):
     spec = with_real(load_spec(EXAMPLES / f"{example}.toml"), "fixed")
@@ -246,29 +103,11 @@ def test_limits_and_held_gains_in_fixed_point(workdir):
     assert np.any(flags & 1) and np.any(flags & 2) and np.any(flags & 4)
 
 
-def test_polynomial_models_need_no_tables():
-    program = fixed_spec(spec_from_mapping(_spec(), "m.toml"))
-    assert all(table is None for table in program.tables)
-    assert "_lookup(" not in generate(spec_from_mapping(_spec(), "m.toml")).source
-
-
 def test_rational_sdp_divides_exactly_where_written(workdir):
     spec = spec_from_mapping(_spec({"tolerance": 2e-3}, b="1.0 + 0.5/(1 + y[k-1]**2)"), "m.toml")
     verification, _ = verify(spec, workdir)
     assert verification.passed and verification.max_u_error == 0.0, verification
     assert all(table is None for table in fixed_spec(spec).tables)
-
-
-def test_output_is_deterministic():
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
-    first, second = generate(spec), generate(spec)
-    assert first.source == second.source and first.header == second.header
-
-
-def test_build_returns_a_fixed_controller(workdir):
-    controller = sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), real="fixed", workdir=workdir)
-    assert isinstance(controller, FixedController) and controller.real == "fixed"
-    assert "Q, 32-bit" in repr(controller)
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -285,34 +124,6 @@ def test_property_random_designs_are_bit_exact_and_close(poles, level, delay, wo
     assert verification.max_u_error == 0.0, verification
     assert not verification.saturated
     assert verification.max_y_error <= 5e-3 * max(1.0, level), verification
-
-
-def test_extra_scaling_runs_widen_the_formats():
-    spec = spec_from_mapping(_spec(), "m.toml")
-    narrow = fixed_spec(spec)
-    wide = fixed_spec(spec, runs=[(sdpgen.Plant.from_model(spec), [[0, 0.0], [10, 6.0]])])
-    assert wide.slot_frac("y") < narrow.slot_frac("y")
-    assert wide.slot_frac("r") < narrow.slot_frac("r")
-
-
-def test_fixed_twin_of_a_controller(workdir):
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
-    controller = sdpgen.build(spec, workdir=workdir)
-    twin = sdpgen.fixed_twin(controller)
-    assert [twin.step(0.1 * k, 1.0) for k in range(20)] == [controller.step(0.1 * k, 1.0) for k in range(20)]
-    with pytest.raises(TypeError, match=r"fixed_twin\(\) needs a FixedController"):
-        sdpgen.fixed_twin(sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), workdir=workdir))
-
-
-@pytest.mark.parametrize("example", ["paper_example_q", "higher_order", "scheduled_fan", "hydraulic_manipulator"])
-def test_naive_intervals_enclose_the_run_and_are_wider(example):
-    program = fixed_spec(with_real(load_spec(EXAMPLES / f"{example}.toml"), "fixed"))
-    intervals = interval_ranges(program)
-    for index, ((low, high), (seen_low, seen_high)) in enumerate(zip(intervals, program.observed)):
-        if seen_low <= seen_high:  # evaluated in the run
-            assert low <= seen_low + 1e-12 * max(1.0, abs(seen_low)) and seen_high <= high + 1e-12 * max(1.0, abs(high)), index
-    widening, _ = interval_widening_bits(program)
-    assert widening > 1.0  # why the formats come from the run
 
 
 def test_monte_carlo_runs_widen_the_formats_reproducibly(workdir):
@@ -345,34 +156,6 @@ def test_predicted_outputs_in_fixed_point(mode, workdir):
     for machine in (controller, twin):
         machine.init_at(0.5, 0.4)
     assert [controller.step(0.5, 0.8) for _ in range(10)] == [twin.step(0.5, 0.8) for _ in range(10)]
-
-
-@pytest.mark.parametrize("word", [32, 16])
-@pytest.mark.parametrize("b", ["1.0 + 0.2*tanh(y[k-1])", "1.0 + 0.5/(1 + y[k-1]**2)", "0.3 + 0.9*sin(u[k-2])"])
-def test_extreme_integers_c_equals_twin(word, b, workdir):
-    """Differential fuzz: saturating paths (inputs at the limits, b through zero) agree bit for bit."""
-    spec = spec_from_mapping(_spec({"word": word}, {"b_min": 0.05, "u_min": -3.0, "u_max": 3.0, "du_max": 0.5}, b=b), "m.toml")
-    controller = sdpgen.build(spec, workdir=workdir)
-    twin = sdpgen.fixed_twin(controller)
-    limit = (1 << (word - 1)) - 1
-    rng = np.random.default_rng(word)
-    picks = [-(limit + 1), limit, 0, 1, -1]
-    seen = 0
-    for k in range(3000):
-        y, r, u = (int(picks[i]) if i < len(picks) else int(rng.integers(-limit, limit + 1)) >> int(rng.integers(0, 12))
-                   for i in rng.integers(0, 8, 3))
-        if k % 500 == 499:
-            controller.init_at_integer(y, u)
-            twin.init_at_integer(y, u)
-        elif k % 7 == 3:
-            controller.track_integer(y, r, u)
-            twin.track_integer(y, r, u)
-        else:
-            assert controller.step_integer(y, r) == twin.step_integer(y, r), k
-        assert controller.status == twin.status, k
-        seen |= controller.status
-    assert seen & SATURATED  # the saturating paths were exercised
-    assert bool(seen & 4) == ("sin" in b)  # held gains where b can pass through zero
 
 
 def test_linear_model_in_fixed_point(workdir):

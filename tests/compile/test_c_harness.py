@@ -1,9 +1,8 @@
-"""The generated C on its own: strict toolchains, cppcheck, sanitizers, math-library calls."""
+"""The generated C on its own: strict toolchains, sanitizers, math-library calls."""
 
 from __future__ import annotations
 
 import math
-import subprocess
 from dataclasses import replace
 from pathlib import Path
 
@@ -11,54 +10,23 @@ import numpy as np
 import pytest
 
 import sdpgen
-from sdpgen.pipeline import generate
-from sdpgen.spec import spec_from_mapping, with_real
-from tests.conftest import require
+from sdpgen.spec import spec_from_mapping
 
-ROOT = Path(__file__).resolve().parent.parent
-EXAMPLES = ROOT / "examples"
-HARNESS = Path(__file__).resolve().parent / "c" / "harness.c"
+from tests.conftest import C_SOURCES, EXAMPLES, STRICT_FLAGS, require
+from tests.helpers.c_harness import models, run, write
+from tests.helpers.models import B_CROSSING, SEVERAL_FUNCTIONS
+
+
+HARNESS = C_SOURCES / "harness.c"
+
+
+# The build's strict flags and the warnings this test adds to them.
 STRICT = [
-    "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wdouble-promotion", "-Wshadow",
-    "-Wstrict-prototypes", "-Wmissing-prototypes", "-Wcast-qual", "-Werror",
+    *STRICT_FLAGS, "-Wconversion", "-Wdouble-promotion", "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes", "-Wcast-qual",
 ]
-B_CROSSING = {
-    "name": "b_crosses_zero",
-    "model": {"n": 1, "delay": 1, "a": ["-0.5"], "b": "0.2 + 0.6*sin(u[k-2])"},
-    "design": {"poles": [0.5, 0.4]},
-    "codegen": {"b_min": 0.05, "u_min": -3.0, "u_max": 3.0, "du_max": 0.5},
-}
-SEVERAL_FUNCTIONS = {
-    "name": "several",
-    "model": {"n": 2, "delay": 2, "a": ["0.1*sin(y[k-2])", "0.1*tanh(u[k-3])"], "b": "1 + 0.1*atan(u[k-3])*exp(-y[k-3]**2)"},
-    "design": {"poles": [0.1, 0.2, 0.3, 0.4]},
-}
 
 
-def models():
-    yield sdpgen.load_model(EXAMPLES / "paper_example.toml")
-    yield sdpgen.load_model(EXAMPLES / "paper_deadbeat.toml")
-    yield spec_from_mapping(B_CROSSING)
-    yield spec_from_mapping(SEVERAL_FUNCTIONS)
-    # lookup tables, predicted outputs and a measured signal
-    for name in ("identified_tables", "short_lag_prediction", "scheduled_fan"):
-        yield sdpgen.load_model(EXAMPLES / f"{name}.toml")
-
-
-def write(model, folder: Path, real: str) -> Path:
-    sources = generate(with_real(model, real))
-    (folder / sources.header_name).write_text(sources.header)
-    (folder / sources.source_name).write_text(sources.source)
-    return folder / sources.source_name
-
-
-def run(command, cwd, **kwargs):
-    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True, **kwargs)
-    assert result.returncode == 0, f"{' '.join(map(str, command))}\n{result.stdout}\n{result.stderr}"
-    return result
-
-
-@pytest.mark.parametrize("compiler", ["gcc", "clang"])
+@pytest.mark.parametrize("compiler", ["gcc", pytest.param("clang", marks=pytest.mark.toolchain)])
 @pytest.mark.parametrize("real", ["double", "float", "fixed"])
 def test_strict_warning_free(compiler, real, tmp_path):
     cc = require(compiler)
@@ -66,15 +34,6 @@ def test_strict_warning_free(compiler, real, tmp_path):
         source = write(model, tmp_path, real)
         result = run([cc, *STRICT, "-O2", "-c", source.name, "-o", source.with_suffix(".o").name], tmp_path)
         assert result.stderr == ""
-
-
-@pytest.mark.parametrize("real", ["double", "float", "fixed"])
-def test_cppcheck_clean(real, tmp_path):
-    cppcheck = require("cppcheck")
-    for model in models():
-        source = write(model, tmp_path, real)
-        run([cppcheck, "--enable=warning,style,portability", "--error-exitcode=1", "--quiet", "--std=c99",
-             "--suppress=missingIncludeSystem", f"-I{tmp_path}", source.name], tmp_path)
 
 
 def build_harness(model, folder: Path, real: str, flags: list[str], extra_defines: list[str] = ()) -> Path:
@@ -143,7 +102,7 @@ def test_math_library_calls_per_step(model, expected, tmp_path):
     assert float(result.stdout) == expected
 
 
-FIXED_FUZZ = Path(__file__).resolve().parent / "c" / "fixed_fuzz.c"
+FIXED_FUZZ = C_SOURCES / "fixed_fuzz.c"
 
 
 @pytest.mark.parametrize("word", [32, 16])

@@ -1,29 +1,15 @@
-"""Packaging: pins, version stamp, and a non-editable install that ships the templates."""
+"""Packaging: a non-editable install into a fresh venv that ships the templates."""
 
 from __future__ import annotations
 
-import importlib.metadata
 import shutil
 import subprocess
 import sys
 import sysconfig
-import tomllib
 import zipfile
 from pathlib import Path
 
-import sdpgen
-
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def test_sympy_and_jinja2_are_pinned_to_the_installed_versions():
-    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    pins = {line.split("==")[0]: line.split("==")[1] for line in project["project"]["dependencies"] if "==" in line}
-    assert pins == {"sympy": importlib.metadata.version("sympy"), "jinja2": importlib.metadata.version("jinja2")}
-
-
-def test_package_version_is_the_distribution_version():
-    assert importlib.metadata.version("sdpgen") == sdpgen.__version__
+from tests.conftest import ROOT
 
 
 def test_pip_install_into_a_fresh_venv_ships_the_templates(tmp_path):

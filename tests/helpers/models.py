@@ -1,0 +1,105 @@
+"""Models and status flags that tests of several tiers share."""
+
+from __future__ import annotations
+
+import tomllib
+
+from sdpgen.spec import spec_from_mapping
+
+from tests.conftest import EXAMPLES
+
+
+U_LIMIT, RATE_LIMIT, GAINS_HELD, INPUT_FAULT, NUMERIC_FAULT = 1, 2, 4, 8, 16
+
+
+def stable_model(**codegen):
+    return spec_from_mapping(
+        {
+            "name": "stable_plant",
+            "model": {"n": 1, "delay": 1, "a": ["-0.7 + 0.1*tanh(y[k-1])"], "b": "0.5 + 0.1*atan(u[k-2])"},
+            "design": {"poles": ["0.5+0.3j", "0.5-0.3j"]},
+            "codegen": codegen,
+            "simulation": {"steps": 80, "reference": [[0, 0.0], [5, 1.0]]},
+        }
+    )
+
+
+def b_crossing_model(**codegen):
+    return spec_from_mapping(
+        {
+            "name": "b_crosses_zero",
+            "model": {"n": 1, "delay": 1, "a": ["-0.5"], "b": "0.2 + 0.6*sin(u[k-2])"},
+            "design": {"poles": [0.5, 0.4]},
+            "codegen": {"b_min": 0.05, "u_min": -3.0, "u_max": 3.0, **codegen},
+            "simulation": {"steps": 120, "reference": [[0, 0.0], [5, 0.5], [40, -0.3], [80, 0.4]]},
+        }
+    )
+
+
+def sdpgen_d(model):
+    from sdpgen.design import characteristic_polynomial
+
+    return characteristic_polynomial(model.design.poles)
+
+
+B_CROSSING = {
+    "name": "b_crosses_zero",
+    "model": {"n": 1, "delay": 1, "a": ["-0.5"], "b": "0.2 + 0.6*sin(u[k-2])"},
+    "design": {"poles": [0.5, 0.4]},
+    "codegen": {"b_min": 0.05, "u_min": -3.0, "u_max": 3.0, "du_max": 0.5},
+}
+
+
+SEVERAL_FUNCTIONS = {
+    "name": "several",
+    "model": {"n": 2, "delay": 2, "a": ["0.1*sin(y[k-2])", "0.1*tanh(u[k-3])"], "b": "1 + 0.1*atan(u[k-3])*exp(-y[k-3]**2)"},
+    "design": {"poles": [0.1, 0.2, 0.3, 0.4]},
+}
+
+
+MIXED = {
+    "name": "mixed_model",
+    "model": {
+        "n": 2,
+        "delay": 2,
+        "a": ["0.1*sin(y[k-2])*tanh(u[k-3]) - 0.4 + pi/10", "exp(-y[k-3]**2)*0.2 + abs(u[k-4])/(1 + u[k-4]**2)"],
+        "b": "1.5 + 0.2*atan2(y[k-2], 1 + y[k-3]**2) + 0.1*min(u[k-3], 1) - 0.1*max(sqrt(1 + y[k-2]**2), cosh(0.1*u[k-3]))",
+    },
+    "design": {"poles": [0.5, "0.3+0.3j", "0.3-0.3j", 0.1]},
+}
+
+
+def _spec(fixed: dict | None = None, codegen: dict | None = None, **model) -> dict:
+    data = {
+        "name": "fx",
+        "model": {"n": 1, "delay": 1, "a": ["-0.5 + 0.1*y[k-1]**2"], "b": "1.0 + 0.2*y[k-1]"} | model,
+        "design": {"poles": [0.5, 0.4]},
+        "codegen": {"real": "fixed"} | (codegen or {}),
+        "simulation": {"steps": 120, "reference": [[0, 0.0], [10, 1.0], [60, -0.5]]},
+    }
+    if fixed is not None:
+        data["codegen"]["fixed"] = fixed
+    return data
+
+
+# ---------------------------------------------------------------- lookup tables
+def table_model(real="double"):
+    """The table example, in either real type (its CSV is found beside the file)."""
+    path = EXAMPLES / "identified_tables.toml"
+    data = tomllib.loads(path.read_text())
+    data["codegen"] = {"real": real}
+    return spec_from_mapping(data, str(path))
+
+
+# ---------------------------------------------------------------- outputs needed before they are measured
+def short_lag_mapping(mode, real="double", plant=None):
+    mapping = {
+        "name": "short_lags",
+        "model": {"n": 2, "delay": 3, "a": ["-0.6 + 0.2*tanh(y[k-1])", "0.1*y[k-2]*sin(u[k-4])"], "b": "1 + 0.2*sin(y[k-1])"},
+        "design": {"poles": [0.1, 0.2, 0.3, 0.4, 0.5], "future_outputs": mode},
+        "codegen": {"real": real},
+        "simulation": {"steps": 120, "reference": [[0, 0.0], [5, 1.0], [60, -0.5]]},
+    }
+    if plant:
+        mapping["plant"] = plant
+    return mapping

@@ -1,0 +1,54 @@
+"""The C printer, the templates and code generation's errors, in Python."""
+
+from __future__ import annotations
+
+import jinja2
+import pytest
+import sympy as sp
+
+import sdpgen
+from sdpgen.codegen import CPrinter, _environment
+from sdpgen.spec import spec_from_mapping
+
+from tests.helpers.models import MIXED
+
+
+def test_printer_refuses_unknown_functions_and_unmapped_symbols():
+    x = sp.Symbol("x", real=True)
+    printer = CPrinter("double", {x: "x"})
+    with pytest.raises(Exception, match="foo"):
+        printer.doprint(sp.Function("foo")(x))
+    with pytest.raises(KeyError, match="z"):
+        printer.doprint(sp.Symbol("z") + x)
+
+
+def test_printer_literals_round_trip_and_powers():
+    x = sp.Symbol("x", real=True)
+    double = CPrinter("double", {x: "x"})
+    single = CPrinter("float", {x: "x"})
+    for value in (0.1, -2.5e-300, 1.0 / 3.0, 123456789.123):
+        assert float(double.literal(value)) == value
+    assert single.literal(0.1) == "0.10000000000000001f"
+    assert double.doprint(sp.pi * x) == "3.1415926535897931*x"
+    assert double.doprint(x**2) == "(x*x)"
+    assert double.doprint(x**-2) == "(1.0/(x*x))"
+    assert double.doprint(sp.Integer(2) ** 64 * x) == "1.8446744073709552e+19*x"
+    assert single.doprint(sp.sin(x) + sp.Abs(x)) in ("fabsf(x) + sinf(x)", "sinf(x) + fabsf(x)")
+    assert double.doprint(sp.sqrt(x)) == "sqrt(x)"
+
+
+def test_templates_use_strict_undefined():
+    with pytest.raises(jinja2.UndefinedError):
+        _environment().from_string("{{ missing }}").render()
+
+
+def test_an_sdp_without_a_c_form_is_a_design_error():
+    from dataclasses import replace
+
+    from sdpgen.codegen import generate_sources
+    from sdpgen.pipeline import design_spec
+
+    design = design_spec(spec_from_mapping(MIXED, "mixed.toml"))
+    stored = replace(design.sdps[0], fresh_value=sp.Function("foo")(sp.Symbol("y[k]", real=True)))
+    with pytest.raises(sdpgen.DesignError, match=r"^mixed.toml: model: an SDP has no C99 form"):
+        generate_sources(replace(design, sdps=(stored,) + design.sdps[1:]))
