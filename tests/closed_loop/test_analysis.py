@@ -20,6 +20,7 @@ from tests.helpers.cli import sdpgen_cli
 
 
 # ---------------------------------------------------------------- simulate
+@pytest.mark.slow
 def test_simulate_writes_plots_and_csv(tmp_path):
     result = sdpgen_cli(
         "simulate", str(EXAMPLES / "paper_example.toml"), "--plot", str(tmp_path / "fig5.png"),
@@ -33,6 +34,7 @@ def test_simulate_writes_plots_and_csv(tmp_path):
     assert rows[0] == ["k", "r", "y", "y_design", "u", "a1", "a2", "a3", "b"] and len(rows) == 201
 
 
+@pytest.mark.slow
 def test_response_plot_has_the_papers_axes_and_lines(tmp_path):
     model = sdpgen.load_model(EXAMPLES / "paper_example.toml")
     deadbeat = sdpgen.load_model(EXAMPLES / "paper_deadbeat.toml")
@@ -52,6 +54,7 @@ def test_response_plot_has_the_papers_axes_and_lines(tmp_path):
 
 
 # ---------------------------------------------------------------- linearize
+@pytest.mark.slow
 def test_linearize_writes_a_linear_model_verified_against_the_nonlinear_plant(tmp_path):
     output = tmp_path / "linear.toml"
     result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=1,u=0.5", "-o", str(output))
@@ -99,6 +102,7 @@ def test_monte_carlo_perturbs_coefficients_and_reproduces_with_its_seed(tmp_path
     assert figure.axes[0].get_xlabel() == "sample k" and len(figure.axes[0].collections) == 2
 
 
+@pytest.mark.slow
 def test_montecarlo_cli(tmp_path):
     result = sdpgen_cli("montecarlo", str(EXAMPLES / "ventilation_fan.toml"), "--runs", "40", "--param-spread", "10%",
                         "--noise", "0.01", "--seed", "2", "--json", "--plot", str(tmp_path / "mc.png"))

@@ -121,6 +121,7 @@ def test_float_controller_through_the_api(model, tmp_path):
         sdpgen.testing.assert_follows_design(trace, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_example_user_project_passes_as_a_user_runs_it(tmp_path):
     project = tmp_path / "user_tests"
     shutil.copytree(EXAMPLES / "user_tests", project, ignore=shutil.ignore_patterns(".pytest_cache", "__pycache__"))

@@ -41,6 +41,7 @@ def test_verify_out_of_tolerance_exits_1(tmp_path):
     assert report["passed"] is False
 
 
+@pytest.mark.slow
 def test_verify_fixed_point_reports_the_twin_and_headroom(tmp_path):
     result = sdpgen("verify", str(EXAMPLES / "paper_example_q.toml"))
     assert result.returncode == 0, result.stdout + result.stderr
@@ -54,6 +55,7 @@ def test_verify_fixed_point_reports_the_twin_and_headroom(tmp_path):
     assert "typedef int32_t paper_example_int;" in (tmp_path / "paper_example.h").read_text()
 
 
+@pytest.mark.slow
 def test_outputs_get_ordinary_permissions_and_unwritable_plots_exit_2(tmp_path):
     result = sdpgen("generate", str(EXAMPLES / "paper_example.toml"), "-o", str(tmp_path))
     assert result.returncode == 0

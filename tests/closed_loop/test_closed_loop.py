@@ -148,6 +148,7 @@ def random_models(draw):
     }
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(mapping=random_models())
 def test_random_sdp_models_meet_the_double_bounds_through_c(mapping, workdir):

@@ -72,6 +72,7 @@ def test_exceeded_ranges_saturate_and_flag_never_wrap(workdir):
 
 
 # ---------------------------------------------------------------- other models
+@pytest.mark.slow
 @pytest.mark.parametrize("example", ["higher_order", "scheduled_fan", "short_lag_prediction", "identified_tables", "hydraulic_manipulator", "ventilation_fan"])
 def test_library_examples_in_fixed_point(example, workdir):
     spec = with_real(load_spec(EXAMPLES / f"{example}.toml"), "fixed")
@@ -110,6 +111,7 @@ def test_rational_sdp_divides_exactly_where_written(workdir):
     assert all(table is None for table in fixed_spec(spec).tables)
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     poles=st.lists(st.floats(0.0, 0.8), min_size=3, max_size=3),

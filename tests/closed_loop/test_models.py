@@ -68,6 +68,7 @@ def short_lag_models(draw):
     }
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mapping=short_lag_models())
 def test_random_short_lag_models_meet_the_double_bounds(mapping):

@@ -37,6 +37,7 @@ def test_second_build_compiles_nothing(model, tmp_path, monkeypatch):
     assert first.step(0.0, 1.0) != u1  # first moved on, second did not share it
 
 
+@pytest.mark.slow
 def test_cache_directory_is_shared_across_processes(tmp_path):
     # A fresh model name, so no earlier build of this process can be reused.
     spec_file = tmp_path / "cached.toml"

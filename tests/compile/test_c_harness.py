@@ -68,6 +68,7 @@ def test_sanitizers_replay_a_recorded_closed_loop(real, tmp_path):
     assert [int(s) for _, s in rows] == list(status_expected)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("model_name", ["b_crosses_zero", "paper_example", "several", "identified_tables", "short_lag_prediction"])
 def test_sanitizers_fuzz_100k_steps(real, model_name, tmp_path):
@@ -105,6 +106,7 @@ def test_math_library_calls_per_step(model, expected, tmp_path):
 FIXED_FUZZ = C_SOURCES / "fixed_fuzz.c"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("word", [32, 16])
 @pytest.mark.parametrize("model_name", ["paper_example", "b_crosses_zero", "several", "identified_tables", "short_lag_prediction", "scheduled_fan"])
 def test_fixed_point_sanitizers_fuzz_100k_steps(word, model_name, tmp_path):

@@ -75,6 +75,7 @@ def test_fixed_twin_of_a_controller(workdir):
         sdpgen.fixed_twin(sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), workdir=workdir))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("word", [32, 16])
 @pytest.mark.parametrize("b", ["1.0 + 0.2*tanh(y[k-1])", "1.0 + 0.5/(1 + y[k-1]**2)", "0.3 + 0.9*sin(u[k-2])"])
 def test_extreme_integers_c_equals_twin(word, b, workdir):

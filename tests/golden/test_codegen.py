@@ -26,6 +26,7 @@ def test_generated_folder_is_what_the_generator_makes_today(name):
     assert (GENERATED / f"{name}.c").read_text(encoding="utf-8") == sources.source
 
 
+@pytest.mark.slow
 def test_output_is_identical_across_hash_seeds(tmp_path):
     # Every example (tables, signals, predictions included), generated under three hash seeds.
     script = (
