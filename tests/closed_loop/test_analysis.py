@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 import sdpgen
+from sdpgen import load_model
 from sdpgen.analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
 from sdpgen.expr import compile_numeric, signals_in
 from sdpgen.linear import nmss, pip
 from sdpgen.pipeline import verify
-from sdpgen.spec import load_spec, spec_from_mapping
+from sdpgen.spec import spec_from_mapping
 
 from tests.conftest import EXAMPLES, FIGURES
 from tests.helpers.cli import sdpgen_cli
@@ -59,7 +60,7 @@ def test_linearize_writes_a_linear_model_verified_against_the_nonlinear_plant(tm
     output = tmp_path / "linear.toml"
     result = sdpgen_cli("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=1,u=0.5", "-o", str(output))
     assert result.returncode == 0, result.stderr
-    linear = load_spec(output)
+    linear = load_model(output)
     assert all(not signals_in(tree) for tree in linear.model.a + (linear.model.b,))
     assert linear.plant is not None and linear.plant.a_text == ("-0.9 + 0.3*y[k-1]/(1 + y[k-1]**2)",)
     assert compile_numeric(linear.model.a[0])(lambda name, lag: 0.0) == pytest.approx(-0.9 + 0.3 * 1 / 2)

@@ -10,8 +10,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sdpgen
+from sdpgen import load_model
 from sdpgen.pipeline import generate, verify
-from sdpgen.spec import load_spec, spec_from_mapping, with_real
+from sdpgen.spec import spec_from_mapping, with_real
 from sdpgen.testing import assert_follows_design
 from tests.conftest import EXAMPLES
 
@@ -39,7 +40,7 @@ def test_deadbeat_output_is_the_command_delayed(workdir):
 
 
 def test_float_build_of_the_double_example_also_passes(workdir):
-    spec = with_real(load_spec(EXAMPLES / "paper_example.toml"), "float")
+    spec = with_real(load_model(EXAMPLES / "paper_example.toml"), "float")
     verification, _ = verify(spec, workdir)
     assert verification.real == "float"
     assert verification.passed, verification

@@ -11,9 +11,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sdpgen
-from sdpgen.fixedpoint import SATURATED, FixedTwin, to_integer, to_real
+from sdpgen import FixedTwin, load_model
+from sdpgen.fixedpoint import SATURATED, to_integer, to_real
 from sdpgen.pipeline import fixed_spec, generate, verify
-from sdpgen.spec import load_spec, spec_from_mapping, with_real
+from sdpgen.spec import spec_from_mapping, with_real
 
 from tests.conftest import EXAMPLES
 from tests.helpers.models import _spec
@@ -21,7 +22,7 @@ from tests.helpers.models import _spec
 
 # ---------------------------------------------------------------- the paper example
 def test_paper_example_q_meets_the_error_target_bit_for_bit(workdir):
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    spec = load_model(EXAMPLES / "paper_example_q.toml")
     verification, trace = verify(spec, workdir)
     assert verification.real == "fixed"
     assert verification.passed, verification
@@ -34,7 +35,7 @@ def test_paper_example_q_meets_the_error_target_bit_for_bit(workdir):
 
 
 def test_long_closed_loop_c_equals_twin_integer_by_integer(workdir):
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    spec = load_model(EXAMPLES / "paper_example_q.toml")
     controller = sdpgen.build(spec, workdir=workdir)
     twin = FixedTwin(spec, controller.program)
     plant = sdpgen.Plant.from_model(spec)
@@ -75,7 +76,7 @@ def test_exceeded_ranges_saturate_and_flag_never_wrap(workdir):
 @pytest.mark.slow
 @pytest.mark.parametrize("example", ["higher_order", "scheduled_fan", "short_lag_prediction", "identified_tables", "hydraulic_manipulator", "ventilation_fan"])
 def test_library_examples_in_fixed_point(example, workdir):
-    spec = with_real(load_spec(EXAMPLES / f"{example}.toml"), "fixed")
+    spec = with_real(load_model(EXAMPLES / f"{example}.toml"), "fixed")
     verification, _ = verify(spec, workdir)
     assert verification.max_u_error == 0.0, verification
     assert not verification.saturated
@@ -187,7 +188,7 @@ def test_wide_argument_ranges_need_larger_tables(workdir):
 def test_monte_carlo_drives_the_fixed_point_controller(workdir):
     from sdpgen.analysis import monte_carlo
 
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    spec = load_model(EXAMPLES / "paper_example_q.toml")
     controller = sdpgen.build(spec, workdir=workdir)
     result = monte_carlo(spec, controller.clone, runs=4, spread=0.001, noise=0.0, seed=3, progress=None)
     assert result.y.shape == (4, spec.simulation.steps) and not np.any(result.diverged)

@@ -9,17 +9,17 @@ import numpy as np
 import pytest
 
 import sdpgen
-from sdpgen.build import FixedController
-from sdpgen.fixedpoint import SATURATED, FixedTwin, to_integer, to_real
+from sdpgen import FixedController, FixedTwin, load_model
+from sdpgen.fixedpoint import SATURATED, to_integer, to_real
 from sdpgen.pipeline import generate
-from sdpgen.spec import load_spec, spec_from_mapping
+from sdpgen.spec import spec_from_mapping
 
 from tests.conftest import EXAMPLES, STRICT_FLAGS
 from tests.helpers.models import _spec
 
 
 def test_conversions_match_the_generated_c(workdir):
-    controller = sdpgen.build(load_spec(EXAMPLES / "paper_example_q.toml"), workdir=workdir)
+    controller = sdpgen.build(load_model(EXAMPLES / "paper_example_q.toml"), workdir=workdir)
     lib = controller.compiled.lib
     frac = controller.program.slot_frac("y")
     edge = math.ldexp(0.49999999999999994, -frac)
@@ -32,7 +32,7 @@ def test_conversions_match_the_generated_c(workdir):
 
 
 def test_init_at_and_track_are_bit_exact(workdir):
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    spec = load_model(EXAMPLES / "paper_example_q.toml")
     controller = sdpgen.build(spec, workdir=workdir)
     twin = FixedTwin(spec, controller.program)
     for machine in (controller, twin):
@@ -61,18 +61,18 @@ def test_generated_c_compiles_strictly_for_both_words(tmp_path):
 
 
 def test_build_returns_a_fixed_controller(workdir):
-    controller = sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), real="fixed", workdir=workdir)
+    controller = sdpgen.build(load_model(EXAMPLES / "paper_example.toml"), real="fixed", workdir=workdir)
     assert isinstance(controller, FixedController) and controller.real == "fixed"
     assert "Q, 32-bit" in repr(controller)
 
 
 def test_fixed_twin_of_a_controller(workdir):
-    spec = load_spec(EXAMPLES / "paper_example_q.toml")
+    spec = load_model(EXAMPLES / "paper_example_q.toml")
     controller = sdpgen.build(spec, workdir=workdir)
     twin = sdpgen.fixed_twin(controller)
     assert [twin.step(0.1 * k, 1.0) for k in range(20)] == [controller.step(0.1 * k, 1.0) for k in range(20)]
     with pytest.raises(TypeError, match=r"fixed_twin\(\) needs a FixedController"):
-        sdpgen.fixed_twin(sdpgen.build(load_spec(EXAMPLES / "paper_example.toml"), workdir=workdir))
+        sdpgen.fixed_twin(sdpgen.build(load_model(EXAMPLES / "paper_example.toml"), workdir=workdir))
 
 
 @pytest.mark.slow

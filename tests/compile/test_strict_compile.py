@@ -8,8 +8,9 @@ import subprocess
 
 import pytest
 
+from sdpgen import load_model
 from sdpgen.pipeline import generate
-from sdpgen.spec import load_spec, spec_from_mapping, with_real
+from sdpgen.spec import spec_from_mapping, with_real
 
 from tests.conftest import EXAMPLES, STRICT_FLAGS
 from tests.helpers.models import MIXED
@@ -24,7 +25,7 @@ def cc() -> str:
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("mapping_or_example", ["paper_example", "paper_deadbeat", "mixed"])
 def test_strict_compile_warning_free(mapping_or_example, real, tmp_path):
-    spec = spec_from_mapping(MIXED) if mapping_or_example == "mixed" else load_spec(EXAMPLES / f"{mapping_or_example}.toml")
+    spec = spec_from_mapping(MIXED) if mapping_or_example == "mixed" else load_model(EXAMPLES / f"{mapping_or_example}.toml")
     sources = generate(with_real(spec, real))
     (tmp_path / sources.header_name).write_text(sources.header)
     (tmp_path / sources.source_name).write_text(sources.source)

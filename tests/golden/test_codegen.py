@@ -10,8 +10,9 @@ import sys
 import pytest
 
 import sdpgen
+from sdpgen import load_model
 from sdpgen.pipeline import generate
-from sdpgen.spec import load_spec, spec_from_mapping
+from sdpgen.spec import spec_from_mapping
 
 from tests.conftest import EXAMPLES, GENERATED
 
@@ -21,7 +22,7 @@ GOLDEN = sorted(path.stem for path in EXAMPLES.glob("*.toml"))  # every example 
 
 @pytest.mark.parametrize("name", GOLDEN)
 def test_generated_folder_is_what_the_generator_makes_today(name):
-    sources = generate(load_spec(EXAMPLES / f"{name}.toml"))
+    sources = generate(load_model(EXAMPLES / f"{name}.toml"))
     assert (GENERATED / f"{name}.h").read_text(encoding="utf-8") == sources.header
     assert (GENERATED / f"{name}.c").read_text(encoding="utf-8") == sources.source
 
@@ -45,13 +46,13 @@ def test_output_is_identical_across_hash_seeds(tmp_path):
 
 
 def test_no_timestamp_and_version_stamp_is_the_package_version():
-    sources = generate(load_spec(EXAMPLES / "paper_example.toml"))
+    sources = generate(load_model(EXAMPLES / "paper_example.toml"))
     assert f'#define paper_example_SDPGEN_VERSION "{sdpgen.__version__}"' in sources.header
     assert not re.search(r"20\d\d-\d\d-\d\d|\d\d:\d\d:\d\d", sources.header + sources.source)
 
 
 def test_float_build_is_float_throughout():
-    sources = generate(load_spec(EXAMPLES / "paper_example_float.toml"))
+    sources = generate(load_model(EXAMPLES / "paper_example_float.toml"))
     body = re.sub(r"/\*.*?\*/", "", sources.source, flags=re.S)
     assert "double" not in body and "double" not in re.sub(r"/\*.*?\*/", "", sources.header, flags=re.S)
     assert "typedef float paper_example_float_real;" in sources.header
@@ -61,7 +62,7 @@ def test_float_build_is_float_throughout():
 
 
 def test_c_api_and_header_structure():
-    sources = generate(load_spec(EXAMPLES / "paper_example.toml"))
+    sources = generate(load_model(EXAMPLES / "paper_example.toml"))
     header = sources.header
     assert "#ifndef PAPER_EXAMPLE_H" in header and "#define PAPER_EXAMPLE_H" in header
     assert '#ifdef __cplusplus\nextern "C" {' in header
@@ -80,14 +81,14 @@ def test_c_api_and_header_structure():
 
 
 def test_one_division_per_sample_and_no_matrix_inversion():
-    sources = generate(load_spec(EXAMPLES / "paper_example.toml"))
+    sources = generate(load_model(EXAMPLES / "paper_example.toml"))
     code = re.sub(r"/\*.*?\*/", "", sources.source, flags=re.S)
     assert code.count("/") == 1
     assert ") / sample.gains.divisor;" in code.split("paper_example_real paper_example_step(", 1)[1]
 
 
 def test_shift_reuse_evaluates_each_sdp_once():
-    sources = generate(load_spec(EXAMPLES / "paper_example.toml"))
+    sources = generate(load_model(EXAMPLES / "paper_example.toml"))
     code = re.sub(r"/\*.*?\*/", "", sources.source, flags=re.S)
     assert code.count("atan(") == 1  # b at shift tau only; shifts 1..tau-1 are stored
 

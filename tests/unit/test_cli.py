@@ -100,12 +100,10 @@ def test_usage_error_exits_2():
 
 def test_writer_rolls_back_when_the_second_rename_fails(tmp_path, monkeypatch):
     # Old files in place; the rename of the new source fails: the old header comes back.
-    from sdpgen import writer
-    from sdpgen.errors import OutputError
+    from sdpgen import OutputError, load_model, writer
     from sdpgen.pipeline import generate
-    from sdpgen.spec import load_spec
 
-    sources = generate(load_spec(EXAMPLES / "paper_example.toml"))
+    sources = generate(load_model(EXAMPLES / "paper_example.toml"))
     (tmp_path / "paper_example.h").write_text("old header")
     (tmp_path / "paper_example.c").write_text("old source")
     real_replace = os.replace

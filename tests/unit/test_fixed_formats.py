@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 
 import sdpgen
-from sdpgen.errors import DesignError, SpecError
+from sdpgen import DesignError, SpecError, load_model
 from sdpgen.fixedpoint import frac_bits, interval_ranges, interval_widening_bits
 from sdpgen.pipeline import fixed_spec, generate
-from sdpgen.spec import load_spec, spec_from_mapping, with_real
+from sdpgen.spec import spec_from_mapping, with_real
 
 from tests.conftest import EXAMPLES
 from tests.helpers.models import _spec
@@ -82,7 +82,7 @@ def test_extra_scaling_runs_widen_the_formats():
 
 @pytest.mark.parametrize("example", ["paper_example_q", "higher_order", "scheduled_fan", "hydraulic_manipulator"])
 def test_naive_intervals_enclose_the_run_and_are_wider(example):
-    program = fixed_spec(with_real(load_spec(EXAMPLES / f"{example}.toml"), "fixed"))
+    program = fixed_spec(with_real(load_model(EXAMPLES / f"{example}.toml"), "fixed"))
     intervals = interval_ranges(program)
     for index, ((low, high), (seen_low, seen_high)) in enumerate(zip(intervals, program.observed)):
         if seen_low <= seen_high:  # evaluated in the run

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import sdpgen
+from sdpgen import load_model
 from sdpgen.expr import Table, table_lookup
-from sdpgen.spec import load_spec, spec_from_mapping
+from sdpgen.spec import spec_from_mapping
 
 from tests.helpers.models import short_lag_mapping
 
@@ -56,13 +57,13 @@ def write_model(tmp_path, a1, files=None):
 def test_table_validation_names_file_field_and_row(tmp_path, expression, files, reason):
     path = write_model(tmp_path, expression, files)
     with pytest.raises(sdpgen.SpecError, match=re.escape(f"{path}: model.a[0]: ") + ".*" + re.escape(reason)) as info:
-        load_spec(path)
+        load_model(path)
     assert "\n" not in str(info.value)
 
 
 def test_table_file_with_header_and_comments_is_read_relative_to_the_model(tmp_path):
     path = write_model(tmp_path, 'table(y[k-1], file="a.csv")', {"a.csv": "# comment\nx,v\n\n0,1\n1,3\n"})
-    spec = load_spec(path)
+    spec = load_model(path)
     (table,) = [spec.model.a[0]]
     assert isinstance(table, Table) and table.x == (0.0, 1.0) and table.v == (1.0, 3.0)
 

@@ -1,7 +1,7 @@
 """Every validation case of the model file, one SpecError each.
 
 Each test writes a model file into ``tmp_path`` (the paper example with one
-override), loads it with :func:`sdpgen.spec.load_spec` and checks that the
+override), loads it with :func:`sdpgen.load_model` and checks that the
 message starts with ``FILE: FIELD: `` and names the reason. Every message is
 also checked to be a single line.
 """
@@ -14,8 +14,8 @@ import tomllib
 
 import pytest
 
-from sdpgen.errors import SpecError
-from sdpgen.spec import load_spec, spec_from_mapping
+from sdpgen import SpecError, load_model
+from sdpgen.spec import spec_from_mapping
 
 # ---------------------------------------------------------------- helpers
 
@@ -85,7 +85,7 @@ def render(overrides: dict[str, object] | None = None) -> str:
 
 @pytest.fixture
 def model_file(tmp_path):
-    """Write a model file and return its path (as given to load_spec)."""
+    """Write a model file and return its path (as given to load_model)."""
 
     def write(content: str | bytes | dict | None = None, name: str = "model.toml"):
         path = tmp_path / name
@@ -100,10 +100,10 @@ def model_file(tmp_path):
 
 
 def expect_error(path, field: str, reason: str) -> SpecError:
-    """load_spec(path) must fail with ``PATH: FIELD: ...reason...`` on one line."""
+    """load_model(path) must fail with ``PATH: FIELD: ...reason...`` on one line."""
     prefix = f"{path}: {field}: " if field else f"{path}: "
     with pytest.raises(SpecError, match="^" + re.escape(prefix) + ".*" + reason) as info:
-        load_spec(path)
+        load_model(path)
     message = str(info.value)
     assert "\n" not in message and "\r" not in message, message
     return info.value
@@ -124,7 +124,7 @@ def base_mapping() -> dict:
 
 
 def test_valid_example_loads(model_file):
-    spec = load_spec(model_file())
+    spec = load_model(model_file())
     assert spec.name == "paper_example"
     assert spec.model.n == 3 and spec.model.delay == 3
     assert spec.design.poles == (0.2, 0.2, 0.5 + 0.4j, 0.5 - 0.4j, 0.7, 0.7)
@@ -133,13 +133,13 @@ def test_valid_example_loads(model_file):
 
 def test_pole_strings_ignore_spaces_and_format_is_optional(model_file):
     path = model_file({"format": DELETE, "design.poles": '[0.2, 0.2, " 0.5 + 0.4j ", "0.5 - 0.4j", 0.7, 0.7]'})
-    spec = load_spec(path)
+    spec = load_model(path)
     assert spec.format == 1
     assert spec.design.poles[2:4] == (0.5 + 0.4j, 0.5 - 0.4j)
 
 
 def test_plain_numbers_are_expressions(model_file):
-    spec = load_spec(model_file({"model.a": "[-0.5, 0.1, 0]", "model.b": "2.5"}))
+    spec = load_model(model_file({"model.a": "[-0.5, 0.1, 0]", "model.b": "2.5"}))
     assert len(spec.model.a) == 3
 
 
@@ -421,7 +421,7 @@ def test_causality_uses_the_file_delay(model_file):
     # With delay = 1 and n = 5, y[k-1] and u[k-2] are fine, u[k-1] is not.
     poles = arr(*["0.5"] * 6)
     ok = {"model.delay": "1", "model.n": "5", "model.a": arr(*[s("y[k-1]")] * 5), "design.poles": poles, "model.b": s("1 + u[k-2]")}
-    assert load_spec(model_file(ok)).model.delay == 1
+    assert load_model(model_file(ok)).model.delay == 1
     bad = dict(ok, **{"model.b": s("1 + u[k-1]")})
     expect_error(model_file(bad, name="bad.toml"), "model.b", r"term u\[k-1\]")
 
@@ -525,7 +525,7 @@ def test_all_messages_are_one_line(model_file):
     for index, text in enumerate(texts):
         path = model_file(text, name=f"case{index}.toml")
         with pytest.raises(SpecError) as info:
-            load_spec(path)
+            load_model(path)
         message = str(info.value)
         assert message.startswith(f"{path}: ")
         assert len(message.splitlines()) == 1 and "\n" not in message, message
@@ -558,27 +558,27 @@ def test_huge_integer_is_refused_not_overflow(where, field):
 def test_huge_integer_in_file_is_refused_not_overflow(model_file):
     path = model_file({"model.a": a_with(0, "1" + "0" * 400)})
     with pytest.raises(SpecError, match="^" + re.escape(f"{path}: ")):
-        load_spec(path)
+        load_model(path)
 
 
 def test_integer_beyond_python_digit_limit_is_spec_error(model_file):
-    # tomllib raises a plain ValueError (int max str digits); load_spec must wrap it.
+    # tomllib raises a plain ValueError (int max str digits); load_model must wrap it.
     path = model_file({"simulation.steps": "1" + "0" * 5000})
     with pytest.raises(SpecError, match="^" + re.escape(f"{path}: ")):
-        load_spec(path)
+        load_model(path)
 
 
 def test_deeply_nested_toml_is_spec_error(model_file):
-    # tomllib recurses per nesting level; load_spec must not leak RecursionError.
+    # tomllib recurses per nesting level; load_model must not leak RecursionError.
     path = model_file({"simulation.reference": "[" * 5000 + "]" * 5000})
     with pytest.raises(SpecError, match="^" + re.escape(f"{path}: ")):
-        load_spec(path)
+        load_model(path)
 
 
 def test_unknown_key_with_newline_gives_one_line_message(model_file):
     path = model_file({"simulation." + s("st\neps"): "200"})
     with pytest.raises(SpecError, match=r"(?s)^" + re.escape(f"{path}: ") + r".*unknown key") as info:
-        load_spec(path)
+        load_model(path)
     assert "\n" not in str(info.value), str(info.value)
 
 
@@ -587,7 +587,7 @@ def test_a_parameter_not_finite_at_zero_history(tmp_path, text):
     path = tmp_path / "model.toml"
     path.write_text(render({"model.a": a_with(1, s(text))}))
     with pytest.raises(SpecError, match=re.escape(f"{path}: model.a[1]: zero history is not defined")) as info:
-        load_spec(path)
+        load_model(path)
     assert "\n" not in str(info.value)
 
 
