@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import sysconfig
 import zipfile
 from pathlib import Path
 
-from tests.conftest import ROOT
+from tests.conftest import EXAMPLES, GENERATED, ROOT
 
 
 def test_pip_install_into_a_fresh_venv_ships_the_templates(tmp_path):
@@ -34,19 +35,22 @@ def test_pip_install_into_a_fresh_venv_ships_the_templates(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     python = venv / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", str(wheel)], check=True, capture_output=True, text=True)
+    # The fresh venv sees only its own install and the path entry below: no
+    # PYTHONPATH of the test run (it would put the work tree's sdpgen first).
+    fresh = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", str(wheel)], check=True, capture_output=True, text=True, env=fresh)
     # Dependencies come from the test environment (a path entry only: its
     # editable sdpgen is not activated, the fresh install is found first).
-    purelib = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], check=True, capture_output=True, text=True).stdout.strip()
+    purelib = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], check=True, capture_output=True, text=True, env=fresh).stdout.strip()
     Path(purelib, "test-deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
 
     work = tmp_path / "work"
     work.mkdir()
     result = subprocess.run(
-        [str(venv / "bin" / "sdpgen"), "generate", str(ROOT / "examples" / "paper_example.toml"), "-o", "out"],
-        cwd=work, capture_output=True, text=True,
+        [str(venv / "bin" / "sdpgen"), "generate", str(EXAMPLES / "paper_example.toml"), "-o", "out"],
+        cwd=work, capture_output=True, text=True, env=fresh,
     )
     assert result.returncode == 0, result.stderr
-    assert (work / "out" / "paper_example.c").read_text() == (ROOT / "generated" / "paper_example.c").read_text()
-    where = subprocess.run([str(python), "-c", "import sdpgen; print(sdpgen.__file__)"], cwd=work, check=True, capture_output=True, text=True).stdout
+    assert (work / "out" / "paper_example.c").read_text() == (GENERATED / "paper_example.c").read_text()
+    where = subprocess.run([str(python), "-c", "import sdpgen; print(sdpgen.__file__)"], cwd=work, check=True, capture_output=True, text=True, env=fresh).stdout
     assert where.startswith(str(venv))
