@@ -21,6 +21,8 @@ from tests.helpers.cli import sdpgen_cli
 
 
 # ---------------------------------------------------------------- simulate
+
+
 @pytest.mark.slow
 def test_simulate_writes_plots_and_csv(tmp_path):
     result = sdpgen_cli(
@@ -55,6 +57,8 @@ def test_response_plot_has_the_papers_axes_and_lines(tmp_path):
 
 
 # ---------------------------------------------------------------- linearize
+
+
 @pytest.mark.slow
 def test_linearize_writes_a_linear_model_verified_against_the_nonlinear_plant(tmp_path):
     output = tmp_path / "linear.toml"
@@ -71,6 +75,8 @@ def test_linearize_writes_a_linear_model_verified_against_the_nonlinear_plant(tm
 
 
 # ---------------------------------------------------------------- Monte Carlo
+
+
 def hand_model(**extra):
     # y_k = 0.5 y_{k-1} + 1.0 u_{k-1}, deadbeat: y_k = r_{k-1} exactly
     return spec_from_mapping({
@@ -117,6 +123,8 @@ def test_montecarlo_cli(tmp_path):
 
 
 # ---------------------------------------------------------------- scan
+
+
 def test_scan_finds_where_assignability_nearly_fails():
     model = spec_from_mapping({
         "name": "crossing", "model": {"n": 1, "delay": 1, "a": ["-0.5"], "b": "0.2 + 0.6*sin(u[k-2])"},
@@ -140,6 +148,8 @@ def test_scan_cli():
 
 
 # ---------------------------------------------------------------- example library
+
+
 @pytest.mark.parametrize("name", ["hydraulic_manipulator", "ventilation_fan", "higher_order"])
 def test_library_examples_pass_verify_and_have_figures(name):
     model = sdpgen.load_model(EXAMPLES / f"{name}.toml")

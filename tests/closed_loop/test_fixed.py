@@ -21,6 +21,8 @@ from tests.helpers.models import _spec
 
 
 # ---------------------------------------------------------------- the paper example
+
+
 def test_paper_example_q_meets_the_error_target_bit_for_bit(workdir):
     spec = load_model(EXAMPLES / "paper_example_q.toml")
     verification, trace = verify(spec, workdir)
@@ -55,6 +57,8 @@ def test_long_closed_loop_c_equals_twin_integer_by_integer(workdir):
 
 
 # ---------------------------------------------------------------- saturation
+
+
 def test_exceeded_ranges_saturate_and_flag_never_wrap(workdir):
     spec = spec_from_mapping(_spec({"range_u": [-0.25, 0.25], "range_y": [-0.5, 0.5]}), "m.toml")
     verification, trace = verify(spec, workdir)
@@ -73,6 +77,8 @@ def test_exceeded_ranges_saturate_and_flag_never_wrap(workdir):
 
 
 # ---------------------------------------------------------------- other models
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("example", ["higher_order", "scheduled_fan", "short_lag_prediction", "identified_tables", "hydraulic_manipulator", "ventilation_fan"])
 def test_library_examples_in_fixed_point(example, workdir):

@@ -112,6 +112,8 @@ def test_mismatched_plant_both_modes_still_control():
 
 
 # ---------------------------------------------------------------- measured scheduling signals
+
+
 def test_signal_example_through_c_and_the_api():
     model = sdpgen.load_model(EXAMPLES / "scheduled_fan.toml")
     verification, trace = verify(model)

@@ -9,7 +9,11 @@ from sdpgen.spec import spec_from_mapping
 from tests.conftest import EXAMPLES
 
 
+# The NAME_status flags of the generated C and of the Python twins.
 U_LIMIT, RATE_LIMIT, GAINS_HELD, INPUT_FAULT, NUMERIC_FAULT = 1, 2, 4, 8, 16
+
+
+# ---------------------------------------------------------------- the edge-behaviour models (limits, held gains)
 
 
 def stable_model(**codegen):
@@ -42,6 +46,8 @@ def sdpgen_d(model):
     return characteristic_polynomial(model.design.poles)
 
 
+# ---------------------------------------------------------------- models of the C harness and code generation
+
 B_CROSSING = {
     "name": "b_crosses_zero",
     "model": {"n": 1, "delay": 1, "a": ["-0.5"], "b": "0.2 + 0.6*sin(u[k-2])"},
@@ -69,6 +75,9 @@ MIXED = {
 }
 
 
+# ---------------------------------------------------------------- a small fixed-point model, as a mapping
+
+
 def _spec(fixed: dict | None = None, codegen: dict | None = None, **model) -> dict:
     data = {
         "name": "fx",
@@ -83,6 +92,8 @@ def _spec(fixed: dict | None = None, codegen: dict | None = None, **model) -> di
 
 
 # ---------------------------------------------------------------- lookup tables
+
+
 def table_model(real="double"):
     """The table example, in either real type (its CSV is found beside the file)."""
     path = EXAMPLES / "identified_tables.toml"
@@ -92,6 +103,8 @@ def table_model(real="double"):
 
 
 # ---------------------------------------------------------------- outputs needed before they are measured
+
+
 def short_lag_mapping(mode, real="double", plant=None):
     mapping = {
         "name": "short_lags",

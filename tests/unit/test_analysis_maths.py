@@ -22,6 +22,8 @@ from tests.helpers.cli import sdpgen_cli
 
 
 # ---------------------------------------------------------------- linear PIP
+
+
 def test_pipdemo1():
     v = pip([-0.8], [0, 2], [0.6, 0.7, 0.7])
     assert v == pytest.approx([0.067, -0.2, -0.018], abs=1e-12)

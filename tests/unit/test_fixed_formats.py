@@ -15,6 +15,8 @@ from tests.helpers.models import _spec
 
 
 # ---------------------------------------------------------------- spec
+
+
 @pytest.mark.parametrize(
     "fixed, codegen, message",
     [
@@ -57,6 +59,8 @@ def test_two_argument_function_has_no_fixed_point_form():
 
 
 # ---------------------------------------------------------------- formats
+
+
 def test_frac_bits_cover_the_magnitude():
     for word in (16, 32):
         for magnitude in (1e-6, 0.3, 0.5, 1.0, 1.5, 7.9, 8.0, 1000.0):
