@@ -10,6 +10,7 @@ top and may import anything; the only thing a stage may take from it is
 from __future__ import annotations
 
 import ast
+import sys
 from pathlib import Path
 
 import pytest
@@ -110,7 +111,7 @@ def test_the_check_sees_a_climbing_import(tmp_path, monkeypatch):
     (fake / "errors.py").write_text("")
     (fake / "spec" / "__init__.py").write_text("from ..verify import verify\nfrom .. import __version__\n")
     (fake / "verify.py").write_text("from .spec import load_spec\n")
-    monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
+    monkeypatch.setattr(sys.modules[__name__], "PACKAGE", fake)
     problems = _violations()
     assert len(problems) == 1 and "spec (layer 3) imports sdpgen.verify (layer 10): climbs up" in problems[0]
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,17 +10,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import sdpgen
+from sdpgen import load_model
 from sdpgen.pipeline import generate
 from sdpgen.verify import verify
-from sdpgen.spec import load_spec, spec_from_mapping, with_real
+from sdpgen.spec import spec_from_mapping, with_real
 from sdpgen.testing import assert_follows_design
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory):
-    return tmp_path_factory.mktemp("build")
+from tests.conftest import EXAMPLES
 
 
 @pytest.mark.parametrize(
@@ -47,7 +41,7 @@ def test_deadbeat_output_is_the_command_delayed(workdir):
 
 
 def test_float_build_of_the_double_example_also_passes(workdir):
-    spec = with_real(load_spec(EXAMPLES / "paper_example.toml"), "float")
+    spec = with_real(load_model(EXAMPLES / "paper_example.toml"), "float")
     verification, _ = verify(spec, workdir)
     assert verification.real == "float"
     assert verification.passed, verification
@@ -156,6 +150,7 @@ def random_models(draw):
     }
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(mapping=random_models())
 def test_random_sdp_models_meet_the_double_bounds_through_c(mapping, workdir):

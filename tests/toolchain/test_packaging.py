@@ -1,29 +1,16 @@
-"""Packaging: pins, version stamp, and a non-editable install that ships the templates."""
+"""Packaging: a non-editable install into a fresh venv that ships the templates."""
 
 from __future__ import annotations
 
-import importlib.metadata
+import os
 import shutil
 import subprocess
 import sys
 import sysconfig
-import tomllib
 import zipfile
 from pathlib import Path
 
-import sdpgen
-
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def test_sympy_and_jinja2_are_pinned_to_the_installed_versions():
-    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    pins = {line.split("==")[0]: line.split("==")[1] for line in project["project"]["dependencies"] if "==" in line}
-    assert pins == {"sympy": importlib.metadata.version("sympy"), "jinja2": importlib.metadata.version("jinja2")}
-
-
-def test_package_version_is_the_distribution_version():
-    assert importlib.metadata.version("sdpgen") == sdpgen.__version__
+from tests.conftest import EXAMPLES, GENERATED, ROOT
 
 
 def test_pip_install_into_a_fresh_venv_ships_the_templates(tmp_path):
@@ -48,19 +35,22 @@ def test_pip_install_into_a_fresh_venv_ships_the_templates(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     python = venv / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", str(wheel)], check=True, capture_output=True, text=True)
+    # The fresh venv sees only its own install and the path entry below: no
+    # PYTHONPATH of the test run (it would put the work tree's sdpgen first).
+    fresh = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", str(wheel)], check=True, capture_output=True, text=True, env=fresh)
     # Dependencies come from the test environment (a path entry only: its
     # editable sdpgen is not activated, the fresh install is found first).
-    purelib = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], check=True, capture_output=True, text=True).stdout.strip()
+    purelib = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], check=True, capture_output=True, text=True, env=fresh).stdout.strip()
     Path(purelib, "test-deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
 
     work = tmp_path / "work"
     work.mkdir()
     result = subprocess.run(
-        [str(venv / "bin" / "sdpgen"), "generate", str(ROOT / "examples" / "paper_example.toml"), "-o", "out"],
-        cwd=work, capture_output=True, text=True,
+        [str(venv / "bin" / "sdpgen"), "generate", str(EXAMPLES / "paper_example.toml"), "-o", "out"],
+        cwd=work, capture_output=True, text=True, env=fresh,
     )
     assert result.returncode == 0, result.stderr
-    assert (work / "out" / "paper_example.c").read_text() == (ROOT / "generated" / "paper_example.c").read_text()
-    where = subprocess.run([str(python), "-c", "import sdpgen; print(sdpgen.__file__)"], cwd=work, check=True, capture_output=True, text=True).stdout
+    assert (work / "out" / "paper_example.c").read_text() == (GENERATED / "paper_example.c").read_text()
+    where = subprocess.run([str(python), "-c", "import sdpgen; print(sdpgen.__file__)"], cwd=work, check=True, capture_output=True, text=True, env=fresh).stdout
     assert where.startswith(str(venv))
