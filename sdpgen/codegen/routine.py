@@ -1,0 +1,277 @@
+"""The routine layer shared by both builds: the typed data every template lays out.
+
+A routine is what ``templates/base.*.j2`` needs to write the C skeleton
+(types, histories, the nine functions, the five public prototypes); the
+floating-point routine (:mod:`sdpgen.codegen.floating`) and the fixed-point
+one (:mod:`sdpgen.codegen.fixed`) extend :class:`Routine` with what their
+arithmetic needs. Every value here is either typed data (sizes, names, records)
+or a C expression already printed; the templates decide nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from .. import __version__
+from ..design import Design
+from ..expr import format_expression
+from .printer import CPrinter
+
+__all__ = [
+    "Field", "Statement", "FlagMacro", "Signal", "History", "SdpRows", "Fill", "Limits", "Routine",
+    "flag_macros", "controller_fields", "design_summary", "commit_histories", "fill_histories", "shared_fields",
+]
+
+
+@dataclass(frozen=True)
+class Field:
+    """One struct member, pre-formatted."""
+
+    declaration: str  # e.g. "paper_example_real y[3]"
+    comment: str  # what it holds
+
+
+@dataclass(frozen=True)
+class Statement:
+    """One C statement and an optional comment line before it."""
+
+    code: str
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class FlagMacro:
+    """One ``NAME_STATUS_*`` macro."""
+
+    macro: str
+    value: str
+    comment: str
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One measured scheduling signal: a parameter of init_at, step and track."""
+
+    index: int  # its position in the sample's signal[] array
+    name: str  # its C parameter name (and the suffix of its history member)
+    value: str  # printed C of what enters the sample from the parameter
+
+
+@dataclass(frozen=True)
+class History:
+    """A history array ``member[size]``, newest first: NAME_commit shifts it and stores ``source`` at 0."""
+
+    member: str  # C lvalue of the array, e.g. "s->y", "s->sdp[j]"
+    size: int
+    source: str  # the sample's new value, e.g. "y", "w->signal[0]"
+
+    @property
+    def shifted(self) -> bool:
+        """Whether a shift loop is needed (a one-entry history is only overwritten)."""
+        return self.size > 1
+
+    @property
+    def last(self) -> int:
+        return self.size - 1
+
+
+@dataclass(frozen=True)
+class SdpRows:
+    """The stored SDP rows: ``s->sdp[count][history.size]``, looped over with index j."""
+
+    count: int
+    history: History
+
+
+@dataclass(frozen=True)
+class Fill:
+    """NAME_settle: ``member[0 .. size-1]`` all set to ``value`` (a printed expression)."""
+
+    member: str
+    size: int
+    value: str
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The input limits as printed literals; ``None`` where there is none (or it can never bind)."""
+
+    rate: str | None  # du_max
+    upper: str | None  # u_max
+    lower: str | None  # u_min
+
+
+@dataclass(frozen=True)
+class Routine:
+    """What the shared skeleton lays out: both builds' routines extend this."""
+
+    name: str  # C prefix
+    macro_prefix: str  # the prefix in upper case, for macros
+    guard: str  # include guard
+    version: str  # sdpgen version
+    value_type: str  # C type of every stored value: NAME_real or NAME_int
+    summary: tuple[str, ...]  # header comment lines describing the model and design
+    status_flags: tuple[FlagMacro, ...]
+    gain_fields: tuple[Field, ...]  # members of NAME_gain_set
+    state_fields: tuple[Field, ...]  # members of NAME_state
+    sample_fields: tuple[Field, ...]  # members of NAME_sample, one sample's results
+    signals: tuple[Signal, ...]  # the measured signals, in parameter order
+    histories: tuple[History, ...]  # y, u, then the measured signals
+    sdp_rows: SdpRows | None  # the stored SDP rows (None without SDPs)
+    design_response: History | None  # s->yd (None without a design filter)
+    fills: tuple[Fill, ...]  # NAME_settle: y, u, the measured signals, the design response
+    settle_command: str  # NAME_settle: the last command s->r at the operating point
+    commit_indices: tuple[str, ...]  # loop indices NAME_commit declares ("i", "j")
+    settle_indices: tuple[str, ...]  # loop indices NAME_settle declares
+    gains_statements: tuple[Statement, ...]  # body of NAME_gains
+    assignable: str  # C condition: the pole assignment is usable this sample
+    limits: Limits
+    zero: str  # the literal 0 of the value type
+
+
+def flag_macros(macro: str, flags) -> tuple[FlagMacro, ...]:
+    """The ``NAME_STATUS_*`` macros of the contract's ``flags``.
+
+    Parameters
+    ----------
+    macro : str
+        The upper-case C prefix.
+    flags : iterable of StatusFlag
+        From :mod:`sdpgen.contract`.
+    """
+    return tuple(FlagMacro(f"{macro}_STATUS_{flag.name}", f"{flag.value}u", flag.meaning) for flag in flags)
+
+
+def comment_safe(text: str) -> str:
+    """``text`` with ``*/`` broken, for a C block comment."""
+    return text.replace("*/", "* /")
+
+
+def controller_fields(design: Design, value_type: str, gain_notes: tuple[str, str, str] = ("", "", "")) -> tuple[list[Field], list[Field], list[Field]]:
+    """Members of NAME_gain_set, NAME_state and NAME_sample for values of C type ``value_type``.
+
+    Parameters
+    ----------
+    design : Design
+    value_type : str
+        C type of every stored value.
+    gain_notes : tuple of str
+        Appended to the comments of fbar, bg and the divisor (the fixed-point
+        build states their Q formats there).
+    """
+    model = design.model
+    n, tau = model.n, model.delay
+    count = len(design.sdps)
+    macro = model.name.upper()
+    gains = [Field(f"{value_type} fbar[{n}]", "fbar_i = b_tau f_i, i = 0 .. n-1" + gain_notes[0])]
+    if tau > 1:
+        gains.append(Field(f"{value_type} bg[{tau - 1}]", "b(tau-i) gbar_i = b_tau g_i, i = 1 .. tau-1" + gain_notes[1]))
+    gains.append(Field(f"{value_type} divisor", "b_tau{chi[k+tau]}: the one division of the law" + gain_notes[2]))
+    rows = ", ".join(f"{stored.sdp.label} at chi[k+{stored.shift}]" for stored in design.sdps)
+    signals = design.signal_history
+    state = [
+        Field(f"{value_type} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}]"),
+        Field(f"{value_type} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}]"),
+    ]
+    state += [Field(f"{value_type} signal_{name}[{size}]", f"past values of the measured signal {name}, newest first") for name, size in signals]
+    sample = []
+    if count:
+        state.append(Field(f"{value_type} sdp[{count}][{tau}]", f"rows {rows} of the last {tau} samples, newest first"))
+        sample.append(Field(f"{value_type} sdp[{count}]", rows))
+    if signals:
+        sample.append(Field(f"{value_type} signal[{len(signals)}]", "this sample's " + ", ".join(name for name, _ in signals)))
+    if design.design_filter is not None:
+        state.append(Field(f"{value_type} yd[{design.total_order}]", f"design response y_d[k+{tau - 2}] .. y_d[k+{tau - 1 - design.total_order}]"))
+        sample.append(Field(f"{value_type} yd", f"design response y_d[k+{tau - 1}]"))
+    state += [
+        Field(f"{model.name}_gain_set previous", "the previous sample's gains (the held ones while held)"),
+        Field(f"{value_type} r", "last valid command"),
+        Field("unsigned status", f"{macro}_STATUS_* flags of the last step"),
+    ]
+    sample.append(Field(f"{model.name}_gain_set gains", "this sample's gains"))
+    return gains, state, sample
+
+
+def design_summary(design: Design) -> list[str]:
+    """Header comment lines: the model, the design polynomial, Theorem 2, the input limits."""
+    model = design.model
+    options = model.codegen
+    tau = model.delay
+    literal = CPrinter(model.real, {}).literal
+    summary = [f"Model (n = {model.n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
+    for sdp in model.parameters:
+        summary.append(f"  {sdp.label} = {comment_safe(format_expression(sdp.tree))}")
+    summary.append("Design polynomial D(z^-1) = 1 + " + " + ".join(f"({literal(c)}) z^-{i + 1}" for i, c in enumerate(design.d)))
+    summary.append(f"Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-{tau}], D(1) = {literal(1.0 + sum(design.d))}")
+    limits_text = ", ".join(
+        f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None
+    )
+    summary.append(f"Input limits: {limits_text or 'none'}; gains held when |b_tau| < b_min = {options.b_min!r}")
+    return summary
+
+
+def commit_histories(design: Design) -> tuple[History, ...]:
+    """The histories NAME_commit shifts in both builds: y, u and the measured signals."""
+    histories = [History("s->y", design.y_history, "y"), History("s->u", design.u_history, "u")]
+    histories += [History(f"s->signal_{name}", size, f"w->signal[{index}]") for index, (name, size) in enumerate(design.signal_history)]
+    return tuple(histories)
+
+
+def fill_histories(design: Design, design_value: str) -> tuple[Fill, ...]:
+    """NAME_settle: y, u, the measured signals and the design response (at ``design_value``) held constant."""
+    fills = [Fill("s->y", design.y_history, "y0"), Fill("s->u", design.u_history, "u0")]
+    fills += [Fill(f"s->signal_{name}", size, f"w->signal[{index}]") for index, (name, size) in enumerate(design.signal_history)]
+    if design.design_filter is not None:
+        fills.append(Fill("s->yd", design.total_order, design_value))
+    return tuple(fills)
+
+
+def shared_fields(
+    design: Design, value_type: str, flags, gain_notes: tuple[str, str, str], design_value: str, signal_value: Callable[[str], str],
+) -> dict:
+    """The :class:`Routine` fields both builds compute alike, by name.
+
+    Parameters
+    ----------
+    design : Design
+    value_type : str
+        C type of every stored value (NAME_real or NAME_int).
+    flags : iterable of StatusFlag
+        The build's status flags.
+    gain_notes : tuple of str
+        See :func:`controller_fields`.
+    design_value : str
+        Printed value of the design response at the operating point y0.
+    signal_value : callable
+        Printed C of what enters the sample from a measured signal's parameter (given its name).
+    """
+    model = design.model
+    macro = model.name.upper()
+    gains, state, sample = controller_fields(design, value_type, gain_notes)
+    histories = commit_histories(design)
+    count = len(design.sdps)
+    sdp_rows = SdpRows(count, History("s->sdp[j]", model.delay, "w->sdp[j]")) if count else None
+    design_response = History("s->yd", design.total_order, "w->yd") if design.design_filter is not None else None
+    shifted = [history for history in histories + (design_response,) if history is not None and history.shifted]
+    if sdp_rows is not None and sdp_rows.history.shifted:
+        shifted.append(sdp_rows.history)
+    rows = ("j",) if sdp_rows is not None else ()
+    return dict(
+        name=model.name,
+        macro_prefix=macro,
+        guard=f"{macro}_H",
+        version=__version__,
+        value_type=value_type,
+        status_flags=flag_macros(macro, flags),
+        gain_fields=tuple(gains),
+        state_fields=tuple(state),
+        sample_fields=tuple(sample),
+        signals=tuple(Signal(index, name, signal_value(name)) for index, (name, _) in enumerate(design.signal_history)),
+        histories=histories,
+        sdp_rows=sdp_rows,
+        design_response=design_response,
+        fills=fill_histories(design, design_value),
+        commit_indices=(("i",) if shifted else ()) + rows,
+        settle_indices=("i",) + rows,
+    )
