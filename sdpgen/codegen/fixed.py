@@ -107,8 +107,7 @@ def _slot_lines(program: FixedProgram) -> tuple[str, ...]:
 def _gains_statements(program: FixedProgram, printer: FixedPrinter) -> tuple[Statement, ...]:
     """Body of NAME_gains: the planned nodes in the twin's order, then the results into ``w``."""
     lowered = program.lowered
-    # Not every model reads the state and y_k here, or can saturate (a linear model computes nothing).
-    statements = [Statement("(void)s;"), Statement("(void)y;"), Statement("(void)status;")] + printer.statements(lowered.gains_order)
+    statements = printer.statements(lowered.gains_order)
     statements.append(Statement("", "results"))
     for row, index in enumerate(lowered.fresh):
         statements.append(Statement(f"w->sdp[{row}] = {printer.operand(index)};"))
@@ -247,6 +246,16 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
 
 
 def generate_fixed_sources(program: FixedProgram) -> GeneratedSources:
-    """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of the integer controller."""
+    """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of the integer controller.
+
+    Parameters
+    ----------
+    program : FixedProgram
+
+    Returns
+    -------
+    GeneratedSources
+        Laid out through ``fixed.h.j2``, ``fixed.c.j2`` and ``fixed_cdef.h.j2``.
+    """
     routine = fixed_routine(program)
     return render(routine, ("fixed.h.j2", "fixed.c.j2", "fixed_cdef.h.j2"), routine.name)

@@ -23,26 +23,9 @@ from ..errors import DesignError
 from ..expr import format_expression
 from .printer import CPrinter
 from .render import GeneratedSources, render
-from .routine import (
-    Field,
-    FlagMacro,
-    Limits,
-    Routine,
-    Statement,
-    comment_safe,
-    commit_histories,
-    controller_fields,
-    design_summary,
-    fill_histories,
-    flag_macros,
-    shared_fields,
-)
+from .routine import Limits, Routine, Statement, comment_safe, design_summary, shared_fields
 
-__all__ = [
-    "Field", "Statement", "FlagMacro", "Table", "GainArray", "FloatRoutine", "flag_macros",
-    "commit_histories", "controller_fields", "design_summary", "controller_routine", "fill_histories",
-    "gains_locals", "generate_sources", "render_routine",
-]
+__all__ = ["Table", "GainArray", "FloatRoutine", "controller_routine", "gains_locals", "generate_sources", "render_routine"]
 
 
 @dataclass(frozen=True)
@@ -102,7 +85,17 @@ def _signal_names(design: Design) -> dict[sp.Symbol, str]:
 
 
 def gains_locals(design: Design) -> dict[sp.Symbol, str]:
-    """C names of the locals NAME_gains declares for SDP values and predictions."""
+    """C names of the locals NAME_gains declares for SDP values and predictions.
+
+    Parameters
+    ----------
+    design : Design
+
+    Returns
+    -------
+    dict
+        SymPy symbol to C name.
+    """
     names = {stored.fresh: stored.fresh.name for stored in design.sdps}
     names.update({assignment.target: assignment.target.name for assignment in design.future})
     return names
@@ -130,8 +123,7 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     for symbol, _ in temporaries:
         names[symbol] = symbol.name
     printer = CPrinter(model.real, names, _table_names(model))
-    # Not every model reads both the state and y_k here.
-    statements: list[Statement] = [Statement("(void)s;"), Statement("(void)y;")]
+    statements: list[Statement] = []
     emitted: set[sp.Symbol] = set()
 
     def emit_temporaries(expression: sp.Expr) -> None:
@@ -265,5 +257,15 @@ def generate_sources(design: Design) -> GeneratedSources:
 
 
 def render_routine(routine: FloatRoutine) -> GeneratedSources:
-    """Lay a floating-point routine out through the templates."""
+    """Lay a floating-point routine out through ``controller.h.j2``, ``controller.c.j2`` and ``cffi_cdef.h.j2``.
+
+    Parameters
+    ----------
+    routine : FloatRoutine
+        From :func:`controller_routine` (possibly with statements replaced, as the online-solve baseline does).
+
+    Returns
+    -------
+    GeneratedSources
+    """
     return render(routine, ("controller.h.j2", "controller.c.j2", "cffi_cdef.h.j2"), routine.name)

@@ -1,8 +1,11 @@
 """Rendering: typed routines laid out through the Jinja2 templates of ``templates/``.
 
 The templates only lay C out; everything they print arrives pre-decided in
-the routine. Output depends only on the routine: no timestamps, no
-hash-order iteration.
+the routine (:mod:`sdpgen.codegen.routine`). ``base.h.j2``, ``base.c.j2`` and
+``base_cdef.h.j2`` are the one skeleton of both builds, ``macros.j2`` writes
+the five public prototypes; ``controller.*.j2`` (floating point) and
+``fixed.*.j2`` (fixed point) extend the skeleton and fill its blocks. Output
+depends only on the routine: no timestamps, no hash-order iteration.
 """
 
 from __future__ import annotations
@@ -28,6 +31,15 @@ class GeneratedSources:
 
 
 def environment() -> jinja2.Environment:
+    """The Jinja2 environment of the templates.
+
+    Returns
+    -------
+    jinja2.Environment
+        Strict about undefined names, no autoescaping, ``trim_blocks``,
+        ``lstrip_blocks`` and ``keep_trailing_newline`` (the C's whitespace
+        is the templates' own).
+    """
     loader = jinja2.FunctionLoader(_load_template)
     return jinja2.Environment(
         loader=loader,
@@ -50,7 +62,21 @@ def _load_template(name: str) -> str:
 
 
 def render(routine: object, templates: tuple[str, str, str], name: str) -> GeneratedSources:
-    """Lay ``routine`` out through its header, source and cffi-declaration templates."""
+    """Lay ``routine`` out through its header, source and cffi-declaration templates.
+
+    Parameters
+    ----------
+    routine : Routine
+        A floating-point or fixed-point routine; the templates see it as ``routine``.
+    templates : tuple of str
+        Names of the header, source and cffi-declaration templates.
+    name : str
+        The C prefix, which names the files.
+
+    Returns
+    -------
+    GeneratedSources
+    """
     env = environment()
     context = {"routine": routine}
     header, source, cdef = (env.get_template(template).render(context) for template in templates)

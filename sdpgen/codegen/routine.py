@@ -20,7 +20,7 @@ from .printer import CPrinter
 
 __all__ = [
     "Field", "Statement", "FlagMacro", "Signal", "History", "SdpRows", "Fill", "Limits", "Routine",
-    "flag_macros", "controller_fields", "design_summary", "commit_histories", "fill_histories", "shared_fields",
+    "flag_macros", "comment_safe", "controller_fields", "design_summary", "commit_histories", "fill_histories", "shared_fields",
 ]
 
 
@@ -73,6 +73,7 @@ class History:
 
     @property
     def last(self) -> int:
+        """The index of the oldest entry, where the shift loop starts."""
         return self.size - 1
 
 
@@ -107,8 +108,6 @@ class Routine:
     """What the shared skeleton lays out: both builds' routines extend this."""
 
     name: str  # C prefix
-    macro_prefix: str  # the prefix in upper case, for macros
-    guard: str  # include guard
     version: str  # sdpgen version
     value_type: str  # C type of every stored value: NAME_real or NAME_int
     summary: tuple[str, ...]  # header comment lines describing the model and design
@@ -122,12 +121,38 @@ class Routine:
     design_response: History | None  # s->yd (None without a design filter)
     fills: tuple[Fill, ...]  # NAME_settle: y, u, the measured signals, the design response
     settle_command: str  # NAME_settle: the last command s->r at the operating point
-    commit_indices: tuple[str, ...]  # loop indices NAME_commit declares ("i", "j")
-    settle_indices: tuple[str, ...]  # loop indices NAME_settle declares
     gains_statements: tuple[Statement, ...]  # body of NAME_gains
     assignable: str  # C condition: the pole assignment is usable this sample
     limits: Limits
     zero: str  # the literal 0 of the value type
+
+    @property
+    def macro_prefix(self) -> str:
+        """The prefix in upper case, for macros."""
+        return self.name.upper()
+
+    @property
+    def guard(self) -> str:
+        """The header's include guard."""
+        return f"{self.macro_prefix}_H"
+
+    @property
+    def commit_indices(self) -> tuple[str, ...]:
+        """Loop indices NAME_commit declares: i for the shifts, j for the SDP rows (an unused one would warn)."""
+        histories = self.histories + tuple(history for history in (self.design_response,) if history is not None)
+        if self.sdp_rows is not None:
+            histories += (self.sdp_rows.history,)
+        shifts = ("i",) if any(history.shifted for history in histories) else ()
+        return shifts + self._row_index
+
+    @property
+    def settle_indices(self) -> tuple[str, ...]:
+        """Loop indices NAME_settle declares: i for the fills (y is always filled), j for the SDP rows."""
+        return ("i",) + self._row_index
+
+    @property
+    def _row_index(self) -> tuple[str, ...]:
+        return ("j",) if self.sdp_rows is not None else ()
 
 
 def flag_macros(macro: str, flags) -> tuple[FlagMacro, ...]:
@@ -144,7 +169,13 @@ def flag_macros(macro: str, flags) -> tuple[FlagMacro, ...]:
 
 
 def comment_safe(text: str) -> str:
-    """``text`` with ``*/`` broken, for a C block comment."""
+    """``text`` with ``*/`` broken, for a C block comment.
+
+    Parameters
+    ----------
+    text : str
+        Any text, e.g. an SDP as written in the model file.
+    """
     return text.replace("*/", "* /")
 
 
@@ -253,14 +284,8 @@ def shared_fields(
     count = len(design.sdps)
     sdp_rows = SdpRows(count, History("s->sdp[j]", model.delay, "w->sdp[j]")) if count else None
     design_response = History("s->yd", design.total_order, "w->yd") if design.design_filter is not None else None
-    shifted = [history for history in histories + (design_response,) if history is not None and history.shifted]
-    if sdp_rows is not None and sdp_rows.history.shifted:
-        shifted.append(sdp_rows.history)
-    rows = ("j",) if sdp_rows is not None else ()
     return dict(
         name=model.name,
-        macro_prefix=macro,
-        guard=f"{macro}_H",
         version=__version__,
         value_type=value_type,
         status_flags=flag_macros(macro, flags),
@@ -272,6 +297,4 @@ def shared_fields(
         sdp_rows=sdp_rows,
         design_response=design_response,
         fills=fill_histories(design, design_value),
-        commit_indices=(("i",) if shifted else ()) + rows,
-        settle_indices=("i",) + rows,
     )
