@@ -11,6 +11,9 @@ from __future__ import annotations
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
+from sympy.printing.codeprinter import PrintMethodNotImplementedError
+
+from ..expr.functions import SYMPY_NAMES
 
 
 __all__ = ["CPrinter"]
@@ -43,8 +46,19 @@ class CPrinter(C99CodePrinter):
             "user_functions": dict(functions or {}),
         }
         super().__init__(settings)
+        self._user_functions = frozenset(settings["user_functions"])
         self.real_type = real_type
         self.names = names
+
+    def doprint(self, expr, assign_to=None):  # noqa: D102 - SymPy's entry point, checked first
+        # Only the registry's functions (sdpgen.expr.functions) and the model's tables
+        # reach C: anything else SymPy produced is refused, never printed.
+        if isinstance(expr, sp.Basic):
+            for call in expr.atoms(sp.Function):
+                name = type(call).__name__
+                if name not in SYMPY_NAMES and name not in self._user_functions:
+                    raise PrintMethodNotImplementedError(f"function {name} is not in the function registry")
+        return super().doprint(expr, assign_to)
 
     def literal(self, value: float) -> str:
         """A real literal that round-trips: 17 significant digits (plus ``f`` for float)."""

@@ -52,3 +52,42 @@ def test_an_sdp_without_a_c_form_is_a_design_error():
     stored = replace(design.sdps[0], fresh_value=sp.Function("foo")(sp.Symbol("y[k]", real=True)))
     with pytest.raises(sdpgen.DesignError, match=r"^mixed.toml: model: an SDP has no C99 form"):
         generate_sources(replace(design, sdps=(stored,) + design.sdps[1:]))
+
+
+def test_the_printer_refuses_functions_outside_the_registry():
+    import sympy as sp
+    from sympy.printing.codeprinter import PrintMethodNotImplementedError
+
+    x = sp.Symbol("x", real=True)
+    printer = CPrinter("double", {x: "x"}, {"table0": "m_table0"})
+    assert sorted(printer.doprint(sp.Function("table0")(x) + sp.atan(x)).split(" + ")) == ["atan(x)", "m_table0(x)"]
+    with pytest.raises(PrintMethodNotImplementedError, match="sign is not in the function registry"):
+        printer.doprint(sp.sign(x))
+
+
+@pytest.mark.parametrize("name", sorted(__import__("sdpgen.expr.functions", fromlist=["FUNCTIONS"]).FUNCTIONS))
+def test_every_registered_function_reaches_every_consumer(name):
+    # one registry entry is all a function needs: the parser, the SymPy model, the
+    # numeric evaluator, the batched plants and both C printers read it
+    import math
+
+    import numpy as np
+    import sympy as sp
+
+    from sdpgen.design import signal_symbol, to_sympy
+    from sdpgen.expr import FUNCTIONS, compile_numeric, parse_expression
+
+    entry = FUNCTIONS[name]
+    # arguments y[k-1] - 0.75, y[k-2] - 0.5, ...: 0.25, 0.5, ... with every y = 1, and no SymPy folding
+    values = [0.25 * (i + 1) for i in range(entry.min_args)]
+    arguments = ", ".join(f"y[k-{i + 1}] - {1.0 - v!r}" for i, v in enumerate(values))
+    tree = parse_expression(f"{name}({arguments})", "f.toml", "model.b")
+    value = compile_numeric(tree)(lambda signal, lag: 1.0)
+    assert math.isclose(value, entry.strict(*values))
+    assert np.allclose(entry.vector(*(np.array([v]) for v in values)), value)
+    symbolic = to_sympy(tree)
+    assert symbolic.atoms(getattr(sp, entry.sympy)) or entry.name == "sqrt"  # SymPy writes sqrt as a power
+    names = {signal_symbol("y", i + 1): f"y{i + 1}" for i in range(entry.min_args)}
+    for real in ("double", "float"):
+        assert "y1" in CPrinter(real, names).doprint(symbolic)
+    assert float(sp.N(symbolic.subs({symbol: 1.0 for symbol in names}))) == pytest.approx(value)

@@ -152,3 +152,11 @@ def test_the_contract_is_the_one_source_of_the_flags():
     controller = sdpgen.reference_controller(sdpgen.load_model(PACKAGE.parent / "examples" / "paper_example.toml"))
     controller.step(float("nan"), 1.0)
     assert controller.status_names == ("INPUT_FAULT",)
+
+
+def test_every_subpackage_ships_in_the_wheel():
+    import tomllib
+
+    listed = set(tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    present = {"sdpgen"} | {f"sdpgen.{path.parent.name}" for path in PACKAGE.glob("*/__init__.py")}
+    assert present <= listed, f"add to pyproject's packages: {sorted(present - listed)}"

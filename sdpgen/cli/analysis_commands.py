@@ -1,0 +1,143 @@
+"""``simulate``, ``linearize``, ``montecarlo`` and ``scan``: studies on top of the closed loop."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from ..analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from ..errors import UsageError
+from ..pipeline import build
+from ..sim import Plant, closed_loop
+from ..spec import REAL_TYPES, Spec, load_spec, model_file_text, with_real
+from ..writer import write_text
+from .codes import EXIT_OK
+from .controller_commands import REAL_HELP
+from .options import grid, number, operating_point, spread
+
+__all__ = ["add_simulate", "add_linearize", "add_montecarlo", "add_scan"]
+
+
+def add_simulate(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "simulate",
+        help="closed loop through the generated C, with plots and CSV",
+        description="Run the closed loop through the generated C against the model's plant; plot like the paper's Figs. 5 and 6.",
+    )
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.add_argument("--plot", metavar="FILE.png", help="output, command and design response above, input below (Fig. 5)")
+    parser.add_argument("--csv", metavar="FILE.csv", help="one row per sample: k, r, y, y_design, u, signals, every SDP")
+    parser.add_argument("--compare", metavar="SPEC2", nargs="+", default=[], help="further designs overlaid in the plot (thin traces)")
+    parser.add_argument("--sdp-plot", metavar="FILE.png", help="each SDP over time (Fig. 6)")
+    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
+    parser.set_defaults(run=run_simulate)
+
+
+def run_simulate(arguments: argparse.Namespace, spec: Spec) -> int:
+    spec = with_real(spec, arguments.real)
+    trace = closed_loop(build(spec), Plant.from_model(spec))
+    traces = [(spec.name, trace)]
+    for other in arguments.compare:
+        compared = with_real(load_spec(other), arguments.real)
+        traces.append((compared.name, closed_loop(build(compared), Plant.from_model(compared))))
+    if arguments.plot:
+        plot_response(traces, arguments.plot, f"{spec.name}: closed loop through the generated C")
+    if arguments.sdp_plot:
+        plot_sdps(trace, arguments.sdp_plot, f"{spec.name}: state dependent parameters")
+    if arguments.csv:
+        trace.to_csv(arguments.csv)
+    deviation = float(np.max(np.abs(trace.y - trace.y_design)))
+    print(f"{spec.name}: {len(trace.k)} samples, max |y - y_d| = {deviation:.3e}, max |u| = {float(np.max(np.abs(trace.u))):.6g}")
+    return EXIT_OK
+
+
+def add_linearize(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "linearize",
+        help="write a constant-parameter model at an operating point",
+        description=(
+            "Evaluate every SDP at y = Y, u = U and write a model file with those constant parameters; the original "
+            "model becomes its [plant], so verify and simulate run the linear design against the nonlinear plant."
+        ),
+    )
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.add_argument("--at", required=True, metavar="y=Y[,u=U]", help="the operating point (without u: the input that holds the model at rest at y)")
+    parser.add_argument("-o", "--output", metavar="FILE", help="model file to write (default: print it)")
+    parser.set_defaults(run=run_linearize)
+
+
+def run_linearize(arguments: argparse.Namespace, spec: Spec) -> int:
+    point = operating_point(arguments.at, "--at")
+    if set(point) not in ({"y", "u"}, {"y"}):
+        raise UsageError(f"--at: expected y=Y[,u=U], got {arguments.at!r}")
+    y0 = number(point["y"], "--at")
+    u0 = number(point["u"], "--at") if "u" in point else equilibrium_input(spec, y0)
+    text = model_file_text(linearize(spec, y0, u0))
+    if arguments.output:
+        print(f"wrote {write_text(arguments.output, text)}")
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def add_montecarlo(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "montecarlo",
+        help="robustness: perturbed plants and measurement noise",
+        description="Closed loops of the nominal controller against plants with every coefficient perturbed, plus measurement noise.",
+    )
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.add_argument("--runs", type=int, required=True, help="number of runs")
+    parser.add_argument("--param-spread", default="10%", help="uniform relative spread of each coefficient (default 10%%)")
+    parser.add_argument("--noise", type=float, default=0.0, help="standard deviation of Gaussian measurement noise")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (same seed, same result)")
+    parser.add_argument("--plot", metavar="FILE.png", help="envelope of the outputs")
+    parser.add_argument("--json", action="store_true", help="print the statistics as one JSON object")
+    parser.set_defaults(run=run_montecarlo)
+
+
+def run_montecarlo(arguments: argparse.Namespace, spec: Spec) -> int:
+    if arguments.runs < 1:
+        raise UsageError(f"--runs: expected an integer >= 1, got {arguments.runs}")
+    if not (math.isfinite(arguments.noise) and arguments.noise >= 0):
+        raise UsageError(f"--noise: expected a finite number >= 0, got {arguments.noise}")
+    nominal = build(spec)
+    result = monte_carlo(spec, nominal.clone, arguments.runs, spread(arguments.param_spread), arguments.noise, arguments.seed)
+    summary = result.summary()
+    if arguments.plot:
+        plot_envelope(result, arguments.plot, f"{spec.name}: Monte Carlo envelope")
+    if arguments.json:
+        print(json.dumps({key: (value if math.isfinite(value) else None) for key, value in summary.items()}, sort_keys=True))
+    else:
+        for key, value in summary.items():
+            print(f"  {key:26s} {value:.6g}")
+    return EXIT_OK
+
+
+def add_scan(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "scan",
+        help="problem regions: where pole assignability nearly fails",
+        description="Over the simulated trajectory (and optionally a grid of operating points) report min |b_tau|, where it nearly vanishes, and max |u|.",
+    )
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.add_argument("--grid", metavar="y=A:B:N,u=C:D:M", help="also evaluate b at constant operating points")
+    parser.set_defaults(run=run_scan)
+
+
+def run_scan(arguments: argparse.Namespace, spec: Spec) -> int:
+    grid_y, grid_u = grid(arguments.grid)
+    trace = closed_loop(build(spec), Plant.from_model(spec))
+    report = scan(spec, trace, grid_y, grid_u)
+    print(f"{spec.name}: {len(trace.k)} samples")
+    print(f"  min |b_tau| = {report.min_abs_b:.6g} at k = {report.min_abs_b_sample} (margin {report.margin:.3g})")
+    print(f"  max |u|     = {report.max_abs_u:.6g} at k = {report.max_abs_u_sample}")
+    for y0, u0, value in report.grid:
+        print(f"  b at y = {y0:g}, u = {u0:g}: {value:.6g}")
+    for warning in report.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    return EXIT_OK

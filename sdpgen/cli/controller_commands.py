@@ -1,0 +1,72 @@
+"""``generate``, ``verify`` and ``show``: the controller itself."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..design import explain, symbolic_model
+from ..pipeline import generate
+from ..spec import REAL_TYPES, Spec, with_real
+from ..verify import report_text, verify
+from ..writer import write_sources
+from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
+
+__all__ = ["add_generate", "add_verify", "add_show", "REAL_HELP"]
+
+REAL_HELP = f"C real type, overriding [codegen] real ({' or '.join(REAL_TYPES)})"
+
+
+def add_generate(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("generate", help="write NAME.h and NAME.c", description="Write the controller's NAME.h and NAME.c (both or neither).")
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.add_argument("-o", "--output", metavar="DIR", default="generated", help="output directory (default: generated/)")
+    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
+    parser.set_defaults(run=run_generate)
+
+
+def run_generate(arguments: argparse.Namespace, spec: Spec) -> int:
+    sources = generate(with_real(spec, arguments.real))
+    header, source = write_sources(sources, arguments.output)
+    print(f"wrote {header} and {source}")
+    return EXIT_OK
+
+
+def add_verify(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "verify",
+        help="compile the C and check the closed loop against Theorem 2",
+        description=(
+            "Compile the generated C with cffi, run it in closed loop against the model as plant, "
+            "and report max |y - y_d| (Theorem 2) and max |u_C - u_Py| (reference controller on the same history). "
+            "Passes when both are within 1e-9 (double) or 1e-4 (float) of max(1, max|r|) and max(1, max|u|)."
+        ),
+    )
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
+    parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    parser.set_defaults(run=run_verify)
+
+
+def run_verify(arguments: argparse.Namespace, spec: Spec) -> int:
+    verification, _ = verify(with_real(spec, arguments.real))
+    if arguments.json:
+        print(json.dumps(verification.as_dict(), sort_keys=True, allow_nan=False))
+    else:
+        sys.stdout.write(report_text(verification))
+    return EXIT_OK if verification.passed else EXIT_OUT_OF_TOLERANCE
+
+
+def add_show(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "show", help="print the algebraic solution as equations",
+        description="Print the algebraic solution of the pole assignment, like the paper's eqs. (16)-(19).",
+    )
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.set_defaults(run=run_show)
+
+
+def run_show(arguments: argparse.Namespace, spec: Spec) -> int:
+    sys.stdout.write(explain(symbolic_model(spec), spec.design.poles))
+    return EXIT_OK
