@@ -97,12 +97,12 @@ def online_sources(spec: Spec) -> GeneratedSources:
     b_tau = printer.doprint(value(model.b, tau))
     body.append(Statement("", "results: fbar_i = b(tau) f_i, b(tau-i) gbar_i, b(tau)"))
     for row, stored in enumerate(design.sdps):
-        body.append(Statement(f"w->sdp[{row}] = {stored.fresh.name};"))
+        body.append(Statement(f"sample->sdp[{row}] = {stored.fresh.name};"))
     if design.design_filter is not None:
-        body.append(Statement("w->yd = yd_new;"))
+        body.append(Statement("sample->yd = yd_new;"))
     for i in range(n):
-        body.append(Statement(f"w->gains.fbar[{i}] = {b_tau} * v[{i}];"))
+        body.append(Statement(f"sample->gains.fbar[{i}] = {b_tau} * v[{i}];"))
     for i in range(1, tau):
-        body.append(Statement(f"w->gains.bg[{i - 1}] = {printer.doprint(value(model.b, tau - i))} * v[{n + i - 1}];"))
-    body.append(Statement(f"w->gains.divisor = {b_tau};"))
+        body.append(Statement(f"sample->gains.bg[{i - 1}] = {printer.doprint(value(model.b, tau - i))} * v[{n + i - 1}];"))
+    body.append(Statement(f"sample->gains.divisor = {b_tau};"))
     return render_routine(replace(routine, gains_statements=tuple(kept + body)))

@@ -14,10 +14,10 @@ typedef struct higher_order_sample {
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
-static unsigned higher_order_condition(const higher_order_state *s, higher_order_real *y, higher_order_real *r, higher_order_sample *w)
+static unsigned higher_order_condition(const higher_order_state *s, higher_order_real *y, higher_order_real *r, higher_order_sample *sample)
 {
     unsigned status = 0u;
-    (void)w;
+    (void)sample;
     if (!isfinite(*y)) {
         const higher_order_real predicted = -s->sdp[0][3]*s->y[0] - s->sdp[1][3]*s->y[1] - s->sdp[2][3]*s->y[2] - s->sdp[3][3]*s->y[3] + s->sdp[4][3]*s->u[3];
         *y = isfinite(predicted) ? predicted : s->y[0];
@@ -31,7 +31,7 @@ static unsigned higher_order_condition(const higher_order_state *s, higher_order
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void higher_order_gains(const higher_order_state *s, higher_order_real y, higher_order_sample *w)
+static void higher_order_gains(const higher_order_state *s, higher_order_real y, higher_order_sample *sample)
 {
     (void)s;
     (void)y;
@@ -59,19 +59,19 @@ static void higher_order_gains(const higher_order_state *s, higher_order_real y,
     const higher_order_real bg2 = s->sdp[4][1]*gbar2;
     const higher_order_real bg3 = s->sdp[4][2]*gbar3;
     /* results */
-    w->sdp[0] = a1_k4;
-    w->sdp[1] = a2_k4;
-    w->sdp[2] = a3_k4;
-    w->sdp[3] = a4_k4;
-    w->sdp[4] = b_k4;
-    w->gains.fbar[0] = fbar0;
-    w->gains.fbar[1] = fbar1;
-    w->gains.fbar[2] = fbar2;
-    w->gains.fbar[3] = fbar3;
-    w->gains.bg[0] = bg1;
-    w->gains.bg[1] = bg2;
-    w->gains.bg[2] = bg3;
-    w->gains.divisor = b_k4;
+    sample->sdp[0] = a1_k4;
+    sample->sdp[1] = a2_k4;
+    sample->sdp[2] = a3_k4;
+    sample->sdp[3] = a4_k4;
+    sample->sdp[4] = b_k4;
+    sample->gains.fbar[0] = fbar0;
+    sample->gains.fbar[1] = fbar1;
+    sample->gains.fbar[2] = fbar2;
+    sample->gains.fbar[3] = fbar3;
+    sample->gains.bg[0] = bg1;
+    sample->gains.bg[1] = bg2;
+    sample->gains.bg[2] = bg3;
+    sample->gains.divisor = b_k4;
 }
 
 /* 1 if every gain is finite. */
@@ -93,12 +93,12 @@ static int higher_order_finite(const higher_order_gain_set *g)
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
-static unsigned higher_order_prepare(const higher_order_state *s, higher_order_real *y, higher_order_real *r, higher_order_sample *w)
+static unsigned higher_order_prepare(const higher_order_state *s, higher_order_real *y, higher_order_real *r, higher_order_sample *sample)
 {
-    unsigned status = higher_order_condition(s, y, r, w);
-    higher_order_gains(s, *y, w);
-    if (!(fabs(w->gains.divisor) >= 9.9999999999999995e-07)) {
-        w->gains = s->previous;
+    unsigned status = higher_order_condition(s, y, r, sample);
+    higher_order_gains(s, *y, sample);
+    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+        sample->gains = s->previous;
         status |= HIGHER_ORDER_STATUS_GAINS_HELD;
     }
     return status;
@@ -107,7 +107,7 @@ static unsigned higher_order_prepare(const higher_order_state *s, higher_order_r
 /* Store the sample: histories shift and this sample's gains become the previous ones.
  * A non-finite value never enters the state; "trusted" says the step already proved
  * every new value finite. */
-static unsigned higher_order_commit(higher_order_state *s, const higher_order_sample *w, higher_order_real y, higher_order_real r, higher_order_real u, int trusted)
+static unsigned higher_order_commit(higher_order_state *s, const higher_order_sample *sample, higher_order_real y, higher_order_real r, higher_order_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
@@ -118,22 +118,22 @@ static unsigned higher_order_commit(higher_order_state *s, const higher_order_sa
             for (i = 3; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            s->sdp[j][0] = w->sdp[j];
+            s->sdp[j][0] = sample->sdp[j];
         }
-        s->previous = w->gains;
+        s->previous = sample->gains;
     } else {
         for (j = 0; j < 5; ++j) {
             for (i = 3; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(w->sdp[j])) {
-                s->sdp[j][0] = w->sdp[j];
+            if (isfinite(sample->sdp[j])) {
+                s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
             }
         }
-        if (higher_order_finite(&w->gains)) {
-            s->previous = w->gains;
+        if (higher_order_finite(&sample->gains)) {
+            s->previous = sample->gains;
         } else {
             status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
         }
@@ -150,8 +150,8 @@ static unsigned higher_order_commit(higher_order_state *s, const higher_order_sa
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
-static int higher_order_settle(higher_order_state *s, higher_order_real y0, higher_order_real u0, higher_order_sample *w)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
+static int higher_order_settle(higher_order_state *s, higher_order_real y0, higher_order_real u0, higher_order_sample *sample)
 {
     int finite = 1;
     int i;
@@ -169,20 +169,20 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
     }
     s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
-    higher_order_gains(s, y0, w);
+    higher_order_gains(s, y0, sample);
     for (j = 0; j < 5; ++j) {
-        if (!isfinite(w->sdp[j])) {
+        if (!isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 4; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    higher_order_gains(s, y0, w);
-    s->previous = w->gains;
+    higher_order_gains(s, y0, sample);
+    s->previous = sample->gains;
     s->status = 0u;
-    return finite && higher_order_finite(&w->gains);
+    return finite && higher_order_finite(&sample->gains);
 }
 
 void higher_order_init(higher_order_state *s)

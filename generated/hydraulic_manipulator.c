@@ -14,10 +14,10 @@ typedef struct hydraulic_manipulator_sample {
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
-static unsigned hydraulic_manipulator_condition(const hydraulic_manipulator_state *s, hydraulic_manipulator_real *y, hydraulic_manipulator_real *r, hydraulic_manipulator_sample *w)
+static unsigned hydraulic_manipulator_condition(const hydraulic_manipulator_state *s, hydraulic_manipulator_real *y, hydraulic_manipulator_real *r, hydraulic_manipulator_sample *sample)
 {
     unsigned status = 0u;
-    (void)w;
+    (void)sample;
     if (!isfinite(*y)) {
         const hydraulic_manipulator_real predicted = s->sdp[0][1]*s->u[1] + 1.0*s->y[0];
         *y = isfinite(predicted) ? predicted : s->y[0];
@@ -31,7 +31,7 @@ static unsigned hydraulic_manipulator_condition(const hydraulic_manipulator_stat
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void hydraulic_manipulator_gains(const hydraulic_manipulator_state *s, hydraulic_manipulator_real y, hydraulic_manipulator_sample *w)
+static void hydraulic_manipulator_gains(const hydraulic_manipulator_state *s, hydraulic_manipulator_real y, hydraulic_manipulator_sample *sample)
 {
     (void)s;
     (void)y;
@@ -41,10 +41,10 @@ static void hydraulic_manipulator_gains(const hydraulic_manipulator_state *s, hy
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const hydraulic_manipulator_real bg1 = 0.30000000000000004*s->sdp[0][0];
     /* results */
-    w->sdp[0] = b_k2;
-    w->gains.fbar[0] = 0.48000000000000004;
-    w->gains.bg[0] = bg1;
-    w->gains.divisor = b_k2;
+    sample->sdp[0] = b_k2;
+    sample->gains.fbar[0] = 0.48000000000000004;
+    sample->gains.bg[0] = bg1;
+    sample->gains.divisor = b_k2;
 }
 
 /* 1 if every gain is finite. */
@@ -66,12 +66,12 @@ static int hydraulic_manipulator_finite(const hydraulic_manipulator_gain_set *g)
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
-static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state *s, hydraulic_manipulator_real *y, hydraulic_manipulator_real *r, hydraulic_manipulator_sample *w)
+static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state *s, hydraulic_manipulator_real *y, hydraulic_manipulator_real *r, hydraulic_manipulator_sample *sample)
 {
-    unsigned status = hydraulic_manipulator_condition(s, y, r, w);
-    hydraulic_manipulator_gains(s, *y, w);
-    if (!(fabs(w->gains.divisor) >= 9.9999999999999995e-07)) {
-        w->gains = s->previous;
+    unsigned status = hydraulic_manipulator_condition(s, y, r, sample);
+    hydraulic_manipulator_gains(s, *y, sample);
+    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+        sample->gains = s->previous;
         status |= HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD;
     }
     return status;
@@ -80,7 +80,7 @@ static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
  * A non-finite value never enters the state; "trusted" says the step already proved
  * every new value finite. */
-static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, const hydraulic_manipulator_sample *w, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u, int trusted)
+static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, const hydraulic_manipulator_sample *sample, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
@@ -91,22 +91,22 @@ static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, con
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            s->sdp[j][0] = w->sdp[j];
+            s->sdp[j][0] = sample->sdp[j];
         }
-        s->previous = w->gains;
+        s->previous = sample->gains;
     } else {
         for (j = 0; j < 1; ++j) {
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(w->sdp[j])) {
-                s->sdp[j][0] = w->sdp[j];
+            if (isfinite(sample->sdp[j])) {
+                s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
             }
         }
-        if (hydraulic_manipulator_finite(&w->gains)) {
-            s->previous = w->gains;
+        if (hydraulic_manipulator_finite(&sample->gains)) {
+            s->previous = sample->gains;
         } else {
             status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
         }
@@ -120,8 +120,8 @@ static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, con
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
-static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydraulic_manipulator_real y0, hydraulic_manipulator_real u0, hydraulic_manipulator_sample *w)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
+static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydraulic_manipulator_real y0, hydraulic_manipulator_real u0, hydraulic_manipulator_sample *sample)
 {
     int finite = 1;
     int i;
@@ -139,20 +139,20 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
     }
     s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
-    hydraulic_manipulator_gains(s, y0, w);
+    hydraulic_manipulator_gains(s, y0, sample);
     for (j = 0; j < 1; ++j) {
-        if (!isfinite(w->sdp[j])) {
+        if (!isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    hydraulic_manipulator_gains(s, y0, w);
-    s->previous = w->gains;
+    hydraulic_manipulator_gains(s, y0, sample);
+    s->previous = sample->gains;
     s->status = 0u;
-    return finite && hydraulic_manipulator_finite(&w->gains);
+    return finite && hydraulic_manipulator_finite(&sample->gains);
 }
 
 void hydraulic_manipulator_init(hydraulic_manipulator_state *s)

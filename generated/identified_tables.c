@@ -98,10 +98,10 @@ static identified_tables_real identified_tables_table2(identified_tables_real a)
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
-static unsigned identified_tables_condition(const identified_tables_state *s, identified_tables_real *y, identified_tables_real *r, identified_tables_sample *w)
+static unsigned identified_tables_condition(const identified_tables_state *s, identified_tables_real *y, identified_tables_real *r, identified_tables_sample *sample)
 {
     unsigned status = 0u;
-    (void)w;
+    (void)sample;
     if (!isfinite(*y)) {
         const identified_tables_real predicted = -s->sdp[0][1]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][1]*s->u[1];
         *y = isfinite(predicted) ? predicted : s->y[0];
@@ -115,7 +115,7 @@ static unsigned identified_tables_condition(const identified_tables_state *s, id
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void identified_tables_gains(const identified_tables_state *s, identified_tables_real y, identified_tables_sample *w)
+static void identified_tables_gains(const identified_tables_state *s, identified_tables_real y, identified_tables_sample *sample)
 {
     (void)s;
     (void)y;
@@ -132,13 +132,13 @@ static void identified_tables_gains(const identified_tables_state *s, identified
     const identified_tables_real fbar0 = -a2_k2 + fbar1 + gbar1*(-s->sdp[0][0] + s->sdp[1][0]) + 0.40000000000000002;
     const identified_tables_real bg1 = s->sdp[2][0]*gbar1;
     /* results */
-    w->sdp[0] = a1_k2;
-    w->sdp[1] = a2_k2;
-    w->sdp[2] = b_k2;
-    w->gains.fbar[0] = fbar0;
-    w->gains.fbar[1] = fbar1;
-    w->gains.bg[0] = bg1;
-    w->gains.divisor = b_k2;
+    sample->sdp[0] = a1_k2;
+    sample->sdp[1] = a2_k2;
+    sample->sdp[2] = b_k2;
+    sample->gains.fbar[0] = fbar0;
+    sample->gains.fbar[1] = fbar1;
+    sample->gains.bg[0] = bg1;
+    sample->gains.divisor = b_k2;
 }
 
 /* 1 if every gain is finite. */
@@ -160,12 +160,12 @@ static int identified_tables_finite(const identified_tables_gain_set *g)
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
-static unsigned identified_tables_prepare(const identified_tables_state *s, identified_tables_real *y, identified_tables_real *r, identified_tables_sample *w)
+static unsigned identified_tables_prepare(const identified_tables_state *s, identified_tables_real *y, identified_tables_real *r, identified_tables_sample *sample)
 {
-    unsigned status = identified_tables_condition(s, y, r, w);
-    identified_tables_gains(s, *y, w);
-    if (!(fabs(w->gains.divisor) >= 9.9999999999999995e-07)) {
-        w->gains = s->previous;
+    unsigned status = identified_tables_condition(s, y, r, sample);
+    identified_tables_gains(s, *y, sample);
+    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+        sample->gains = s->previous;
         status |= IDENTIFIED_TABLES_STATUS_GAINS_HELD;
     }
     return status;
@@ -174,7 +174,7 @@ static unsigned identified_tables_prepare(const identified_tables_state *s, iden
 /* Store the sample: histories shift and this sample's gains become the previous ones.
  * A non-finite value never enters the state; "trusted" says the step already proved
  * every new value finite. */
-static unsigned identified_tables_commit(identified_tables_state *s, const identified_tables_sample *w, identified_tables_real y, identified_tables_real r, identified_tables_real u, int trusted)
+static unsigned identified_tables_commit(identified_tables_state *s, const identified_tables_sample *sample, identified_tables_real y, identified_tables_real r, identified_tables_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
@@ -185,22 +185,22 @@ static unsigned identified_tables_commit(identified_tables_state *s, const ident
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            s->sdp[j][0] = w->sdp[j];
+            s->sdp[j][0] = sample->sdp[j];
         }
-        s->previous = w->gains;
+        s->previous = sample->gains;
     } else {
         for (j = 0; j < 3; ++j) {
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(w->sdp[j])) {
-                s->sdp[j][0] = w->sdp[j];
+            if (isfinite(sample->sdp[j])) {
+                s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
             }
         }
-        if (identified_tables_finite(&w->gains)) {
-            s->previous = w->gains;
+        if (identified_tables_finite(&sample->gains)) {
+            s->previous = sample->gains;
         } else {
             status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
         }
@@ -217,8 +217,8 @@ static unsigned identified_tables_commit(identified_tables_state *s, const ident
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
-static int identified_tables_settle(identified_tables_state *s, identified_tables_real y0, identified_tables_real u0, identified_tables_sample *w)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
+static int identified_tables_settle(identified_tables_state *s, identified_tables_real y0, identified_tables_real u0, identified_tables_sample *sample)
 {
     int finite = 1;
     int i;
@@ -236,20 +236,20 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
     }
     s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
-    identified_tables_gains(s, y0, w);
+    identified_tables_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!isfinite(w->sdp[j])) {
+        if (!isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    identified_tables_gains(s, y0, w);
-    s->previous = w->gains;
+    identified_tables_gains(s, y0, sample);
+    s->previous = sample->gains;
     s->status = 0u;
-    return finite && identified_tables_finite(&w->gains);
+    return finite && identified_tables_finite(&sample->gains);
 }
 
 void identified_tables_init(identified_tables_state *s)

@@ -14,10 +14,10 @@ typedef struct paper_example_float_sample {
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
-static unsigned paper_example_float_condition(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r, paper_example_float_sample *w)
+static unsigned paper_example_float_condition(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r, paper_example_float_sample *sample)
 {
     unsigned status = 0u;
-    (void)w;
+    (void)sample;
     if (!isfinite(*y)) {
         const paper_example_float_real predicted = -s->sdp[0][2]*s->y[0] - s->sdp[1][2]*s->y[1] - s->sdp[2][2]*s->y[2] + s->sdp[3][2]*s->u[2];
         *y = isfinite(predicted) ? predicted : s->y[0];
@@ -31,7 +31,7 @@ static unsigned paper_example_float_condition(const paper_example_float_state *s
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void paper_example_float_gains(const paper_example_float_state *s, paper_example_float_real y, paper_example_float_sample *w)
+static void paper_example_float_gains(const paper_example_float_state *s, paper_example_float_real y, paper_example_float_sample *sample)
 {
     (void)s;
     (void)y;
@@ -53,16 +53,16 @@ static void paper_example_float_gains(const paper_example_float_state *s, paper_
     const paper_example_float_real bg1 = s->sdp[3][0]*gbar1;
     const paper_example_float_real bg2 = s->sdp[3][1]*gbar2;
     /* results */
-    w->sdp[0] = a1_k3;
-    w->sdp[1] = a2_k3;
-    w->sdp[2] = a3_k3;
-    w->sdp[3] = b_k3;
-    w->gains.fbar[0] = fbar0;
-    w->gains.fbar[1] = fbar1;
-    w->gains.fbar[2] = fbar2;
-    w->gains.bg[0] = bg1;
-    w->gains.bg[1] = bg2;
-    w->gains.divisor = b_k3;
+    sample->sdp[0] = a1_k3;
+    sample->sdp[1] = a2_k3;
+    sample->sdp[2] = a3_k3;
+    sample->sdp[3] = b_k3;
+    sample->gains.fbar[0] = fbar0;
+    sample->gains.fbar[1] = fbar1;
+    sample->gains.fbar[2] = fbar2;
+    sample->gains.bg[0] = bg1;
+    sample->gains.bg[1] = bg2;
+    sample->gains.divisor = b_k3;
 }
 
 /* 1 if every gain is finite. */
@@ -84,12 +84,12 @@ static int paper_example_float_finite(const paper_example_float_gain_set *g)
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
-static unsigned paper_example_float_prepare(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r, paper_example_float_sample *w)
+static unsigned paper_example_float_prepare(const paper_example_float_state *s, paper_example_float_real *y, paper_example_float_real *r, paper_example_float_sample *sample)
 {
-    unsigned status = paper_example_float_condition(s, y, r, w);
-    paper_example_float_gains(s, *y, w);
-    if (!(fabsf(w->gains.divisor) >= 9.9999999999999995e-07f)) {
-        w->gains = s->previous;
+    unsigned status = paper_example_float_condition(s, y, r, sample);
+    paper_example_float_gains(s, *y, sample);
+    if (!(fabsf(sample->gains.divisor) >= 9.9999999999999995e-07f)) {
+        sample->gains = s->previous;
         status |= PAPER_EXAMPLE_FLOAT_STATUS_GAINS_HELD;
     }
     return status;
@@ -98,7 +98,7 @@ static unsigned paper_example_float_prepare(const paper_example_float_state *s, 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
  * A non-finite value never enters the state; "trusted" says the step already proved
  * every new value finite. */
-static unsigned paper_example_float_commit(paper_example_float_state *s, const paper_example_float_sample *w, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u, int trusted)
+static unsigned paper_example_float_commit(paper_example_float_state *s, const paper_example_float_sample *sample, paper_example_float_real y, paper_example_float_real r, paper_example_float_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
@@ -109,22 +109,22 @@ static unsigned paper_example_float_commit(paper_example_float_state *s, const p
             for (i = 2; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            s->sdp[j][0] = w->sdp[j];
+            s->sdp[j][0] = sample->sdp[j];
         }
-        s->previous = w->gains;
+        s->previous = sample->gains;
     } else {
         for (j = 0; j < 4; ++j) {
             for (i = 2; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(w->sdp[j])) {
-                s->sdp[j][0] = w->sdp[j];
+            if (isfinite(sample->sdp[j])) {
+                s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
             }
         }
-        if (paper_example_float_finite(&w->gains)) {
-            s->previous = w->gains;
+        if (paper_example_float_finite(&sample->gains)) {
+            s->previous = sample->gains;
         } else {
             status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
         }
@@ -141,8 +141,8 @@ static unsigned paper_example_float_commit(paper_example_float_state *s, const p
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
-static int paper_example_float_settle(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0, paper_example_float_sample *w)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
+static int paper_example_float_settle(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0, paper_example_float_sample *sample)
 {
     int finite = 1;
     int i;
@@ -160,20 +160,20 @@ static int paper_example_float_settle(paper_example_float_state *s, paper_exampl
     }
     s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
-    paper_example_float_gains(s, y0, w);
+    paper_example_float_gains(s, y0, sample);
     for (j = 0; j < 4; ++j) {
-        if (!isfinite(w->sdp[j])) {
+        if (!isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 3; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    paper_example_float_gains(s, y0, w);
-    s->previous = w->gains;
+    paper_example_float_gains(s, y0, sample);
+    s->previous = sample->gains;
     s->status = 0u;
-    return finite && paper_example_float_finite(&w->gains);
+    return finite && paper_example_float_finite(&sample->gains);
 }
 
 void paper_example_float_init(paper_example_float_state *s)

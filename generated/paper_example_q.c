@@ -77,7 +77,7 @@ static paper_example_q_int paper_example_q_lookup(const paper_example_q_int *v, 
 static const paper_example_q_int paper_example_q_table35[143] = { INT32_C(-762384521), INT32_C(-761620704), INT32_C(-760842446), INT32_C(-760049339), INT32_C(-759240955), INT32_C(-758416853), INT32_C(-757576574), INT32_C(-756719641), INT32_C(-755845560), INT32_C(-754953813), INT32_C(-754043867), INT32_C(-753115162), INT32_C(-752167120), INT32_C(-751199135), INT32_C(-750210578), INT32_C(-749200793), INT32_C(-748169096), INT32_C(-747114775), INT32_C(-746037084), INT32_C(-744935249), INT32_C(-743808456), INT32_C(-742655860), INT32_C(-741476574), INT32_C(-740269672), INT32_C(-739034186), INT32_C(-737769101), INT32_C(-736473356), INT32_C(-735145837), INT32_C(-733785378), INT32_C(-732390757), INT32_C(-730960689), INT32_C(-729493826), INT32_C(-727988754), INT32_C(-726443984), INT32_C(-724857950), INT32_C(-723229007), INT32_C(-721555419), INT32_C(-719835361), INT32_C(-718066906), INT32_C(-716248022), INT32_C(-714376565), INT32_C(-712450270), INT32_C(-710466742), INT32_C(-708423449), INT32_C(-706317711), INT32_C(-704146687), INT32_C(-701907369), INT32_C(-699596564), INT32_C(-697210884), INT32_C(-694746728), INT32_C(-692200268), INT32_C(-689567433), INT32_C(-686843884), INT32_C(-684024998), INT32_C(-681105845), INT32_C(-678081160), INT32_C(-674945318), INT32_C(-671692303), INT32_C(-668315676), INT32_C(-664808537), INT32_C(-661163488), INT32_C(-657372587), INT32_C(-653427305), INT32_C(-649318468), INT32_C(-645036202), INT32_C(-640569872), INT32_C(-635908009), INT32_C(-631038239), INT32_C(-625947191), INT32_C(-620620417), INT32_C(-615042280), INT32_C(-609195853), INT32_C(-603062795), INT32_C(-596623223), INT32_C(-589855570), INT32_C(-582736432), INT32_C(-575240407), INT32_C(-567339922), INT32_C(-559005048), INT32_C(-550203317), INT32_C(-540899526), INT32_C(-531055554), INT32_C(-520630181), INT32_C(-509578934), INT32_C(-497853970), INT32_C(-485404016), INT32_C(-472174394), INT32_C(-458107167), INT32_C(-443141450), INT32_C(-427213939), INT32_C(-410259737), INT32_C(-392213531), INT32_C(-373011232), INT32_C(-352592145), INT32_C(-330901755), INT32_C(-307895177), INT32_C(-283541263), INT32_C(-257827275), INT32_C(-230763919), INT32_C(-202390386), INT32_C(-172778866), INT32_C(-142037892), INT32_C(-110313781), INT32_C(-77789521), INT32_C(-44680637), INT32_C(-11228011), INT32_C(22311930), INT32_C(55678732), INT32_C(88619895), INT32_C(120901949), INT32_C(152319479), INT32_C(182701321), INT32_C(211913663), INT32_C(239860257), INT32_C(266480269), INT32_C(291744463), INT32_C(315650452), INT32_C(338217605), INT32_C(359482108), INT32_C(379492451), INT32_C(398305541), INT32_C(415983473), INT32_C(432590952), INT32_C(448193311), INT32_C(462855033), INT32_C(476638695), INT32_C(489604255), INT32_C(501808598), INT32_C(513305285), INT32_C(524144453), INT32_C(534372821), INT32_C(544033770), INT32_C(553167477), INT32_C(561811080), INT32_C(569998854), INT32_C(577762408), INT32_C(585130870), INT32_C(592131076), INT32_C(598787749), INT32_C(605123667), INT32_C(611159826), INT32_C(616915582), INT32_C(622408796) };
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void paper_example_q_gains(const paper_example_q_state *s, paper_example_q_int y, paper_example_q_sample *w, unsigned *status)
+static void paper_example_q_gains(const paper_example_q_state *s, paper_example_q_int y, paper_example_q_sample *sample, unsigned *status)
 {
     (void)s;
     (void)y;
@@ -101,31 +101,31 @@ static void paper_example_q_gains(const paper_example_q_state *s, paper_example_
     const paper_example_q_int v68 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][0] * v40, 29), status); /* Q3.28 */
     const paper_example_q_int v69 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][1] * v47, 30), status); /* Q5.26 */
     /* results */
-    w->sdp[0] = v24;
-    w->sdp[1] = v27;
-    w->sdp[2] = v32;
-    w->sdp[3] = v37;
-    w->gains.fbar[0] = v67;
-    w->gains.fbar[1] = v58;
-    w->gains.fbar[2] = v51;
-    w->gains.bg[0] = v68;
-    w->gains.bg[1] = v69;
-    w->gains.divisor = v37;
+    sample->sdp[0] = v24;
+    sample->sdp[1] = v27;
+    sample->sdp[2] = v32;
+    sample->sdp[3] = v37;
+    sample->gains.fbar[0] = v67;
+    sample->gains.fbar[1] = v58;
+    sample->gains.fbar[2] = v51;
+    sample->gains.bg[0] = v68;
+    sample->gains.bg[1] = v69;
+    sample->gains.divisor = v37;
 }
 
 /* The sample's gains and pole assignability (section 3.1): where |b_tau| < b_min,
  * the previous sample's gains are applied instead. */
-static void paper_example_q_prepare(const paper_example_q_state *s, paper_example_q_int y, paper_example_q_sample *w, unsigned *status)
+static void paper_example_q_prepare(const paper_example_q_state *s, paper_example_q_int y, paper_example_q_sample *sample, unsigned *status)
 {
-    paper_example_q_gains(s, y, w, status);
-    if (!((w->gains.divisor < 0 ? -w->gains.divisor : w->gains.divisor) >= INT32_C(268))) {
-        w->gains = s->previous;
+    paper_example_q_gains(s, y, sample, status);
+    if (!((sample->gains.divisor < 0 ? -sample->gains.divisor : sample->gains.divisor) >= INT32_C(268))) {
+        sample->gains = s->previous;
         *status |= PAPER_EXAMPLE_Q_STATUS_GAINS_HELD;
     }
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones. */
-static void paper_example_q_commit(paper_example_q_state *s, const paper_example_q_sample *w, paper_example_q_int y, paper_example_q_int r, paper_example_q_int u)
+static void paper_example_q_commit(paper_example_q_state *s, const paper_example_q_sample *sample, paper_example_q_int y, paper_example_q_int r, paper_example_q_int u)
 {
     int i;
     int j;
@@ -133,9 +133,9 @@ static void paper_example_q_commit(paper_example_q_state *s, const paper_example
         for (i = 2; i > 0; --i) {
             s->sdp[j][i] = s->sdp[j][i - 1];
         }
-        s->sdp[j][0] = w->sdp[j];
+        s->sdp[j][0] = sample->sdp[j];
     }
-    s->previous = w->gains;
+    s->previous = sample->gains;
     for (i = 2; i > 0; --i) {
         s->y[i] = s->y[i - 1];
     }
@@ -147,8 +147,8 @@ static void paper_example_q_commit(paper_example_q_state *s, const paper_example
     s->r = r;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals). */
-static void paper_example_q_settle(paper_example_q_state *s, paper_example_q_int y0, paper_example_q_int u0, paper_example_q_sample *w, unsigned *status)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals). */
+static void paper_example_q_settle(paper_example_q_state *s, paper_example_q_int y0, paper_example_q_int u0, paper_example_q_sample *sample, unsigned *status)
 {
     int i;
     int j;
@@ -165,15 +165,15 @@ static void paper_example_q_settle(paper_example_q_state *s, paper_example_q_int
         }
     }
     /* first pass: the SDPs at the constant state */
-    paper_example_q_gains(s, y0, w, status);
+    paper_example_q_gains(s, y0, sample, status);
     for (j = 0; j < 4; ++j) {
         for (i = 0; i < 3; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    paper_example_q_gains(s, y0, w, status);
-    s->previous = w->gains;
+    paper_example_q_gains(s, y0, sample, status);
+    s->previous = sample->gains;
 }
 
 void paper_example_q_init(paper_example_q_state *s)

@@ -16,11 +16,11 @@ typedef struct scheduled_fan_sample {
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r,
  * a measured signal its last valid value. */
-static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *w)
+static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *sample)
 {
     unsigned status = 0u;
-    if (!isfinite(w->signal[0])) {
-        w->signal[0] = s->signal_w[0];
+    if (!isfinite(sample->signal[0])) {
+        sample->signal[0] = s->signal_w[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
     if (!isfinite(*y)) {
@@ -36,7 +36,7 @@ static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_sample *w)
+static void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_sample *sample)
 {
     (void)s;
     (void)y;
@@ -44,17 +44,17 @@ static void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real
     /* a1 at chi[k+2]: -0.8 + 0.1*tanh(y[k-2]) shifted by 2 */
     const scheduled_fan_real a1_k2 = 0.10000000000000001*tanh(y) - 0.80000000000000004;
     /* b at chi[k+2]: 0.6 - 0.2*tanh(w[k-2]) + 0.1*exp(-u[k-3]**2) shifted by 2 */
-    const scheduled_fan_real b_k2 = -0.20000000000000001*tanh(w->signal[0]) + 0.59999999999999998 + 0.10000000000000001*exp(-(s->u[0]*s->u[0]));
+    const scheduled_fan_real b_k2 = -0.20000000000000001*tanh(sample->signal[0]) + 0.59999999999999998 + 0.10000000000000001*exp(-(s->u[0]*s->u[0]));
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const scheduled_fan_real gbar1 = -a1_k2 - 0.39999999999999991;
     const scheduled_fan_real fbar0 = -s->sdp[0][0]*gbar1 + 0.10000000000000001;
     const scheduled_fan_real bg1 = s->sdp[1][0]*gbar1;
     /* results */
-    w->sdp[0] = a1_k2;
-    w->sdp[1] = b_k2;
-    w->gains.fbar[0] = fbar0;
-    w->gains.bg[0] = bg1;
-    w->gains.divisor = b_k2;
+    sample->sdp[0] = a1_k2;
+    sample->sdp[1] = b_k2;
+    sample->gains.fbar[0] = fbar0;
+    sample->gains.bg[0] = bg1;
+    sample->gains.divisor = b_k2;
 }
 
 /* 1 if every gain is finite. */
@@ -76,12 +76,12 @@ static int scheduled_fan_finite(const scheduled_fan_gain_set *g)
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
-static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *w)
+static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *sample)
 {
-    unsigned status = scheduled_fan_condition(s, y, r, w);
-    scheduled_fan_gains(s, *y, w);
-    if (!(fabs(w->gains.divisor) >= 9.9999999999999995e-07)) {
-        w->gains = s->previous;
+    unsigned status = scheduled_fan_condition(s, y, r, sample);
+    scheduled_fan_gains(s, *y, sample);
+    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+        sample->gains = s->previous;
         status |= SCHEDULED_FAN_STATUS_GAINS_HELD;
     }
     return status;
@@ -90,7 +90,7 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
 /* Store the sample: histories shift and this sample's gains become the previous ones.
  * A non-finite value never enters the state; "trusted" says the step already proved
  * every new value finite. */
-static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *w, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u, int trusted)
+static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *sample, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
@@ -101,22 +101,22 @@ static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            s->sdp[j][0] = w->sdp[j];
+            s->sdp[j][0] = sample->sdp[j];
         }
-        s->previous = w->gains;
+        s->previous = sample->gains;
     } else {
         for (j = 0; j < 2; ++j) {
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(w->sdp[j])) {
-                s->sdp[j][0] = w->sdp[j];
+            if (isfinite(sample->sdp[j])) {
+                s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
             }
         }
-        if (scheduled_fan_finite(&w->gains)) {
-            s->previous = w->gains;
+        if (scheduled_fan_finite(&sample->gains)) {
+            s->previous = sample->gains;
         } else {
             status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
         }
@@ -126,13 +126,13 @@ static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan
         s->u[i] = s->u[i - 1];
     }
     s->u[0] = u;
-    s->signal_w[0] = w->signal[0];
+    s->signal_w[0] = sample->signal[0];
     s->r = r;
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
-static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, scheduled_fan_real u0, scheduled_fan_sample *w)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
+static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, scheduled_fan_real u0, scheduled_fan_sample *sample)
 {
     int finite = 1;
     int i;
@@ -144,7 +144,7 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
         s->u[i] = u0;
     }
     for (i = 0; i < 1; ++i) {
-        s->signal_w[i] = w->signal[0];
+        s->signal_w[i] = sample->signal[0];
     }
     for (j = 0; j < 2; ++j) {
         for (i = 0; i < 2; ++i) {
@@ -153,20 +153,20 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
     }
     s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
-    scheduled_fan_gains(s, y0, w);
+    scheduled_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!isfinite(w->sdp[j])) {
+        if (!isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    scheduled_fan_gains(s, y0, w);
-    s->previous = w->gains;
+    scheduled_fan_gains(s, y0, sample);
+    s->previous = sample->gains;
     s->status = 0u;
-    return finite && scheduled_fan_finite(&w->gains);
+    return finite && scheduled_fan_finite(&sample->gains);
 }
 
 void scheduled_fan_init(scheduled_fan_state *s)

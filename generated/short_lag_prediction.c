@@ -14,10 +14,10 @@ typedef struct short_lag_prediction_sample {
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
-static unsigned short_lag_prediction_condition(const short_lag_prediction_state *s, short_lag_prediction_real *y, short_lag_prediction_real *r, short_lag_prediction_sample *w)
+static unsigned short_lag_prediction_condition(const short_lag_prediction_state *s, short_lag_prediction_real *y, short_lag_prediction_real *r, short_lag_prediction_sample *sample)
 {
     unsigned status = 0u;
-    (void)w;
+    (void)sample;
     if (!isfinite(*y)) {
         const short_lag_prediction_real predicted = -s->sdp[0][0]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][0]*s->u[2];
         *y = isfinite(predicted) ? predicted : s->y[0];
@@ -31,7 +31,7 @@ static unsigned short_lag_prediction_condition(const short_lag_prediction_state 
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void short_lag_prediction_gains(const short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_sample *w)
+static void short_lag_prediction_gains(const short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_sample *sample)
 {
     (void)s;
     (void)y;
@@ -58,14 +58,14 @@ static void short_lag_prediction_gains(const short_lag_prediction_state *s, shor
     const short_lag_prediction_real bg1 = b_k2*gbar1;
     const short_lag_prediction_real bg2 = b_k1*gbar2;
     /* results */
-    w->sdp[0] = a1_k1;
-    w->sdp[1] = a2_k2;
-    w->sdp[2] = b_k1;
-    w->gains.fbar[0] = fbar0;
-    w->gains.fbar[1] = fbar1;
-    w->gains.bg[0] = bg1;
-    w->gains.bg[1] = bg2;
-    w->gains.divisor = b_k3;
+    sample->sdp[0] = a1_k1;
+    sample->sdp[1] = a2_k2;
+    sample->sdp[2] = b_k1;
+    sample->gains.fbar[0] = fbar0;
+    sample->gains.fbar[1] = fbar1;
+    sample->gains.bg[0] = bg1;
+    sample->gains.bg[1] = bg2;
+    sample->gains.divisor = b_k3;
 }
 
 /* 1 if every gain is finite. */
@@ -87,12 +87,12 @@ static int short_lag_prediction_finite(const short_lag_prediction_gain_set *g)
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
-static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s, short_lag_prediction_real *y, short_lag_prediction_real *r, short_lag_prediction_sample *w)
+static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s, short_lag_prediction_real *y, short_lag_prediction_real *r, short_lag_prediction_sample *sample)
 {
-    unsigned status = short_lag_prediction_condition(s, y, r, w);
-    short_lag_prediction_gains(s, *y, w);
-    if (!(fabs(w->gains.divisor) >= 9.9999999999999995e-07)) {
-        w->gains = s->previous;
+    unsigned status = short_lag_prediction_condition(s, y, r, sample);
+    short_lag_prediction_gains(s, *y, sample);
+    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+        sample->gains = s->previous;
         status |= SHORT_LAG_PREDICTION_STATUS_GAINS_HELD;
     }
     return status;
@@ -101,7 +101,7 @@ static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s
 /* Store the sample: histories shift and this sample's gains become the previous ones.
  * A non-finite value never enters the state; "trusted" says the step already proved
  * every new value finite. */
-static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const short_lag_prediction_sample *w, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u, int trusted)
+static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const short_lag_prediction_sample *sample, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u, int trusted)
 {
     unsigned status = 0u;
     int i;
@@ -112,22 +112,22 @@ static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const
             for (i = 2; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            s->sdp[j][0] = w->sdp[j];
+            s->sdp[j][0] = sample->sdp[j];
         }
-        s->previous = w->gains;
+        s->previous = sample->gains;
     } else {
         for (j = 0; j < 3; ++j) {
             for (i = 2; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(w->sdp[j])) {
-                s->sdp[j][0] = w->sdp[j];
+            if (isfinite(sample->sdp[j])) {
+                s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
             }
         }
-        if (short_lag_prediction_finite(&w->gains)) {
-            s->previous = w->gains;
+        if (short_lag_prediction_finite(&sample->gains)) {
+            s->previous = sample->gains;
         } else {
             status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
         }
@@ -144,8 +144,8 @@ static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
-static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_prediction_real y0, short_lag_prediction_real u0, short_lag_prediction_sample *w)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
+static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_prediction_real y0, short_lag_prediction_real u0, short_lag_prediction_sample *sample)
 {
     int finite = 1;
     int i;
@@ -163,20 +163,20 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
     }
     s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
-    short_lag_prediction_gains(s, y0, w);
+    short_lag_prediction_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!isfinite(w->sdp[j])) {
+        if (!isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 3; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    short_lag_prediction_gains(s, y0, w);
-    s->previous = w->gains;
+    short_lag_prediction_gains(s, y0, sample);
+    s->previous = sample->gains;
     s->status = 0u;
-    return finite && short_lag_prediction_finite(&w->gains);
+    return finite && short_lag_prediction_finite(&sample->gains);
 }
 
 void short_lag_prediction_init(short_lag_prediction_state *s)

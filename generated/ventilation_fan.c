@@ -14,10 +14,10 @@ typedef struct ventilation_fan_sample {
 
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
-static unsigned ventilation_fan_condition(const ventilation_fan_state *s, ventilation_fan_real *y, ventilation_fan_real *r, ventilation_fan_sample *w)
+static unsigned ventilation_fan_condition(const ventilation_fan_state *s, ventilation_fan_real *y, ventilation_fan_real *r, ventilation_fan_sample *sample)
 {
     unsigned status = 0u;
-    (void)w;
+    (void)sample;
     if (!isfinite(*y)) {
         const ventilation_fan_real predicted = -s->sdp[0][0]*s->y[0] + s->sdp[1][0]*s->u[0];
         *y = isfinite(predicted) ? predicted : s->y[0];
@@ -31,7 +31,7 @@ static unsigned ventilation_fan_condition(const ventilation_fan_state *s, ventil
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void ventilation_fan_gains(const ventilation_fan_state *s, ventilation_fan_real y, ventilation_fan_sample *w)
+static void ventilation_fan_gains(const ventilation_fan_state *s, ventilation_fan_real y, ventilation_fan_sample *sample)
 {
     (void)s;
     (void)y;
@@ -43,10 +43,10 @@ static void ventilation_fan_gains(const ventilation_fan_state *s, ventilation_fa
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const ventilation_fan_real fbar0 = -a1_k1 - 0.41999999999999998;
     /* results */
-    w->sdp[0] = a1_k1;
-    w->sdp[1] = b_k1;
-    w->gains.fbar[0] = fbar0;
-    w->gains.divisor = b_k1;
+    sample->sdp[0] = a1_k1;
+    sample->sdp[1] = b_k1;
+    sample->gains.fbar[0] = fbar0;
+    sample->gains.divisor = b_k1;
 }
 
 /* 1 if every gain is finite. */
@@ -63,12 +63,12 @@ static int ventilation_fan_finite(const ventilation_fan_gain_set *g)
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
-static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilation_fan_real *y, ventilation_fan_real *r, ventilation_fan_sample *w)
+static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilation_fan_real *y, ventilation_fan_real *r, ventilation_fan_sample *sample)
 {
-    unsigned status = ventilation_fan_condition(s, y, r, w);
-    ventilation_fan_gains(s, *y, w);
-    if (!(fabs(w->gains.divisor) >= 9.9999999999999995e-07)) {
-        w->gains = s->previous;
+    unsigned status = ventilation_fan_condition(s, y, r, sample);
+    ventilation_fan_gains(s, *y, sample);
+    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+        sample->gains = s->previous;
         status |= VENTILATION_FAN_STATUS_GAINS_HELD;
     }
     return status;
@@ -77,26 +77,26 @@ static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilat
 /* Store the sample: histories shift and this sample's gains become the previous ones.
  * A non-finite value never enters the state; "trusted" says the step already proved
  * every new value finite. */
-static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilation_fan_sample *w, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u, int trusted)
+static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilation_fan_sample *sample, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u, int trusted)
 {
     unsigned status = 0u;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
     if (trusted) {
         for (j = 0; j < 2; ++j) {
-            s->sdp[j][0] = w->sdp[j];
+            s->sdp[j][0] = sample->sdp[j];
         }
-        s->previous = w->gains;
+        s->previous = sample->gains;
     } else {
         for (j = 0; j < 2; ++j) {
-            if (isfinite(w->sdp[j])) {
-                s->sdp[j][0] = w->sdp[j];
+            if (isfinite(sample->sdp[j])) {
+                s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
             }
         }
-        if (ventilation_fan_finite(&w->gains)) {
-            s->previous = w->gains;
+        if (ventilation_fan_finite(&sample->gains)) {
+            s->previous = sample->gains;
         } else {
             status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
         }
@@ -107,8 +107,8 @@ static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilati
     return status;
 }
 
-/* The state after an infinite run at y = y0, u = u0, r = y0 (and w's signals); 0 if it is not finite. */
-static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real y0, ventilation_fan_real u0, ventilation_fan_sample *w)
+/* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
+static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real y0, ventilation_fan_real u0, ventilation_fan_sample *sample)
 {
     int finite = 1;
     int i;
@@ -126,20 +126,20 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
     }
     s->r = y0; /* before the passes: the design response reads the last command */
     /* first pass: the SDPs at the constant state */
-    ventilation_fan_gains(s, y0, w);
+    ventilation_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!isfinite(w->sdp[j])) {
+        if (!isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 1; ++i) {
-            s->sdp[j][i] = w->sdp[j];
+            s->sdp[j][i] = sample->sdp[j];
         }
     }
     /* second pass: the gains with every shift at the constant state */
-    ventilation_fan_gains(s, y0, w);
-    s->previous = w->gains;
+    ventilation_fan_gains(s, y0, sample);
+    s->previous = sample->gains;
     s->status = 0u;
-    return finite && ventilation_fan_finite(&w->gains);
+    return finite && ventilation_fan_finite(&sample->gains);
 }
 
 void ventilation_fan_init(ventilation_fan_state *s)

@@ -105,19 +105,19 @@ def _slot_lines(program: FixedProgram) -> tuple[str, ...]:
 
 
 def _gains_statements(program: FixedProgram, printer: FixedPrinter) -> tuple[Statement, ...]:
-    """Body of NAME_gains: the planned nodes in the twin's order, then the results into ``w``."""
+    """Body of NAME_gains: the planned nodes in the twin's order, then the results into ``sample``."""
     lowered = program.lowered
     statements = printer.statements(lowered.gains_order)
     statements.append(Statement("", "results"))
     for row, index in enumerate(lowered.fresh):
-        statements.append(Statement(f"w->sdp[{row}] = {printer.operand(index)};"))
+        statements.append(Statement(f"sample->sdp[{row}] = {printer.operand(index)};"))
     if lowered.yd_new is not None:
-        statements.append(Statement(f"w->yd = {printer.operand(lowered.yd_new)};"))
+        statements.append(Statement(f"sample->yd = {printer.operand(lowered.yd_new)};"))
     for position, index in enumerate(lowered.fbar):
-        statements.append(Statement(f"w->gains.fbar[{position}] = {printer.operand(index)};"))
+        statements.append(Statement(f"sample->gains.fbar[{position}] = {printer.operand(index)};"))
     for position, index in enumerate(lowered.bg):
-        statements.append(Statement(f"w->gains.bg[{position}] = {printer.operand(index)};"))
-    statements.append(Statement(f"w->gains.divisor = {printer.operand(lowered.divisor)};"))
+        statements.append(Statement(f"sample->gains.bg[{position}] = {printer.operand(index)};"))
+    statements.append(Statement(f"sample->gains.divisor = {printer.operand(lowered.divisor)};"))
     return tuple(statements)
 
 
@@ -218,7 +218,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         f" ({', '.join(q(f'bg{i}') for i in range(tau - 1))})",
         f" ({q('divisor0')})",
     )
-    magnitude = "(w->gains.divisor < 0 ? -w->gains.divisor : w->gains.divisor)"
+    magnitude = "(sample->gains.divisor < 0 ? -sample->gains.divisor : sample->gains.divisor)"
     return FixedRoutine(
         **shared_fields(design, f"{name}_int", FIXED_STATUS_FLAGS, gain_notes, design_value, lambda signal: f"{name}_narrow(({wide}){signal}, status)"),
         summary=_summary(program),

@@ -41,7 +41,7 @@ class FixedPrinter:
 
     def __init__(self, program: FixedProgram, context: str):
         self.program = program
-        self.context = context  # "gains" (w-> is the sample) or "law" (sample. is)
+        self.context = context  # "gains" (sample-> is the sample) or "law" (sample. is)
         name = program.design.model.name
         self.name = name
         self.wide = f"{name}_wide"
@@ -51,7 +51,7 @@ class FixedPrinter:
 
     def ref(self, ref: tuple) -> str:
         kind = ref[0]
-        sample = "w->" if self.context == "gains" else "sample."
+        sample = "sample->" if self.context == "gains" else "sample."
         if kind in ("y", "r"):
             return kind
         if kind == "signal":

@@ -73,7 +73,7 @@ def _signal_names(design: Design) -> dict[sp.Symbol, str]:
     for lag in range(1, design.u_history + 1):
         names[signal_symbol("u", lag)] = _signal_name("u", lag)
     for index, (name, size) in enumerate(design.signal_history):
-        names[signal_symbol(name, 0)] = f"w->signal[{index}]"
+        names[signal_symbol(name, 0)] = f"sample->signal[{index}]"
         for lag in range(1, size + 1):
             names[signal_symbol(name, lag)] = f"s->signal_{name}[{lag - 1}]"
     for row, stored in enumerate(design.sdps):
@@ -102,7 +102,7 @@ def gains_locals(design: Design) -> dict[sp.Symbol, str]:
 
 
 def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: str) -> list[Statement]:
-    """Fresh SDPs and the algebraic solution, after CSE, then the results into ``w``."""
+    """Fresh SDPs and the algebraic solution, after CSE, then the results into ``sample``."""
     model = design.model
     tau = model.delay
     names = dict(printer_names) | gains_locals(design)
@@ -146,15 +146,15 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
 
     statements.append(Statement("", "results"))
     for row, stored in enumerate(design.sdps):
-        statements.append(Statement(f"w->sdp[{row}] = {stored.fresh.name};"))
+        statements.append(Statement(f"sample->sdp[{row}] = {stored.fresh.name};"))
     if design.design_filter is not None:
-        statements.append(Statement("w->yd = yd_new;"))
+        statements.append(Statement("sample->yd = yd_new;"))
     n = model.n
     for index, (_, current) in enumerate(design.previous[:n]):
-        statements.append(Statement(f"w->gains.fbar[{index}] = {printer.doprint(current)};"))
+        statements.append(Statement(f"sample->gains.fbar[{index}] = {printer.doprint(current)};"))
     for index, (_, current) in enumerate(design.previous[n : n + tau - 1]):
-        statements.append(Statement(f"w->gains.bg[{index}] = {printer.doprint(current)};"))
-    statements.append(Statement(f"w->gains.divisor = {printer.doprint(design.solution.divisor)};"))
+        statements.append(Statement(f"sample->gains.bg[{index}] = {printer.doprint(current)};"))
+    statements.append(Statement(f"sample->gains.divisor = {printer.doprint(design.solution.divisor)};"))
     return statements
 
 
@@ -188,7 +188,7 @@ def controller_routine(design: Design) -> FloatRoutine:
         law_names[current] = f"sample.gains.bg[{index}]"
     law_names[design.previous[-1][0]] = "s->previous.divisor"
     divisor = sp.Symbol("divisor", real=True)
-    abs_divisor = CPrinter(model.real, {divisor: "w->gains.divisor"}).doprint(sp.Abs(divisor))
+    abs_divisor = CPrinter(model.real, {divisor: "sample->gains.divisor"}).doprint(sp.Abs(divisor))
 
     def limit(value: float | None) -> str | None:
         return None if value is None else literal(value)

@@ -64,7 +64,7 @@ class History:
 
     member: str  # C lvalue of the array, e.g. "s->y", "s->sdp[j]"
     size: int
-    source: str  # the sample's new value, e.g. "y", "w->signal[0]"
+    source: str  # the sample's new value, e.g. "y", "sample->signal[0]"
 
     @property
     def shifted(self) -> bool:
@@ -245,14 +245,14 @@ def design_summary(design: Design) -> list[str]:
 def commit_histories(design: Design) -> tuple[History, ...]:
     """The histories NAME_commit shifts in both builds: y, u and the measured signals."""
     histories = [History("s->y", design.y_history, "y"), History("s->u", design.u_history, "u")]
-    histories += [History(f"s->signal_{name}", size, f"w->signal[{index}]") for index, (name, size) in enumerate(design.signal_history)]
+    histories += [History(f"s->signal_{name}", size, f"sample->signal[{index}]") for index, (name, size) in enumerate(design.signal_history)]
     return tuple(histories)
 
 
 def fill_histories(design: Design, design_value: str) -> tuple[Fill, ...]:
     """NAME_settle: y, u, the measured signals and the design response (at ``design_value``) held constant."""
     fills = [Fill("s->y", design.y_history, "y0"), Fill("s->u", design.u_history, "u0")]
-    fills += [Fill(f"s->signal_{name}", size, f"w->signal[{index}]") for index, (name, size) in enumerate(design.signal_history)]
+    fills += [Fill(f"s->signal_{name}", size, f"sample->signal[{index}]") for index, (name, size) in enumerate(design.signal_history)]
     if design.design_filter is not None:
         fills.append(Fill("s->yd", design.total_order, design_value))
     return tuple(fills)
@@ -282,8 +282,8 @@ def shared_fields(
     gains, state, sample = controller_fields(design, value_type, gain_notes)
     histories = commit_histories(design)
     count = len(design.sdps)
-    sdp_rows = SdpRows(count, History("s->sdp[j]", model.delay, "w->sdp[j]")) if count else None
-    design_response = History("s->yd", design.total_order, "w->yd") if design.design_filter is not None else None
+    sdp_rows = SdpRows(count, History("s->sdp[j]", model.delay, "sample->sdp[j]")) if count else None
+    design_response = History("s->yd", design.total_order, "sample->yd") if design.design_filter is not None else None
     return dict(
         name=model.name,
         version=__version__,

@@ -160,7 +160,7 @@ def test_predicted_outputs_in_fixed_point(mode, workdir):
     verification, _ = verify(spec, workdir)
     assert verification.passed and verification.max_u_error == 0.0, verification
     source = generate(spec).source
-    assert ("s->yd[0] = w->yd;" in source) == (mode == "design")  # y_d history only in design mode
+    assert ("s->yd[0] = sample->yd;" in source) == (mode == "design")  # y_d history only in design mode
     controller = sdpgen.build(spec, workdir=workdir)
     twin = sdpgen.fixed_twin(controller)
     for machine in (controller, twin):
