@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import uuid
 from pathlib import Path
 from typing import Protocol, Sequence
 
@@ -33,9 +34,13 @@ def _file_mode() -> int:
 def write_sources(sources: SourceFiles, directory: str | Path) -> tuple[Path, Path]:
     """Write ``NAME.h`` and ``NAME.c`` into ``directory`` (created if missing).
 
-    Both files are first written to temporary files in the same directory and
-    then renamed into place, so a failure leaves neither a half-written file
-    nor one new file beside one old one.
+    Both files are first written to temporary files of unique names in the
+    same directory and then renamed into place, each rename atomic; an old
+    file is kept as a hard link until both renames have succeeded, so a
+    failure puts the old pair back: it is both new files or neither. A target
+    is never missing for a moment, so writers running at the same time in
+    one folder do not trip over each other, and no temporary file is left
+    behind, whatever happens.
 
     Returns
     -------
@@ -57,37 +62,59 @@ def write_sources(sources: SourceFiles, directory: str | Path) -> tuple[Path, Pa
         if target.exists() and not target.is_file():
             raise OutputError(f"{target}: cannot write the generated file (exists and is not a regular file)")
     temporaries: list[Path] = []
-    replaced: list[tuple[Path, Path | None]] = []  # (target, backup of what it held)
+    backups: list[tuple[Path, Path | None]] = []  # (target, hard link to what it held)
     try:
         for target, text in targets:
-            handle, name = tempfile.mkstemp(prefix=f".{target.name}.", dir=folder)
-            temporaries.append(Path(name))
-            with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
-                stream.write(text)
-            os.chmod(name, _file_mode())
+            temporaries.append(_write_temporary(folder, target.name, text.encode("utf-8")))
         for (target, _), temporary in zip(targets, temporaries):
-            backup = None
-            if target.exists():
-                backup = Path(tempfile.mkstemp(prefix=f".{target.name}.old.", dir=folder)[1])
-                os.replace(target, backup)
-            replaced.append((target, backup))
+            backups.append((target, _link_backup(folder, target)))
             os.replace(temporary, target)
     except OSError as exc:
-        # Roll back: the old files return, so it is both new files or neither.
-        for target, backup in reversed(replaced):
+        # Roll back what was renamed: the old files return (a new target without one goes).
+        for target, backup in reversed(backups[: len([t for t in temporaries if not t.exists()])]):
             if backup is not None:
                 os.replace(backup, target)
             elif target.exists():
                 target.unlink()
         raise OutputError(f"{folder}: cannot write the generated files ({exc.strerror or exc})") from None
     finally:
-        for temporary in temporaries:
-            if temporary.exists():
-                temporary.unlink()
-    for _, backup in replaced:
-        if backup is not None and backup.exists():
-            backup.unlink()
+        for leftover in temporaries + [backup for _, backup in backups if backup is not None]:
+            try:
+                leftover.unlink()
+            except FileNotFoundError:
+                pass
     return targets[0][0], targets[1][0]
+
+
+def _unique_name(folder: Path, stem: str, kind: str) -> Path:
+    """A name in ``folder`` no other writer uses: the process and a random part."""
+    return folder / f".{stem}.{kind}.{os.getpid()}.{uuid.uuid4().hex}"
+
+
+def _write_temporary(folder: Path, stem: str, data: bytes) -> Path:
+    """``data`` in a new file of a unique name in ``folder``, with ordinary permissions."""
+    path = _unique_name(folder, stem, "new")
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, _file_mode())
+    with os.fdopen(descriptor, "wb") as stream:
+        stream.write(data)
+    os.chmod(path, _file_mode())
+    return path
+
+
+def _link_backup(folder: Path, target: Path) -> Path | None:
+    """A second name for what ``target`` holds now (None when it does not exist)."""
+    backup = _unique_name(folder, target.name, "old")
+    try:
+        os.link(target, backup)
+    except FileNotFoundError:
+        return None
+    except OSError:  # a file system without hard links: a copy serves as well
+        try:
+            data = target.read_bytes()
+        except FileNotFoundError:
+            return None
+        return _write_temporary(folder, f"{target.name}.old", data)
+    return backup
 
 
 def write_csv(path: str | Path, names: Sequence[str], rows: np.ndarray) -> Path:

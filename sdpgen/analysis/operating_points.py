@@ -32,6 +32,9 @@ class Scan:
 
 def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequence[float] = ()) -> Scan:
     """Off-line investigation of problem regions over a closed-loop trajectory (and a grid)."""
+    for label, grid in (("grid_y", grid_y), ("grid_u", grid_u)):
+        if not all(math.isfinite(value) for value in grid):
+            raise ValueError(f"scan: {label} must hold finite operating points, got {list(grid)!r}"[:200])
     tau = spec.model.delay
     b_tau = sdp_series(spec, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
     b_zero = ex.compile_numeric(spec.model.b)(lambda name, lag: 0.0)

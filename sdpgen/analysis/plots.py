@@ -6,15 +6,17 @@ Figures are rendered to bytes here and written through :mod:`sdpgen.writer`.
 from __future__ import annotations
 
 import io
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
+from ..errors import OutputError
 from ..sim import Trace
 from ..writer import write_bytes
 from .montecarlo import MonteCarlo
 
-__all__ = ["plot_response", "plot_sdps", "plot_envelope"]
+__all__ = ["plot_response", "plot_sdps", "plot_envelope", "figure_format", "FIGURE_FORMATS"]
 
 
 def _pyplot():
@@ -26,10 +28,24 @@ def _pyplot():
     return plt
 
 
+#: The figure formats a plot's file suffix may name.
+FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+
+
+def figure_format(path: str) -> str:
+    """The matplotlib format ``path``'s suffix names; an unknown suffix is an OutputError."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in FIGURE_FORMATS:
+        raise OutputError(f"{path}: unsupported figure format (expected .png, .pdf or .svg, got {suffix!r})")
+    return FIGURE_FORMATS[suffix]
+
+
 def _save(figure: Any, path: str) -> None:
-    """Render to PNG in memory; the writer puts it on disk."""
+    """Render in the format the suffix names, in memory; the writer puts it on disk."""
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
+    # no creation date in PDF or SVG metadata: the same figure gives the same bytes
+    metadata = {"CreationDate": None} if figure_format(path) == "pdf" else {"Date": None} if figure_format(path) == "svg" else {}
+    figure.savefig(buffer, format=figure_format(path), dpi=110, metadata=metadata)
     write_bytes(path, buffer.getvalue())
 
 
@@ -38,6 +54,7 @@ def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | N
 
     The first trace is drawn thick, further (compared) traces thin.
     """
+    figure_format(path)  # refuse an unknown suffix before drawing
     plt = _pyplot()
     figure, (upper, lower) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for index, (label, trace) in enumerate(traces):
@@ -62,6 +79,7 @@ def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | N
 
 def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
     """The paper's Fig. 6: each state dependent parameter over time."""
+    figure_format(path)  # refuse an unknown suffix before drawing
     plt = _pyplot()
     figure, axes = plt.subplots(figsize=(8, 4))
     for index, name in enumerate(trace.sdp_names):
@@ -83,6 +101,7 @@ def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
 
 def plot_envelope(result: MonteCarlo, path: str, title: str | None = None) -> Any:
     """The spread of the outputs over the runs: min-max and 5-95 % bands, the design response, r."""
+    figure_format(path)  # refuse an unknown suffix before drawing
     plt = _pyplot()
     ok = result.y[~result.diverged] if np.any(~result.diverged) else result.y
     figure, axes = plt.subplots(figsize=(8, 4))

@@ -2,7 +2,9 @@
 
 Exit codes (:mod:`sdpgen.cli.codes`): 0 success, 1 verification out of
 tolerance, 2 bad input (SpecError, DesignError, usage, unwritable output),
-3 BuildError. Errors print one line on stderr, never a traceback.
+3 BuildError, 4 an internal error (a bug in sdpgen). Errors print one line
+on stderr, never a traceback; ``--debug`` adds the traceback of an internal
+error.
 
 Each subcommand is an ``add_NAME(commands)`` that declares its options and
 sets ``run``, a function of the parsed arguments and the loaded spec;
@@ -13,16 +15,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 from typing import Callable, Sequence
 
 from .. import __version__
 from ..errors import BuildError, SdpgenError
 from ..spec import load_spec
 from .analysis_commands import add_linearize, add_montecarlo, add_scan, add_simulate
-from .codes import EXIT_BAD_INPUT, EXIT_BUILD_FAILED, EXIT_OK, EXIT_OUT_OF_TOLERANCE
+from .codes import EXIT_BAD_INPUT, EXIT_BUILD_FAILED, EXIT_INTERNAL_ERROR, EXIT_OK, EXIT_OUT_OF_TOLERANCE
 from .controller_commands import add_generate, add_show, add_verify
 
-__all__ = ["main", "console", "EXIT_OK", "EXIT_OUT_OF_TOLERANCE", "EXIT_BAD_INPUT", "EXIT_BUILD_FAILED"]
+__all__ = ["main", "console", "EXIT_OK", "EXIT_OUT_OF_TOLERANCE", "EXIT_BAD_INPUT", "EXIT_BUILD_FAILED", "EXIT_INTERNAL_ERROR"]
 
 #: The subcommands, in the order ``sdpgen --help`` lists them.
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
@@ -34,9 +37,10 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sdpgen",
         description="Nonlinear SDP/PIP pole assignment: model file -> verified C99 controller.",
-        epilog="Exit codes: 0 success, 1 verification out of tolerance, 2 bad input, 3 build failure.",
+        epilog="Exit codes: 0 success, 1 verification out of tolerance, 2 bad input, 3 build failure, 4 internal error.",
     )
     parser.add_argument("--version", action="version", version=f"sdpgen {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in SUBCOMMANDS:
         add(commands)
@@ -54,6 +58,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SdpgenError as exc:
         print(f"sdpgen: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as exc:  # noqa: BLE001 - anything else is a bug: say so in one line, never as a tolerance failure
+        if arguments.debug:
+            traceback.print_exc()
+        reason = " ".join(str(exc).split())[:300]
+        print(f"sdpgen: internal error: {type(exc).__name__}: {reason}", file=sys.stderr)
+        return EXIT_INTERNAL_ERROR
 
 
 def console() -> None:

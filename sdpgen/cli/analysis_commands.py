@@ -9,17 +9,19 @@ import sys
 
 import numpy as np
 
-from ..analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
+from ..analysis import equilibrium_input, figure_format, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps, scan
 from ..errors import UsageError
 from ..pipeline import build
 from ..sim import Plant, closed_loop
-from ..spec import REAL_TYPES, Spec, load_spec, model_file_text, with_real
+from ..spec import MAX_MONTECARLO_RUNS, REAL_TYPES, Spec, load_spec, model_file_text, with_real
 from ..writer import write_text
 from .codes import EXIT_OK
 from .controller_commands import REAL_HELP
 from .options import grid, number, operating_point, spread
 
-__all__ = ["add_simulate", "add_linearize", "add_montecarlo", "add_scan"]
+__all__ = ["add_simulate", "add_linearize", "add_montecarlo", "add_scan", "MAX_SEED"]
+
+MAX_SEED = 2**32 - 1  # the largest --seed (and [codegen.fixed] montecarlo_seed)
 
 
 def add_simulate(commands: argparse._SubParsersAction) -> None:
@@ -38,6 +40,9 @@ def add_simulate(commands: argparse._SubParsersAction) -> None:
 
 
 def run_simulate(arguments: argparse.Namespace, spec: Spec) -> int:
+    for path in (arguments.plot, arguments.sdp_plot):
+        if path:
+            figure_format(path)  # every output refused before any is written
     spec = with_real(spec, arguments.real)
     trace = closed_loop(build(spec), Plant.from_model(spec))
     traces = [(spec.name, trace)]
@@ -91,20 +96,25 @@ def add_montecarlo(commands: argparse._SubParsersAction) -> None:
         description="Closed loops of the nominal controller against plants with every coefficient perturbed, plus measurement noise.",
     )
     parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
-    parser.add_argument("--runs", type=int, required=True, help="number of runs")
+    parser.add_argument("--runs", type=int, required=True, help="number of runs (1 .. 10000)")
     parser.add_argument("--param-spread", default="10%", help="uniform relative spread of each coefficient (default 10%%)")
     parser.add_argument("--noise", type=float, default=0.0, help="standard deviation of Gaussian measurement noise")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (same seed, same result)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed, 0 .. 2**32-1 (same seed, same result)")
     parser.add_argument("--plot", metavar="FILE.png", help="envelope of the outputs")
     parser.add_argument("--json", action="store_true", help="print the statistics as one JSON object")
     parser.set_defaults(run=run_montecarlo)
 
 
 def run_montecarlo(arguments: argparse.Namespace, spec: Spec) -> int:
-    if arguments.runs < 1:
-        raise UsageError(f"--runs: expected an integer >= 1, got {arguments.runs}")
+    # the model file's own limits: runs as [codegen.fixed] montecarlo_runs, a seed numpy takes
+    if not 1 <= arguments.runs <= MAX_MONTECARLO_RUNS:
+        raise UsageError(f"--runs: expected an integer in 1..{MAX_MONTECARLO_RUNS}, got {arguments.runs}")
+    if not 0 <= arguments.seed <= MAX_SEED:
+        raise UsageError(f"--seed: expected an integer in 0..{MAX_SEED}, got {arguments.seed}")
     if not (math.isfinite(arguments.noise) and arguments.noise >= 0):
         raise UsageError(f"--noise: expected a finite number >= 0, got {arguments.noise}")
+    if arguments.plot:
+        figure_format(arguments.plot)
     nominal = build(spec)
     result = monte_carlo(spec, nominal.clone, arguments.runs, spread(arguments.param_spread), arguments.noise, arguments.seed)
     summary = result.summary()

@@ -60,5 +60,9 @@ def grid(text: str | None) -> tuple[list[float], list[float]]:
             raise UsageError(f"--grid: count must be an integer, got {parts[2]!r}") from None
         if not 1 <= count <= 1000:
             raise UsageError(f"--grid: count must be 1 .. 1000, got {count}")
-        axes.append(list(np.linspace(start, stop, count)))
+        with np.errstate(all="ignore"):  # a span beyond the doubles overflows: refused below
+            points = np.linspace(start, stop, count)
+        if not np.all(np.isfinite(points)):
+            raise UsageError(f"--grid: {key} = {values[key]!r} has points that are not finite (expected a span within the doubles)")
+        axes.append(list(points))
     return axes[0], axes[1]

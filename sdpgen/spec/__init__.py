@@ -11,6 +11,7 @@ from .schema import (
     FIXED_WORDS,
     FORMAT_VERSIONS,
     FUTURE_OUTPUTS,
+    MAX_MONTECARLO_RUNS,
     MAX_STEPS,
     REAL_TYPES,
     ROUNDING_MODES,
@@ -25,7 +26,7 @@ from .schema import (
 from .write import model_file_text
 
 __all__ = [
-    "REAL_TYPES", "FIXED_WORDS", "ROUNDING_MODES", "FUTURE_OUTPUTS", "FORMAT_VERSIONS", "MAX_STEPS",
+    "REAL_TYPES", "FIXED_WORDS", "ROUNDING_MODES", "FUTURE_OUTPUTS", "FORMAT_VERSIONS", "MAX_STEPS", "MAX_MONTECARLO_RUNS",
     "ModelSection", "DesignSection", "CodegenSection", "FixedSection", "SimulationSection", "Spec",
     "load_spec", "spec_from_mapping", "with_real", "model_file_text",
 ]
