@@ -29,7 +29,7 @@ from dataclasses import dataclass
 __all__ = [
     "STEP_ORDER", "StatusFlag", "STATUS_FLAGS", "FIXED_STATUS_FLAGS", "FLAG_VALUES",
     "U_LIMIT", "RATE_LIMIT", "GAINS_HELD", "INPUT_FAULT", "NUMERIC_FAULT", "SATURATED",
-    "DOUBLE_TOLERANCE", "FLOAT_TOLERANCE", "FIXED_TOLERANCE", "DIVERGENCE_FACTOR", "tolerance",
+    "DOUBLE_TOLERANCE", "FLOAT_TOLERANCE", "FIXED_TOLERANCE", "DIVERGENCE_FACTOR", "SETTLING_FRACTION", "tolerance",
 ]
 
 #: The stages of one step, in the order every implementation runs them.
@@ -77,6 +77,9 @@ FLOAT_TOLERANCE = 1e-4
 FIXED_TOLERANCE = 1e-3
 #: A run diverged when |y - y_d| exceeds this many max(1, max|r|) (or is not finite).
 DIVERGENCE_FACTOR = 10.0
+#: verify warns when the run ends before the design response to the last reference step
+#: stays within this fraction of the step (2 %).
+SETTLING_FRACTION = 0.02
 
 
 def tolerance(real: str) -> float:

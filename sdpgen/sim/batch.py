@@ -8,12 +8,11 @@ from typing import Callable, Sequence, TextIO
 import numpy as np
 
 from .. import expr as ex
-from ..contract import DIVERGENCE_FACTOR
 from ..design.assignment import characteristic_polynomial
 from ..expr.functions import FUNCTIONS
 from ..spec import Spec
 from .controller import ControllerBase
-from .profiles import design_response, reference_signal
+from .profiles import design_response, diverged_samples, reference_signal
 
 __all__ = ["perturbed_closed_loops", "diverged_runs"]
 
@@ -130,11 +129,10 @@ def perturbed_closed_loops(
     return y, u
 
 
-def diverged_runs(spec: Spec, y: np.ndarray) -> np.ndarray:
-    """Which runs (rows of ``y``) diverged: not finite, or more than 10 max(1, max|r|) from the design response."""
+def diverged_runs(spec: Spec, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+    """Which runs (rows of ``y``) diverged by the rule of :func:`diverged_samples` (verify's):
+    y (or u, when given) not finite, or more than DIVERGENCE_FACTOR max(1, max|r|) from the design response."""
     steps = y.shape[1]
     r = reference_signal(spec.simulation.reference, steps)
     y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r)
-    scale = max(1.0, float(np.max(np.abs(r))))
-    with np.errstate(all="ignore"):
-        return ~np.all(np.isfinite(y), axis=1) | (np.nanmax(np.abs(y - y_design[None, :]), axis=1) > DIVERGENCE_FACTOR * scale)
+    return np.any(diverged_samples(y, u, y_design[None, :], r), axis=1)

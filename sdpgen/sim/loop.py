@@ -31,6 +31,9 @@ class Trace:
     sdp_names: tuple[str, ...]  # "a1" .. "an", "b"
     sdp_values: np.ndarray  # (steps, n + 1): each SDP at chi_k, from the controller's model
     signals: dict[str, np.ndarray] = field(default_factory=dict)  # measured signals by name
+    # the controller's NAME_status flags after each sample's step (contract.FIXED_STATUS_FLAGS);
+    # empty for a Trace made without them
+    status: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def model(self) -> Spec:
@@ -63,7 +66,8 @@ def closed_loop(
     """Run ``controller`` against ``plant`` in closed loop.
 
     Each sample k: ``y = plant.measure(k)``, ``u = controller.step(y, r_k)``,
-    ``plant.apply(k, u)``. Both are reset first.
+    ``plant.apply(k, u)``. Both are reset first. The controller's ``status``
+    after each step is recorded too (0 for a controller without one).
 
     Parameters
     ----------
@@ -99,9 +103,11 @@ def closed_loop(
     plant.reset()
     y = np.zeros(count)
     u = np.zeros(count)
+    status = np.zeros(count, dtype=np.int64)
     for k in range(count):
         y[k] = plant.measure(k)
         u[k] = controller.step(y[k], r[k], *(column[k] for column in columns))
+        status[k] = int(getattr(controller, "status", 0))
         plant.apply(k, u[k])
     d = characteristic_polynomial(spec.design.poles)
     return Trace(
@@ -114,4 +120,5 @@ def closed_loop(
         sdp_names=tuple(f"a{m}" for m in range(1, spec.model.n + 1)) + ("b",),
         sdp_values=sdp_series(spec, y, u, signals=measured),
         signals=measured,
+        status=status,
     )

@@ -7,10 +7,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..contract import DIVERGENCE_FACTOR
 from ..expr import compile_numeric
 from ..spec import Spec
 
-__all__ = ["reference_signal", "as_reference", "profile_value", "signal_profiles", "design_response", "sdp_series"]
+__all__ = [
+    "reference_signal", "as_reference", "profile_value", "signal_profiles", "design_response", "sdp_series",
+    "divergence_limit", "divergence_measure", "diverged_samples", "settling_samples",
+]
 
 
 def reference_signal(pairs: Sequence[tuple[int, float]], steps: int) -> np.ndarray:
@@ -65,6 +69,43 @@ def design_response(d: Sequence[float], delay: int, r: np.ndarray) -> np.ndarray
                 acc -= coefficient * y[k - i]
         y[k] = acc
     return y
+
+
+def divergence_limit(r: np.ndarray) -> float:
+    """How far y may stray from the design response before a run counts as diverged:
+    ``DIVERGENCE_FACTOR`` times max(1, max|r|)."""
+    with np.errstate(all="ignore"):
+        largest = float(np.nanmax(np.abs(r))) if np.size(r) and not np.all(np.isnan(r)) else 0.0
+    return DIVERGENCE_FACTOR * max(1.0, largest)
+
+
+def divergence_measure(y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray) -> np.ndarray:
+    """|y - y_d| per sample (per run and sample for 2-D ``y``), infinite where y (or u) is not finite."""
+    with np.errstate(all="ignore"):
+        measure = np.abs(np.asarray(y, dtype=float) - y_design)
+        bad = ~np.isfinite(y) if u is None else ~(np.isfinite(y) & np.isfinite(u))
+    return np.where(bad | np.isnan(measure), math.inf, measure)
+
+
+def diverged_samples(y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The one divergence rule: where y or u is not finite, or |y - y_d| > DIVERGENCE_FACTOR max(1, max|r|).
+
+    ``y`` (and ``u``) may be one run or (runs, steps); ``y_design`` broadcasts
+    against them. Returns a boolean array of the shape of ``y``."""
+    return divergence_measure(y, u, y_design) > divergence_limit(r)
+
+
+def settling_samples(d: Sequence[float], delay: int, fraction: float, horizon: int) -> int | None:
+    """Samples from a reference step until the design response stays within ``fraction`` of it.
+
+    The unit-step response of D(1)/D(z^-1) z^-delay is followed for
+    ``horizon`` samples; None when it has not settled by then."""
+    response = design_response(d, delay, np.ones(horizon))
+    outside = np.flatnonzero(~(np.abs(response - 1.0) <= fraction))
+    if len(outside) == 0:
+        return 0
+    last = int(outside[-1])
+    return last + 1 if last + 1 < horizon else None
 
 
 def sdp_series(
