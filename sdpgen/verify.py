@@ -3,13 +3,15 @@
 A floating-point build is compared with the independent reference
 controller replayed on the C run's own history; a fixed-point build with its
 bit-exact twin. Either way the output must follow the design transfer
-function (13) within the tolerance of :mod:`sdpgen.contract`. The report
-text ``sdpgen verify`` prints is made here too.
+function (13) within the tolerance of :mod:`sdpgen.contract`, and the loop
+must not diverge (the rule Monte Carlo uses, whatever the plant). Each
+violated bound is reported with its first and worst sample and the status
+flags active then; a run that does not excite the loop is warned about. The
+report text ``sdpgen verify`` prints is made here too.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,13 +19,24 @@ from pathlib import Path
 import numpy as np
 
 from .compile import FixedController
-from .contract import SATURATED, tolerance
+from .contract import FIXED_STATUS_FLAGS, SATURATED, SETTLING_FRACTION, STATUS_FLAGS, tolerance
+from .design.assignment import characteristic_polynomial
 from .fixedpoint import headroom_report, watching_twin
 from .pipeline import build
-from .sim import Plant, Trace, closed_loop, reference_controller, sdp_series
+from .sim import (
+    Plant, Trace, closed_loop, divergence_limit, divergence_measure, reference_controller, sdp_series, settling_samples,
+)
 from .spec import Spec
 
-__all__ = ["Verification", "verify", "verify_trace", "report_text"]
+__all__ = ["Verification", "Failure", "verify", "verify_trace", "report_text", "excitation_warnings"]
+
+#: What each bound of a :class:`Failure` is called in the report text.
+BOUND_LABELS = {
+    "divergence": "diverged",
+    "saturation": "saturated",
+    "y": "max |y - y_d|",
+    "u": "max |u_C - u_Py|",
+}
 
 
 def _max_abs(values: np.ndarray) -> float:
@@ -35,6 +48,62 @@ def _max_abs(values: np.ndarray) -> float:
 def _min_abs_finite(values: np.ndarray) -> float:
     finite = np.abs(values[np.isfinite(values)])
     return float(np.min(finite)) if len(finite) else math.nan
+
+
+def _plain(value: float | None) -> float | None:
+    """A figure for JSON: non-finite numbers become None (null)."""
+    return value if value is None or math.isfinite(value) else None
+
+
+def _error(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """|values - reference| per sample, infinite where either is not finite."""
+    with np.errstate(all="ignore"):
+        error = np.abs(np.asarray(values, dtype=float) - np.asarray(reference, dtype=float))
+    return np.where(np.isfinite(error), error, math.inf)
+
+
+def _flag_names(status: int) -> tuple[str, ...]:
+    return tuple(flag.name for flag in FIXED_STATUS_FLAGS if status & flag.value)
+
+
+@dataclass(frozen=True)
+class Failure:
+    """One violated bound of a run: where it was first and worst violated, and the flags active then."""
+
+    bound: str  # "divergence", "saturation", "y" (Theorem 2) or "u" (C against the reference controller)
+    first_sample: int
+    worst_sample: int
+    value: float | None  # the worst |y - y_d| or |u_C - u_Py| (None for saturation)
+    limit: float | None  # the bound it broke (None for saturation)
+    flags_at_first: tuple[str, ...]  # the controller's status flags at first_sample, by name
+    flags_at_worst: tuple[str, ...]
+    detail: str = ""  # saturation: which value saturated, when known
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "bound": self.bound,
+            "first_sample": self.first_sample,
+            "worst_sample": self.worst_sample,
+            "value": _plain(self.value),
+            "limit": _plain(self.limit),
+            "flags_at_first": list(self.flags_at_first),
+            "flags_at_worst": list(self.flags_at_worst),
+            "detail": self.detail,
+        }
+
+    def text(self) -> str:
+        """One report line: ``  failed           : <bound> ...``."""
+        if self.bound == "saturation":
+            what = f"saturated ({self.detail or 'a value reached its format limit'})"
+        elif self.bound == "divergence":
+            what = f"diverged (|y - y_d| > {self.limit:.3e}, or y or u not finite)"
+        else:
+            what = f"{BOUND_LABELS[self.bound]} > {self.limit:.3e}"
+        worst = "" if self.value is None else f" = {self.value:.3e}"
+        return (
+            f"  failed           : {what}: first at sample {self.first_sample} (flags: {', '.join(self.flags_at_first) or 'none'}), "
+            f"worst at sample {self.worst_sample}{worst} (flags: {', '.join(self.flags_at_worst) or 'none'})\n"
+        )
 
 
 @dataclass(frozen=True)
@@ -55,6 +124,12 @@ class Verification:
     tightest: str = ""  # fixed point: the variable with that headroom
     saturated: bool = False  # fixed point: some value saturated in the run (the run then fails)
     r_scale: float = 1.0  # max(1, max|r|), the scale of the y bound
+    diverged_at: int | None = None  # the first sample of divergence (contract.DIVERGENCE_FACTOR), None if none
+    saturated_value: str = ""  # fixed point: which value saturated, when the twin says ("" otherwise)
+    saturated_sample: int | None = None  # fixed point: at which sample (the first flagged one if the twin does not say)
+    failures: tuple[Failure, ...] = ()  # every violated bound, divergence first
+    flag_counts: tuple[tuple[str, int], ...] = ()  # samples with each status flag set, in the contract's order
+    warnings: tuple[str, ...] = ()  # why the run may test little (see excitation_warnings)
 
     @property
     def relative_y_error(self) -> float:
@@ -62,62 +137,172 @@ class Verification:
         return self.max_y_error / self.r_scale
 
     @property
+    def diverged(self) -> bool:
+        """y or u not finite, or |y - y_d| > DIVERGENCE_FACTOR max(1, max|r|) somewhere: a FAIL, whatever the plant."""
+        return self.diverged_at is not None
+
+    @property
     def passed(self) -> bool:
-        """The errors finite and within their bounds (a non-finite run never passes).
+        """The errors finite and within their bounds, and no divergence (a non-finite run never passes).
 
         With a mismatched ``[plant]`` Theorem 2 does not apply: only the C
-        against the reference controller is judged, the deviation from the
-        design is reported."""
+        against the reference controller (and divergence) is judged, the
+        deviation from the design is reported."""
         figures = (self.max_y_error, self.max_u_error, self.u_bound)
         if not all(math.isfinite(value) for value in figures):
             return False
-        if self.max_u_error > self.u_bound or self.saturated:
+        if self.max_u_error > self.u_bound or self.saturated or self.diverged:
             return False
         return not self.theorem2 or self.max_y_error <= self.y_bound
 
+    @property
+    def verdict(self) -> str:
+        """``PASS``, ``FAIL (diverged at sample k)``, ``FAIL (saturated: <value> at sample k)``
+        or ``FAIL (out of tolerance: <bound>)``."""
+        if self.passed:
+            return "PASS"
+        if self.diverged:
+            return f"FAIL (diverged at sample {self.diverged_at})"
+        if self.saturated:
+            value = self.saturated_value or "a value reached its format limit"
+            return f"FAIL (saturated: {value} at sample {self.saturated_sample})"
+        bounds = [BOUND_LABELS[failure.bound] for failure in self.failures if failure.bound in ("y", "u")]
+        return f"FAIL (out of tolerance: {', '.join(bounds)})" if bounds else "FAIL (out of tolerance)"
+
     def as_dict(self) -> dict[str, object]:
         """The figures as plain data; non-finite numbers become None (JSON null)."""
-
-        def plain(value: float) -> float | None:
-            return value if math.isfinite(value) else None
-
         return {
             "name": self.name,
             "real": self.real,
             "steps": self.steps,
-            "max_abs_y_error": plain(self.max_y_error),
-            "relative_y_error": plain(self.relative_y_error),
-            "y_bound": plain(self.y_bound),
-            "max_abs_u_error": plain(self.max_u_error),
-            "u_bound": plain(self.u_bound),
-            "min_abs_b_tau": plain(self.min_abs_b),
-            "max_abs_u": plain(self.max_abs_u),
+            "max_abs_y_error": _plain(self.max_y_error),
+            "relative_y_error": _plain(self.relative_y_error),
+            "y_bound": _plain(self.y_bound),
+            "max_abs_u_error": _plain(self.max_u_error),
+            "u_bound": _plain(self.u_bound),
+            "min_abs_b_tau": _plain(self.min_abs_b),
+            "max_abs_u": _plain(self.max_abs_u),
             "theorem2": self.theorem2,
-            "min_headroom_bits": None if self.min_headroom_bits is None else plain(self.min_headroom_bits),
+            "min_headroom_bits": _plain(self.min_headroom_bits),
             "saturated": self.saturated,
+            "saturated_value": self.saturated_value,
+            "saturated_sample": self.saturated_sample,
+            "diverged": self.diverged,
+            "diverged_at": self.diverged_at,
+            "failures": [failure.as_dict() for failure in self.failures],
+            "flag_counts": dict(self.flag_counts),
+            "warnings": list(self.warnings),
+            "verdict": self.verdict,
             "passed": self.passed,
         }
 
 
-def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
-    """Judge a closed-loop run by Theorem 2 and by the reference controller's u on the same history."""
+def _failure(bound: str, violated: np.ndarray, measure: np.ndarray | None, limit: float | None, status: np.ndarray,
+             worst: int | None = None, detail: str = "") -> Failure:
+    """The failure of ``bound`` at the samples ``violated``; the worst is where ``measure`` is largest."""
+    first = int(np.flatnonzero(violated)[0])
+    if worst is None:
+        worst = int(np.argmax(np.where(violated, measure, -math.inf))) if measure is not None else first
+    return Failure(
+        bound=bound,
+        first_sample=first,
+        worst_sample=worst,
+        value=None if measure is None else float(measure[worst]),
+        limit=limit,
+        flags_at_first=_flag_names(int(status[first])),
+        flags_at_worst=_flag_names(int(status[worst])),
+        detail=detail,
+    )
+
+
+def excitation_warnings(trace: Trace) -> tuple[str, ...]:
+    """Why a run may test little: the reference never changes inside it (from the zero history the
+    controller starts from), or the run ends before the design response to the last reference step
+    has settled within ``SETTLING_FRACTION`` (2 %) of that step."""
+    r, steps = trace.r, len(trace.r)
+    if steps == 0:
+        return ("the run has no samples: nothing is tested",)
+    previous = np.concatenate([[0.0], r[:-1]])
+    changes = np.flatnonzero(r != previous)
+    if len(changes) == 0:
+        return (
+            f"the reference never changes inside the run (r = 0 from the zero history through sample {steps - 1}): "
+            "nothing is excited and nothing is tested; make [simulation] steps longer than the first reference step",
+        )
     spec = trace.spec
-    bound = spec.codegen.fixed.tolerance if spec.codegen.real == "fixed" else tolerance(spec.codegen.real)
+    last = int(changes[-1])
+    radius = max((abs(complex(pole)) for pole in spec.design.poles), default=0.0)
+    order = len(spec.design.poles) + spec.model.delay
+    decay = 0 if radius == 0.0 else 100_000 if radius >= 1.0 else math.ceil(math.log(1e-6) / math.log(radius))
+    horizon = steps - last + order + min(4 * decay, 100_000)
+    settle = settling_samples(characteristic_polynomial(spec.design.poles), spec.model.delay, SETTLING_FRACTION, horizon)
+    if settle is not None and last + settle <= steps - 1:
+        return ()
+    when = "" if settle is None else f", at sample {last + settle}"
+    return (
+        f"the run ends at sample {steps - 1} before the design response to the reference step at sample {last} "
+        f"has settled (within {100 * SETTLING_FRACTION:g} % of the step{when}): the loop is tested only in part; "
+        "make [simulation] steps longer",
+    )
+
+
+def _flag_counts(status: np.ndarray, real: str) -> tuple[tuple[str, int], ...]:
+    flags = FIXED_STATUS_FLAGS if real == "fixed" else STATUS_FLAGS
+    return tuple((flag.name, int(np.count_nonzero(status & flag.value))) for flag in flags)
+
+
+def _judge(trace: Trace, u_error: np.ndarray, fixed: dict | None = None, saturation: np.ndarray | None = None) -> Verification:
+    """The verdict and its figures from the per-sample |u_C - u_Py| (``u_error``); ``fixed`` holds the
+    fixed-point figures (then the u bound is 0) and ``saturation`` the samples the C saturated at."""
+    spec = trace.spec
+    real = spec.codegen.real
+    bound = spec.codegen.fixed.tolerance if real == "fixed" else tolerance(real)
     max_u = _max_abs(trace.u)
+    r_scale = max(1.0, _max_abs(trace.r))
+    y_error = _error(trace.y, trace.y_design)
+    y_bound = bound * r_scale
+    u_bound = 0.0 if fixed is not None else bound * max(1.0, max_u)
+    status = trace.status if len(trace.status) == len(trace.y) else np.zeros(len(trace.y), dtype=np.int64)
+    measure = divergence_measure(trace.y, trace.u, trace.y_design)
+    limit = divergence_limit(trace.r)
+    failures = []
+    if np.any(measure > limit):
+        failures.append(_failure("divergence", measure > limit, measure, limit, status))
+    extra = dict(fixed or {})
+    if saturation is not None and np.any(saturation):
+        sample = extra.get("saturated_sample")
+        failure = _failure("saturation", saturation, None, None, status, worst=sample, detail=extra.get("saturated_value", ""))
+        extra["saturated_sample"] = failure.first_sample if sample is None else sample
+        failures.append(failure)
+    if spec.plant is None and not np.all(y_error <= y_bound):
+        failures.append(_failure("y", ~(y_error <= y_bound), y_error, y_bound, status))
+    if not np.all(u_error <= u_bound):
+        failures.append(_failure("u", ~(u_error <= u_bound), u_error, u_bound, status))
     b_tau = sdp_series(spec, trace.y, trace.u, shift=spec.model.delay, signals=trace.signals)[:, -1]
     return Verification(
         name=spec.name,
-        real=spec.codegen.real,
+        real=real,
         steps=len(trace.y),
-        max_y_error=_max_abs(trace.y - trace.y_design),
-        y_bound=bound * max(1.0, _max_abs(trace.r)),
-        r_scale=max(1.0, _max_abs(trace.r)),
-        max_u_error=_max_abs(trace.u - u_reference),
-        u_bound=bound * max(1.0, max_u),
+        max_y_error=_max_abs(y_error),
+        y_bound=y_bound,
+        r_scale=r_scale,
+        max_u_error=_max_abs(u_error),
+        u_bound=u_bound,
         min_abs_b=_min_abs_finite(b_tau),
         max_abs_u=max_u,
         theorem2=spec.plant is None,
+        diverged_at=failures[0].first_sample if failures and failures[0].bound == "divergence" else None,
+        failures=tuple(failures),
+        flag_counts=_flag_counts(status, real),
+        warnings=excitation_warnings(trace),
+        **extra,
     )
+
+
+def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
+    """Judge a closed-loop run by Theorem 2 and by the reference controller's u on the same history
+    (and by divergence); warn when the run does not excite the loop."""
+    return _judge(trace, _error(trace.u, u_reference))
 
 
 def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification, Trace]:
@@ -144,23 +329,25 @@ def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
     twin = watching_twin(spec, controller.program)
     u_twin, flags_twin = twin.replay(trace.y, trace.r, trace.u, signals=trace.signals, with_status=True)
     # the twin, and the C's own replay of its closed loop, must give the same u and flags exactly
-    deviation = float(np.max(np.abs(np.concatenate([u_c - u_twin, u_c - trace.u])))) if len(u_c) else 0.0
-    mismatch = math.inf if not np.array_equal(flags_c, flags_twin) else deviation
+    u_error = np.maximum(_error(u_c, u_twin), _error(u_c, trace.u))
+    u_error[flags_c != flags_twin] = math.inf
     report = headroom_report(twin)
-    verification = verify_trace(trace, u_twin)
-    return dataclasses.replace(
-        verification,
-        max_u_error=mismatch,
-        u_bound=0.0,
-        min_headroom_bits=report.min_headroom_bits,
-        tightest=report.tightest,
-        saturated=bool(np.any(flags_c & SATURATED)),
-    )
+    saturation = (flags_c & SATURATED) != 0
+    saturated = bool(np.any(saturation))
+    fixed = {
+        "min_headroom_bits": report.min_headroom_bits,
+        "tightest": report.tightest,
+        "saturated": saturated,
+        # headroom_report may say which value saturated and when (read so as to work with and without)
+        "saturated_value": str(getattr(report, "saturated_value", "") or "") if saturated else "",
+        "saturated_sample": getattr(report, "saturated_sample", None) if saturated else None,
+    }
+    return _judge(trace, u_error, fixed=fixed, saturation=saturation)
 
 
 def report_text(verification: Verification) -> str:
-    """What ``sdpgen verify`` prints: the verdict and its figures, one per line."""
-    verdict = "PASS" if verification.passed else "FAIL (out of tolerance)"
+    """What ``sdpgen verify`` prints: the verdict and its figures, one per line; then the status flags
+    counted over the run, and each violated bound with its first and worst sample."""
     if verification.theorem2:
         deviation = f"  max |y - y_d|    = {verification.max_y_error:.3e}   (bound {verification.y_bound:.3e})\n"
     else:
@@ -168,22 +355,32 @@ def report_text(verification: Verification) -> str:
             f"  max |y - y_d|    = {verification.max_y_error:.3e}   "
             "(deviation from the design: the [plant] differs from the model, Theorem 2 is not claimed)\n"
         )
+    counts = ", ".join(
+        f"{name} {count}" + (" samples" if index == 0 else "") for index, (name, count) in enumerate(verification.flag_counts)
+    )
     return (
-        f"{verification.name} ({verification.real}, {verification.steps} samples): {verdict}\n"
+        f"{verification.name} ({verification.real}, {verification.steps} samples): {verification.verdict}\n"
         + deviation
         + f"  max |u_C - u_Py| = {verification.max_u_error:.3e}   (bound {verification.u_bound:.3e})\n"
         f"  min |b_tau|      = {verification.min_abs_b:.6g}\n"
         f"  max |u|          = {verification.max_abs_u:.6g}\n"
         + _fixed_report_text(verification)
+        + (f"  status flags     = {counts}\n" if counts else "")
+        + "".join(failure.text() for failure in verification.failures)
     )
 
 
 def _fixed_report_text(verification: Verification) -> str:
     if verification.min_headroom_bits is None:
         return ""
+    if verification.saturated:
+        where = f" at sample {verification.saturated_sample}" if verification.saturated_sample is not None else ""
+        saturated = f"yes: {verification.saturated_value or 'a value reached its format limit'}{where}"
+    else:
+        saturated = "no"
     return (
         f"  relative error   = {verification.relative_y_error:.3e}   (max |y - y_d| / max(1, max|r|); tolerance {verification.y_bound / verification.r_scale:.3e})\n"
         f"  C = Python twin  : {'bit for bit' if verification.max_u_error == 0.0 else 'NO (see max |u_C - u_Py|)'}\n"
         f"  min headroom     = {verification.min_headroom_bits:.2f} bits ({verification.tightest})\n"
-        f"  saturated        = {'yes: a value reached its format limit' if verification.saturated else 'no'}\n"
+        f"  saturated        = {saturated}\n"
     )

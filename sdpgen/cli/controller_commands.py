@@ -40,7 +40,9 @@ def add_verify(commands: argparse._SubParsersAction) -> None:
         description=(
             "Compile the generated C with cffi, run it in closed loop against the model as plant, "
             "and report max |y - y_d| (Theorem 2) and max |u_C - u_Py| (reference controller on the same history). "
-            "Passes when both are within 1e-9 (double) or 1e-4 (float) of max(1, max|r|) and max(1, max|u|)."
+            "Passes when both are within 1e-9 (double) or 1e-4 (float) of max(1, max|r|) and max(1, max|u|) "
+            "and the loop does not diverge; a FAIL names the bound, its first and worst sample and the status flags then. "
+            "Warns on stderr when the run does not excite the loop."
         ),
     )
     parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
@@ -51,6 +53,8 @@ def add_verify(commands: argparse._SubParsersAction) -> None:
 
 def run_verify(arguments: argparse.Namespace, spec: Spec) -> int:
     verification, _ = verify(with_real(spec, arguments.real))
+    for warning in verification.warnings:  # the run may test little; the exit code stays the verdict's
+        print(f"sdpgen: warning: {warning}", file=sys.stderr)
     if arguments.json:
         print(json.dumps(verification.as_dict(), sort_keys=True, allow_nan=False))
     else:

@@ -27,7 +27,11 @@ def test_verify_json(tmp_path):
     assert set(report) == {
         "name", "real", "steps", "max_abs_y_error", "y_bound", "max_abs_u_error", "u_bound", "min_abs_b_tau", "max_abs_u", "theorem2", "passed",
             "min_headroom_bits", "saturated", "relative_y_error",
+            # added by "Hardening" items 9-11 (the keys above are kept as they were)
+            "diverged", "diverged_at", "failures", "flag_counts", "warnings", "saturated_value", "saturated_sample", "verdict",
     }
+    assert report["failures"] == [] and report["warnings"] == [] and report["diverged"] is False
+    assert report["flag_counts"] == {"U_LIMIT": 0, "RATE_LIMIT": 0, "GAINS_HELD": 0, "INPUT_FAULT": 0, "NUMERIC_FAULT": 0}
 
 
 def test_verify_out_of_tolerance_exits_1(tmp_path):
