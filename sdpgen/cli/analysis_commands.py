@@ -149,5 +149,5 @@ def run_scan(arguments: argparse.Namespace, spec: Spec) -> int:
     for y0, u0, value in report.grid:
         print(f"  b at y = {y0:g}, u = {u0:g}: {value:.6g}")
     for warning in report.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
+        print(f"sdpgen: warning: {warning}", file=sys.stderr)
     return EXIT_OK
