@@ -177,12 +177,19 @@ def _quotient(printer: FixedPrinter, plan: QuotientPlan) -> str:
 
 
 def _min_max(printer: FixedPrinter, plan: MinMaxPlan) -> str:
-    candidates = [printer.narrow(printer.scale(printer.wide_operand(term.operand), -term.align)) for term in plan.operands]
+    candidates = []  # each operand in the common format, in the wide type
+    for term in plan.operands:
+        text = printer.wide_operand(term.operand)
+        if term.align > 0:
+            text = f"{text} * {printer.power(term.align)}"  # at most word - 1 bits: fits, no saturation needed
+        elif term.align < 0:
+            text = printer.scale(text, -term.align)
+        candidates.append(text)
     result = candidates[0]
     for candidate in candidates[1:]:
         result = f"{printer.name}_{plan.pick}({result}, {candidate})"  # a function: each argument evaluated once
         printer.used.add(plan.pick)
-    return result
+    return printer.narrow(printer.scale(result, plan.shift))
 
 
 def _lookup(printer: FixedPrinter, plan: LookupPlan) -> str:

@@ -109,18 +109,25 @@ class QuotientPlan:
 
 @dataclass(frozen=True)
 class Aligned:
-    """A min/max operand brought to the node's format."""
+    """A min/max operand brought to the plan's common format, in the wide type."""
 
     operand: int
-    align: int  # > 0: times 2**align (saturating); < 0: divided by 2**-align (rounded)
+    align: int  # >= 0: times 2**align (at most word - 1: exact); < 0: divided by 2**-align (rounded)
 
 
 @dataclass(frozen=True)
 class MinMaxPlan:
-    """The least or greatest of the aligned operands."""
+    """The least or greatest of the operands, compared in one common format, then brought to the node's.
+
+    The common format is the finest of the operands' (or, where their formats
+    lie more than ``word - 1`` bits apart, the coarsest's plus ``word - 1``),
+    so aligning an operand never saturates; only the result is saturated, and
+    only where it exceeds its own format.
+    """
 
     pick: str  # "min" or "max", as the node kind and the C helper NAME_min / NAME_max
     operands: tuple[Aligned, ...]
+    shift: int  # common format to the node's format (s < 0 saturating), then saturated to word bits
 
 
 @dataclass(frozen=True)
@@ -473,8 +480,10 @@ def _plan_quotient(planning: _Planning, index: int, node: Node) -> Plan:
 
 
 def _plan_min_max(planning: _Planning, index: int, node: Node) -> Plan:
-    frac = planning.fracs[index]
-    return MinMaxPlan(node.kind, tuple(Aligned(t, planning.clamp(frac - planning.fracs[t])) for t in node.operands))
+    fracs = [planning.fracs[operand] for operand in node.operands]
+    common = min(max(fracs), min(fracs) + planning.word - 1)  # every left alignment fits the wide type
+    aligned = tuple(Aligned(operand, max(-planning.most, common - frac)) for operand, frac in zip(node.operands, fracs))
+    return MinMaxPlan(node.kind, aligned, planning.clamp(common - planning.fracs[index]))
 
 
 def _plan_function(planning: _Planning, index: int, node: Node) -> Plan:

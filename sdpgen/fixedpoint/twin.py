@@ -187,10 +187,11 @@ def _quotient(twin: FixedTwin, plan: QuotientPlan, values: dict) -> int:
 def _min_max(twin: FixedTwin, plan: MinMaxPlan, values: dict) -> int:
     program, flags = twin.program, twin._flags
     candidates = [
-        _narrow(_scale(values[term.operand], -term.align, program.rounding, program.wide_limit, flags), program.limit, flags)
+        values[term.operand] << term.align if term.align >= 0 else _down(values[term.operand], -term.align, program.rounding)
         for term in plan.operands
-    ]
-    return min(candidates) if plan.pick == "min" else max(candidates)
+    ]  # in the common format: exact left shifts, rounded right shifts
+    picked = min(candidates) if plan.pick == "min" else max(candidates)
+    return _narrow(_scale(picked, plan.shift, program.rounding, program.wide_limit, flags), program.limit, flags)
 
 
 def _lookup(twin: FixedTwin, plan: LookupPlan, values: dict) -> int:
