@@ -27,7 +27,7 @@ Modules, in import order (each imports only those above it):
 * :mod:`.intervals` -- :func:`interval_ranges`, :func:`interval_widening_bits`:
   naive interval propagation, a cross-check of the scaling run;
 * :mod:`.twin` -- :class:`FixedTwin`, the integer controller in Python, and
-  the headroom report (:func:`watching_twin`, :func:`headroom_report`).
+  the headroom and saturation report (:func:`watching_twin`, :func:`headroom_report`).
 
 The C of :mod:`sdpgen.codegen.fixed` (through
 :mod:`sdpgen.codegen.fixed_printer`) and the twin both read the plans, each
@@ -49,11 +49,11 @@ from .intervals import interval_ranges, interval_widening_bits
 from .ir import Node, lower_design
 from .plans import FixedProgram, FixedTable, fixed_program, plan_program
 from .scaling import scale_program
-from .twin import FixedTwin, RangeReport, headroom_report, watching_twin
+from .twin import FixedTwin, RangeReport, headroom_report, value_name, watching_twin
 
 __all__ = [
     "Node", "FixedTable", "FixedProgram", "FixedTwin",
     "lower_design", "scale_program", "plan_program", "fixed_program",
     "to_integer", "to_real", "frac_bits", "interval_ranges", "interval_widening_bits",
-    "watching_twin", "headroom_report", "RangeReport", "SATURATED",
+    "watching_twin", "headroom_report", "value_name", "RangeReport", "SATURATED",
 ]

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from ..contract import RATE_LIMIT, U_LIMIT
+from ..contract import RATE_LIMIT, SATURATED, U_LIMIT
 from .arithmetic import _divide, _down, _interpolate, _narrow, _scale
 from .formats import to_integer, to_real
 from .ir import Node, _slot
@@ -24,7 +24,7 @@ from .plans import (
     SumPlan,
 )
 
-__all__ = ["FixedTwin", "RangeReport", "watching_twin", "headroom_report"]
+__all__ = ["FixedTwin", "RangeReport", "watching_twin", "headroom_report", "value_name"]
 
 
 class FixedTwin(_Machine):
@@ -38,6 +38,7 @@ class FixedTwin(_Machine):
     def __init__(self, model, program: FixedProgram):
         self.program = program
         self._flags = [0]
+        self._sample = 0  # steps and tracks since the last init
         self._setup(model, program.lowered)
 
     # conversions ---------------------------------------------------------
@@ -48,7 +49,8 @@ class FixedTwin(_Machine):
     def _input(self, slot: str, value: float) -> int:
         return to_integer(value, self.frac(slot), self.program.word)
 
-    def _clip(self, value: int) -> int:
+    def _clip(self, value: int, what: str) -> int:
+        """An input saturated to the word (``what`` names it for the saturation report)."""
         return _narrow(int(value), self.program.limit, self._flags)
 
     # arithmetic ----------------------------------------------------------
@@ -79,8 +81,9 @@ class FixedTwin(_Machine):
     def init_at_integer(self, y0: int, u0: int, *signals: int) -> None:
         """``NAME_init_at`` on integers."""
         self._flags = [0]
-        y0, u0 = self._clip(y0), self._clip(u0)
-        signals = tuple(self._clip(value) for value in signals)
+        self._sample = 0
+        y0, u0 = self._clip(y0, "y0 (init_at)"), self._clip(u0, "u0 (init_at)")
+        signals = tuple(self._clip(value, f"{name} (init_at)") for value, name in zip(signals, self._signal_names()))
         yd0 = self._convert(y0, "y", "yd") if self.lowered.yd_new is not None else 0
         self._settle(y0, u0, signals, self._convert(y0, "y", "r"), yd0, 0)
         self._status = self._flags[0]
@@ -89,6 +92,9 @@ class FixedTwin(_Machine):
         self._check_signals(signals)
         self.init_at_integer(self._input("y", y0), self._input("u", u0), *self._signal_inputs(signals))
 
+    def _signal_names(self) -> list[str]:
+        return [name for name, _ in self.lowered.design.signal_history]
+
     def _signal_inputs(self, signals) -> tuple[int, ...]:
         return tuple(self._input(f"signal{i}", value) for i, value in enumerate(signals))
 
@@ -96,8 +102,8 @@ class FixedTwin(_Machine):
         """``NAME_step`` on integers: y and r in their formats, u in its format."""
         self._flags = [0]
         program = self.program
-        y, r = self._clip(y), self._clip(r)
-        signals = tuple(self._clip(value) for value in signals)
+        y, r = self._clip(y, "y"), self._clip(r, "r")
+        signals = tuple(self._clip(value, name) for value, name in zip(signals, self._signal_names()))
         fresh, yd, gains, status = self._prepare(y, signals)
         u = self._law(y, r, signals, gains)
         if program.du_max is not None:
@@ -115,16 +121,18 @@ class FixedTwin(_Machine):
             status |= U_LIMIT
         self._commit(fresh, yd, gains, y, r, u, signals)
         self._status = status | self._flags[0]
+        self._sample += 1
         return u
 
     def track_integer(self, y: int, r: int, u_applied: int, *signals: int) -> None:
         """``NAME_track`` on integers."""
         self._flags = [0]
-        y, r, u_applied = self._clip(y), self._clip(r), self._clip(u_applied)
-        signals = tuple(self._clip(value) for value in signals)
+        y, r, u_applied = self._clip(y, "y"), self._clip(r, "r"), self._clip(u_applied, "applied u")
+        signals = tuple(self._clip(value, name) for value, name in zip(signals, self._signal_names()))
         fresh, yd, gains, status = self._prepare(y, signals)
         self._commit(fresh, yd, gains, y, r, u_applied, signals)
         self._status = status | self._flags[0]
+        self._sample += 1
 
     def _step(self, y: float, r: float, signals: tuple[float, ...]) -> float:
         u = self.step_integer(self._input("y", y), self._input("r", r), *self._signal_inputs(signals))
@@ -215,24 +223,74 @@ _RULES: dict[type, Callable[[FixedTwin, Any, dict], int]] = {
 
 @dataclass(frozen=True)
 class RangeReport:
-    """How close a run came to each format's limit."""
+    """How close a run came to each format's limit, and the first value that saturated."""
 
     min_headroom_bits: float  # smallest log2(format limit / largest |integer| seen) over all variables
     tightest: str  # which variable: vN as in the generated C, or a stored signal
     per_node: dict[int, float]  # headroom in bits of every node that was ever non-zero
+    saturated_value: str = ""  # the first value that saturated (see value_name; an input: "y", "r", ...), "" if none
+    saturated_sample: int | None = None  # its sample: steps and tracks since the last init (0-based), None if none
+
+
+def value_name(program: FixedProgram, index: int) -> str:
+    """A readable name of node ``index``: the SDP, gain or output it computes, else ``intermediate vN (...)``.
+
+    Parameters
+    ----------
+    program : FixedProgram
+    index : int
+
+    Returns
+    -------
+    str
+        e.g. ``"SDP b at chi[k+3]"``, ``"gain fbar[0]"``, ``"u"``, ``"intermediate v17 (atan table)"``.
+    """
+    lowered = program.lowered
+    if index == lowered.u:
+        return "u"
+    for row, fresh in enumerate(lowered.fresh):
+        if index == fresh:
+            stored = lowered.design.sdps[row]
+            return f"SDP {stored.sdp.label} at chi[k+{stored.shift}]"
+    for kind, outputs in (("fbar", lowered.fbar), ("bg", lowered.bg)):
+        if index in outputs:
+            return f"gain {kind}[{list(outputs).index(index)}]"
+    if index == lowered.divisor:
+        return "gain divisor b_tau"
+    if index == lowered.yd_new:
+        return "design response y_d"
+    if index == lowered.numerator:
+        return f"intermediate v{index} (the law's numerator)"
+    table = program.tables[index]
+    what = f"{table.function} table" if table is not None else program.nodes[index].kind
+    return f"intermediate v{index} ({what})"
 
 
 class _Watching(FixedTwin):
-    """A twin that also records each node's largest |integer|."""
+    """A twin that also records each node's largest |integer| and the first value that saturated."""
 
     def __init__(self, model, program: FixedProgram):
         self.largest = [0] * len(program.nodes)
+        self.first_saturated: tuple[str, int] | None = None  # (value, sample)
         super().__init__(model, program)
 
+    def _watched(self, what: Callable[[], str], compute: Callable[[], int]) -> int:
+        before = self._flags[0] & SATURATED
+        value = compute()
+        if self.first_saturated is None and not before and self._flags[0] & SATURATED:
+            self.first_saturated = (what(), self._sample)
+        return value
+
     def _evaluate(self, index: int, node: Node, values: dict) -> int:
-        value = super()._evaluate(index, node, values)
+        value = self._watched(lambda: value_name(self.program, index), lambda: super(_Watching, self)._evaluate(index, node, values))
         self._loaded(index, value)
         return value
+
+    def _clip(self, value: int, what: str) -> int:
+        return self._watched(lambda: what, lambda: super(_Watching, self)._clip(value, what))
+
+    def _convert(self, value: int, source: str, target: str) -> int:
+        return self._watched(lambda: f"{target} (y0 converted in init_at)", lambda: super(_Watching, self)._convert(value, source, target))
 
     def _loaded(self, index: int, value: int) -> None:
         if abs(value) > self.largest[index]:
@@ -266,6 +324,9 @@ def headroom_report(twin: _Watching) -> RangeReport:
     Returns
     -------
     RangeReport
+        With ``saturated_value`` (a readable name, :func:`value_name`; ``""``
+        when nothing saturated) and ``saturated_sample`` (``None`` then) of
+        the first saturation the twin saw since it was made.
     """
     program = twin.program
     best = math.inf
@@ -280,4 +341,5 @@ def headroom_report(twin: _Watching) -> RangeReport:
             frac = program.fracs[index]
             what = f"stored {_slot(node.ref)}" if node.kind == "load" else f"v{index}, {node.kind}"
             best, tightest = bits, f"{what}, Q{program.word - 1 - frac}.{frac}"
-    return RangeReport(best, tightest, per_node=per_node)
+    value, sample = twin.first_saturated or ("", None)
+    return RangeReport(best, tightest, per_node=per_node, saturated_value=value, saturated_sample=sample)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sdpgen
-from sdpgen.fixedpoint import SATURATED
+from sdpgen.fixedpoint import SATURATED, headroom_report, watching_twin
 from sdpgen.spec import spec_from_mapping
 from sdpgen.verify import verify
 
@@ -102,3 +102,49 @@ def test_min_max_abs_sanitizers_fuzz(word, tmp_path):
     result = run([str(binary), "100000", "2024"], tmp_path)
     assert "fuzzed 100000 steps" in result.stdout
     assert "runtime error" not in result.stderr and "Sanitizer" not in result.stderr
+
+
+# ---------------------------------------------------------------- item 7: which value saturated
+
+
+def test_saturation_report_names_the_first_value_and_its_sample(workdir):
+    spec = spec_from_mapping(_spec({"range_u": [-0.25, 0.25], "range_y": [-0.5, 0.5]}), "m.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    trace = sdpgen.closed_loop(controller, sdpgen.Plant.from_model(spec))
+    twin = watching_twin(spec, controller.program)
+    _, flags = twin.replay(trace.y, trace.r, trace.u, with_status=True)
+    report = headroom_report(twin)
+    first = int(np.flatnonzero(flags & SATURATED)[0])
+    assert report.saturated_sample == first
+    assert isinstance(report.saturated_value, str) and report.saturated_value
+    assert report.saturated_value in {"y", "r", "applied u", "u"} or report.saturated_value.startswith(("SDP ", "gain ", "intermediate ", "divisor", "design"))
+
+
+def test_saturation_report_names_an_sdp_and_an_input(workdir):
+    # b's own range is given too small: b (1 + 0.2 y, up to 1.2) is what saturates first
+    spec = spec_from_mapping(_spec({}), "m.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    twin = watching_twin(spec, controller.program)
+    limit = controller.program.limit
+    for _ in range(3):
+        twin.step_integer(0, 0)
+    assert headroom_report(twin).saturated_value == "" and headroom_report(twin).saturated_sample is None
+    twin.step_integer(limit + 5, 0)  # past the word: the input y saturates at sample 3
+    report = headroom_report(twin)
+    assert (report.saturated_value, report.saturated_sample) == ("y", 3)
+    # a fresh twin, y inside its word but far beyond what b's format holds
+    twin = watching_twin(spec, controller.program)
+    twin.step_integer(limit, 0)
+    report = headroom_report(twin)
+    assert report.saturated_sample == 0
+    assert report.saturated_value.startswith(("SDP b at chi[k+1]", "intermediate v")), report.saturated_value
+
+
+def test_a_run_without_saturation_reports_none(workdir):
+    spec = spec_from_mapping(_spec({}), "m.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    trace = sdpgen.closed_loop(controller, sdpgen.Plant.from_model(spec))
+    twin = watching_twin(spec, controller.program)
+    twin.replay(trace.y, trace.r, trace.u)
+    report = headroom_report(twin)
+    assert report.saturated_value == "" and report.saturated_sample is None
