@@ -142,12 +142,12 @@ def _tables(program: FixedProgram) -> tuple[FixedTable, ...]:
 
 
 def _limits(program: FixedProgram) -> Limits:
+    """Every configured limit, in u's format (which covers u_min and u_max): the C states what the header says."""
     word = program.word
-    # A limit at or past the format's own limit can never bind (u saturates there first).
     return Limits(
         rate=None if program.du_max is None else literal(program.du_max, 2 * word),
-        upper=literal(program.u_max, word) if program.u_max is not None and program.u_max < program.limit else None,
-        lower=literal(program.u_min, word) if program.u_min is not None and program.u_min > -program.limit else None,
+        upper=None if program.u_max is None else literal(program.u_max, word),
+        lower=None if program.u_min is None else literal(program.u_min, word),
     )
 
 

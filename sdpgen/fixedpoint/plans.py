@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence, Union
 
 from ..design import Design
+from ..errors import DesignError
 from .formats import frac_bits, to_integer
 from .ir import Lowered, Node, _slot, lower_design
 from .scaling import _ScalingRun, scale_program
@@ -153,9 +154,9 @@ class FixedProgram:
     slot_fracs: tuple[tuple[str, int], ...]  # per storage slot
     tables: tuple[FixedTable | None, ...]  # per node (None unless a function node)
     b_min: int  # in the divisor's format, >= 1
-    u_min: int | None  # in u's format
+    u_min: int | None  # in u's format (which covers it), rounded inward: the clamp never passes the configured limit
     u_max: int | None
-    du_max: int | None
+    du_max: int | None  # in u's format, in the wide type (rounded down, at least 1, at most twice the word's limit)
     observed: tuple[tuple[float, float], ...]  # per node: (min, max) in the double scaling run
     headroom: float
 
@@ -215,7 +216,6 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
         planning.plans.append(planning.plan(index, node))
     codegen = model.codegen
     u_frac = external["u"]
-    limited = lambda value: None if value is None else to_integer(value, u_frac, word)  # noqa: E731
     low, high = run._recorder.low, run._recorder.high
     return FixedProgram(
         lowered=lowered,
@@ -226,12 +226,28 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
         slot_fracs=tuple(sorted(slot_fracs.items())),
         tables=tuple(tables),
         b_min=max(1, to_integer(codegen.b_min, slot_fracs["divisor0"], word)),
-        u_min=limited(codegen.u_min),
-        u_max=limited(codegen.u_max),
-        du_max=None if codegen.du_max is None else max(1, to_integer(codegen.du_max, u_frac, word)),
+        u_min=_limit_integer(model, "u_min", u_frac, word, math.ceil),
+        u_max=_limit_integer(model, "u_max", u_frac, word, math.floor),
+        du_max=None if codegen.du_max is None else max(1, min(2 * planning.limit, math.floor(math.ldexp(codegen.du_max, u_frac)))),
         observed=tuple(zip(low.tolist(), high.tolist())),
         headroom=options.headroom,
     )
+
+
+def _limit_integer(model, field: str, u_frac: int, word: int, inward: Callable[[float], int]) -> int | None:
+    """A magnitude limit in u's format, rounded toward the inside; one the word cannot hold is refused."""
+    value = getattr(model.codegen, field)
+    if value is None:
+        return None
+    integer = inward(math.ldexp(value, u_frac))
+    limit = (1 << (word - 1)) - 1
+    if abs(integer) > limit:
+        reach = math.ldexp(limit, -u_frac)
+        raise DesignError(
+            f"{model.source}: codegen.{field}: the limit does not fit u's {word}-bit fixed-point format "
+            f"(expected |{field}| <= {reach:g}, got {value!r})"
+        )
+    return integer
 
 
 def _magnitude(low_value: float, high_value: float) -> float:
@@ -242,7 +258,11 @@ def _magnitude(low_value: float, high_value: float) -> float:
 
 
 def _external_fracs(options, lowered: Lowered, run: _ScalingRun) -> dict[str, int]:
-    """Formats of the slots read from outside: y, r, u and the signals, explicit or observed."""
+    """Formats of the slots read from outside: y, r, u and the signals, explicit or observed.
+
+    u's format (and so its history's) also covers the configured ``u_min`` and
+    ``u_max``, so that the clamp can be written in it.
+    """
     word, headroom = options.word, options.headroom
     low, high = run._recorder.low, run._recorder.high
     external: dict[str, int] = {}
@@ -257,6 +277,10 @@ def _external_fracs(options, lowered: Lowered, run: _ScalingRun) -> dict[str, in
             if slot == "u":  # the quotient before the limits
                 observed = [min(observed[0], low[lowered.u]), max(observed[1], high[lowered.u])]
             external[slot] = frac_bits(headroom * _magnitude(*observed), word)
+    codegen = lowered.design.model.codegen
+    limits = [abs(value) for value in (codegen.u_min, codegen.u_max) if value is not None]
+    if limits:
+        external["u"] = min(external["u"], frac_bits(max(limits), word))
     return external
 
 

@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 import sdpgen
-from sdpgen.fixedpoint import SATURATED, headroom_report, watching_twin
+from sdpgen.fixedpoint import SATURATED, headroom_report, to_real, watching_twin
+from sdpgen.pipeline import generate
 from sdpgen.spec import spec_from_mapping
 from sdpgen.verify import verify
 
 from tests.conftest import C_SOURCES, EXAMPLES, require
 from tests.helpers.c_harness import run, write
-from tests.helpers.models import _spec
+from tests.helpers.models import RATE_LIMIT, U_LIMIT, _spec
 
 # ---------------------------------------------------------------- item 7: min/max/abs alignment
 
@@ -148,3 +151,87 @@ def test_a_run_without_saturation_reports_none(workdir):
     twin.replay(trace.y, trace.r, trace.u)
     report = headroom_report(twin)
     assert report.saturated_value == "" and report.saturated_sample is None
+
+
+# ---------------------------------------------------------------- item 8: configured limits
+
+
+def _limited(codegen: dict, fixed: dict | None = None, reference=None):
+    """A stable plant, u = 0.5 y / b at rest; the default run (r up to 1) keeps |u| well under 4."""
+    data = _spec(fixed or {}, codegen, a=["-0.5"], b="1.0 + 0.1*tanh(y[k-1])")
+    if reference is not None:
+        data["simulation"] = {"steps": 220, "reference": reference}
+    return spec_from_mapping(data, "m.toml")
+
+
+def _driven(spec, workdir):
+    """The C in closed loop on the model's run, replayed through C and twin: (program, u, flags)."""
+    controller = sdpgen.build(spec, workdir=workdir)
+    trace = sdpgen.closed_loop(controller, sdpgen.Plant.from_model(spec))
+    u_c, flags_c = controller.replay(trace.y, trace.r, trace.u, with_status=True)
+    u_twin, flags_twin = sdpgen.fixed_twin(controller).replay(trace.y, trace.r, trace.u, with_status=True)
+    assert np.array_equal(u_c, u_twin) and np.array_equal(flags_c, flags_twin)  # bit for bit, flags included
+    assert np.array_equal(u_c, trace.u)
+    return controller.program, trace.u, flags_c
+
+
+# a run whose law asks for |u| up to about 16, but u's format is given as +-4
+STEPS = [[0, 0.0], [10, 30.0], [80, -30.0], [150, 2.0]]
+
+
+def test_magnitude_limits_beyond_u_format_are_kept(workdir):
+    spec = _limited({"u_min": -10.0, "u_max": 10.0}, {"range_u": [-3.0, 3.0]}, STEPS)
+    program, u, flags = _driven(spec, workdir)
+    u_frac = program.slot_frac("u")
+    assert to_real(program.u_max, u_frac) == 10.0 and to_real(program.u_min, u_frac) == -10.0
+    assert np.all(u <= 10.0) and np.all(u >= -10.0)
+    assert u.min() == -10.0 and u.max() == 10.0  # the clamp binds, at the configured limits
+    assert np.any(flags & U_LIMIT) and not np.any(flags & SATURATED)
+
+
+def test_limits_beyond_the_observed_range_widen_u_format(workdir):
+    spec = _limited({"u_min": -10.0, "u_max": 10.0})
+    program = sdpgen.build(spec, workdir=workdir).program
+    assert max(abs(value) for value in program.observed[program.lowered.u]) < 4.0  # the run never came near
+    u_frac = program.slot_frac("u")
+    assert to_real(program.u_max, u_frac) == 10.0 and to_real(program.u_min, u_frac) == -10.0
+
+
+def test_header_limits_equal_the_clamp_constants():
+    sources = generate(_limited({"u_min": -10.0, "u_max": 7.3, "du_max": 25.0}))
+    header, source = sources.header, sources.source
+    stated = dict(re.findall(r"(u_min|u_max|du_max) = ([-0-9.e+]+)", header.split("Input limits:")[1].split("\n")[0]))
+    u_frac = int(re.search(r"#define FX_U_FRAC_BITS (-?\d+)", header).group(1))
+    upper = int(re.search(r"if \(u > INT32_C\((-?\d+)\)\)", source).group(1))
+    lower = int(re.search(r"if \(u < INT32_C\((-?\d+)\)\)", source).group(1))
+    rate = int(re.search(r"s->u\[0\] \+ INT64_C\((-?\d+)\)", source).group(1))
+    lsb = 2.0**-u_frac
+    assert to_real(lower, u_frac) == float(stated["u_min"])
+    assert float(stated["u_max"]) - lsb < to_real(upper, u_frac) <= float(stated["u_max"])  # rounded inward
+    assert float(stated["du_max"]) - lsb < to_real(rate, u_frac) <= float(stated["du_max"])
+
+
+def test_rate_limit_beyond_u_formats_reach_never_binds_early(workdir):
+    """du_max wider than u's whole format: a change past the format's own limit is not rate-limited."""
+    swing = [[0, 0.0], [10, 13.0], [60, -13.0], [110, 13.0], [160, 0.0]]
+    spec = _limited({"du_max": 25.0}, {"range_u": [-6.0, 6.0]}, swing)
+    program, u, flags = _driven(spec, workdir)
+    reach = program.limit * 2.0 ** -program.slot_frac("u")
+    assert 2 * reach < 25.0
+    change = np.abs(np.diff(u))
+    assert change.max() > reach  # the case the word-sized du_max used to cut short
+    assert not np.any(flags & RATE_LIMIT)
+
+
+def test_rate_and_magnitude_limits_bind_bit_for_bit(workdir):
+    spec = _limited({"u_min": -10.0, "u_max": 10.0, "du_max": 1.5}, {"range_u": [-3.0, 3.0]}, STEPS)
+    program, u, flags = _driven(spec, workdir)
+    assert np.all(np.abs(u) <= 10.0)
+    assert np.all(np.abs(np.diff(u)) <= 1.5)
+    assert u.min() == -10.0 and u.max() == 10.0
+    assert np.any(flags & RATE_LIMIT) and np.any(flags & U_LIMIT)
+
+
+def test_unrepresentable_limit_is_refused():
+    with pytest.raises(sdpgen.DesignError, match="u_max"):
+        sdpgen.build(_limited({"u_min": -1.0, "u_max": 1e30}))
