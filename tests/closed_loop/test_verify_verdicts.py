@@ -88,7 +88,7 @@ def test_a_saturating_fixed_point_run_says_saturated(workdir):
     verdict = report_text(verification).splitlines()[0]
     assert verdict.startswith("fx (fixed, 120 samples): FAIL (saturated: ") and " at sample " in verdict, verdict
     data = verification.as_dict()
-    assert data["saturated"] is True and isinstance(data["saturated_value"], str)
+    assert data["saturated"] is True and data["saturated_value"] == "u" and data["saturated_sample"] == first  # the value that saturated, by name
     (failure,) = [f for f in data["failures"] if f["bound"] == "saturation"]
     assert failure["first_sample"] == first and "SATURATED" in failure["flags_at_first"]
     assert data["flag_counts"]["SATURATED"] == int(np.sum((trace.status & 32) != 0)) > 0
