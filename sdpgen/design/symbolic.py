@@ -62,6 +62,27 @@ def table_function(index: int) -> sp.FunctionClass:
     return sp.Function(f"table{index}")
 
 
+_PAIRWISE = 32  # chains up to this many operands are combined one at a time, longer ones n-ary
+_CHAINS = {"+": ("+", "-"), "-": ("+", "-"), "*": ("*", "/"), "/": ("*", "/")}
+_INVERT = {"+": lambda e: -e, "-": lambda e: -e, "*": lambda e: 1 / e, "/": lambda e: 1 / e}
+
+
+def _chain(node: ex.Binary) -> list[tuple[ex.Expr, bool]]:
+    """The operands of the + - (or * /) chain at ``node``, left to right, each with
+    whether it is subtracted (divided by); walked with a stack, not recursion."""
+    ops = _CHAINS[node.op]
+    operands: list[tuple[ex.Expr, bool]] = []
+    stack: list[tuple[ex.Expr, bool]] = [(node, False)]
+    while stack:
+        current, inverted = stack.pop()
+        if isinstance(current, ex.Binary) and current.op in ops:
+            stack.append((current.right, inverted != (current.op == ops[1])))
+            stack.append((current.left, inverted))
+        else:
+            operands.append((current, inverted))
+    return operands
+
+
 def to_sympy(node: ex.Expr, tables: dict[ex.Table, int] | None = None) -> sp.Expr:
     """Build the SymPy expression of an expression tree (no parsing of text).
 
@@ -81,17 +102,17 @@ def to_sympy(node: ex.Expr, tables: dict[ex.Table, int] | None = None) -> sp.Exp
         return -operand if node.op == "-" else operand
     if isinstance(node, ex.Table):
         return table_function(tables[node])(to_sympy_here(node.arg))
+    if isinstance(node, ex.Binary) and node.op in _CHAINS:
+        # a chain of + - (or * /) becomes one n-ary Add (Mul), collected without recursion
+        operands = [to_sympy_here(child) if not inverted else _INVERT[node.op](to_sympy_here(child)) for child, inverted in _chain(node)]
+        if len(operands) > _PAIRWISE:
+            return sp.Add(*operands) if node.op in "+-" else sp.Mul(*operands)
+        result = operands[0]  # as written, one operation at a time (SymPy distributes a*(b+c) only then)
+        for operand in operands[1:]:
+            result = result + operand if node.op in "+-" else result * operand
+        return result
     if isinstance(node, ex.Binary):
-        left, right = to_sympy_here(node.left), to_sympy_here(node.right)
-        if node.op == "+":
-            return left + right
-        if node.op == "-":
-            return left - right
-        if node.op == "*":
-            return left * right
-        if node.op == "/":
-            return left / right
-        return left**right
+        return to_sympy_here(node.left) ** to_sympy_here(node.right)
     if isinstance(node, ex.Call):
         return getattr(sp, FUNCTIONS[node.func].sympy)(*(to_sympy_here(arg) for arg in node.args))
     raise TypeError(f"not an expression node: {node!r}")

@@ -10,6 +10,7 @@ from .functions import FUNCTION_ARITY, FUNCTIONS, STRICT_FUNCTIONS, Function
 from .numeric import Lookup, Numeric, compile_numeric
 from .parse import number_expression, parse_expression
 from .tree import (
+    MAX_DEPTH,
     MAX_EXPONENT,
     MAX_LAG,
     MAX_TEXT,
@@ -32,7 +33,7 @@ from .tree import (
 __all__ = [
     "Number", "NamedConstant", "Signal", "Unary", "Binary", "Call", "Table", "Expr", "TableReader",
     "Function", "FUNCTIONS", "FUNCTION_ARITY", "STRICT_FUNCTIONS",
-    "MAX_EXPONENT", "MAX_LAG", "MAX_TEXT",
+    "MAX_DEPTH", "MAX_EXPONENT", "MAX_LAG", "MAX_TEXT",
     "parse_expression", "number_expression", "signals_in", "tables_in", "table_lookup", "table_problem",
     "Lookup", "Numeric", "compile_numeric", "format_expression",
 ]

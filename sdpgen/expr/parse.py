@@ -10,18 +10,48 @@ from __future__ import annotations
 
 import ast
 import math
+import re
+import sys
 from typing import Callable
 
 from ..errors import SpecError, located
 from .functions import FUNCTIONS, FUNCTION_ARITY, STRICT_BINARY
 from .tree import (
-    MAX_EXPONENT, MAX_LAG, MAX_TEXT, Binary, Call, Expr, NamedConstant, Number, Signal, Table, TableReader, Unary, table_problem,
+    MAX_DEPTH, MAX_EXPONENT, MAX_LAG, MAX_TEXT, Binary, Call, Expr, NamedConstant, Number, Signal, Table, TableReader, Unary, table_problem,
 )
 
 __all__ = ["parse_expression", "number_expression"]
 
 _BINARY_OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 _UNARY_OPS = {ast.USub: "-", ast.UAdd: "+"}
+# + - and * / chain: a run of one of these is one nesting level, however long.
+_CHAIN_LEVEL = {ast.Add: 1, ast.Sub: 1, ast.Mult: 2, ast.Div: 2}
+_INVERSE = {"+": "-", "-": "+", "*": "/", "/": "*"}
+# Chains of up to this many operands stay left-deep, as written; longer ones
+# become balanced trees, so no consumer recurses once per operand.
+_LEFT_DEEP = 32
+# How much of a bad text or value a message quotes.
+EXCERPT = 60
+SHORT = 20
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+# Inline table data, x=[...] or v=[...] of plain numbers: not counted in MAX_TEXT.
+_TABLE_DATA = re.compile(rf"(?<![A-Za-z0-9_])[xv]\s*=\s*\[(\s*(?:{_NUMBER}\s*,\s*)*(?:{_NUMBER}\s*,?\s*)?)\]")
+
+
+def excerpt(text: str, limit: int = EXCERPT) -> str:
+    """``repr`` of ``text``, cut to its first ``limit`` characters with ``...`` when longer."""
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + "..."
+
+
+def short(text: object) -> str:
+    """At most SHORT characters of ``text`` (a name or a value), with ``...`` when cut."""
+    shown = str(text)
+    return shown if len(shown) <= SHORT else shown[:SHORT] + "..."
+
+
+def counted_length(text: str) -> int:
+    """The length MAX_TEXT limits: the text without the numbers of inline table data."""
+    return len(text) - sum(len(match.group(1)) for match in _TABLE_DATA.finditer(text))
 
 
 class _Refused(Exception):
@@ -35,7 +65,7 @@ def number_expression(value: float, source: str, field: str) -> Number:
     except OverflowError:  # an integer too large for a double
         number = math.inf
     if not math.isfinite(number):
-        raise SpecError(located(source, field, f"constant is not a finite double (expected a finite number, got {value!r})"))
+        raise SpecError(located(source, field, f"constant is not a finite double (expected a finite number, got {short(repr(value))})"))
     return Number(number, integer=isinstance(value, int))
 
 
@@ -73,24 +103,68 @@ def parse_expression(
     """
 
     def refuse(reason: str) -> SpecError:
-        return SpecError(located(source, field, f"invalid expression {text!r}: {reason}"))
+        return SpecError(located(source, field, f"invalid expression {excerpt(text)}: {reason}"))
 
-    if len(text) > MAX_TEXT:
-        raise SpecError(located(source, field, f"expression too long (expected at most {MAX_TEXT} characters, got {len(text)})"))
+    too_deep = f"nested too deeply (expected at most {MAX_DEPTH} levels of parentheses, calls, signs and powers"
+    length = counted_length(text)
+    if length > MAX_TEXT:
+        raise SpecError(located(source, field, f"expression too long (expected at most {MAX_TEXT} characters, got {length})"))
     if not text.strip():
         raise SpecError(located(source, field, "empty expression (expected an SDP expression, got '')"))
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        tree = _parse(text.strip())
     except SyntaxError as exc:
-        raise refuse(f"syntax error: {exc.msg}") from None
-    except (RecursionError, MemoryError, ValueError):
-        raise refuse("expression too deeply nested or malformed") from None
+        if "too many nested parentheses" in str(exc.msg):
+            raise refuse(f"{too_deep}, got more than 200 parentheses)") from None
+        raise refuse(f"syntax error: {str(exc.msg)[:EXCERPT]}") from None
+    except (RecursionError, MemoryError):
+        raise refuse(f"{too_deep}, got more)") from None
+    except ValueError as exc:
+        raise refuse(f"malformed ({str(exc)[:EXCERPT]})") from None
+    depth = _depth(tree.body)
+    if depth > MAX_DEPTH:
+        raise refuse(f"{too_deep}, got {depth})")
     try:
         return _Builder(signals, read_table).build(tree.body)
     except _Refused as exc:
         raise refuse(str(exc)) from None
-    except RecursionError:
-        raise refuse("expression too deeply nested") from None
+
+
+def _parse(text: str) -> ast.Expression:
+    """ast.parse with room for the longest chain MAX_TEXT allows.
+
+    CPython builds the ``ast`` objects recursively, one level per operator
+    of a left-deep chain, bounded by the recursion limit: it is raised for
+    the call (the chain is at most MAX_TEXT/2 operators; the C frames are small).
+    """
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 2 * MAX_TEXT))
+    try:
+        return ast.parse(text, mode="eval")
+    finally:
+        sys.setrecursionlimit(old)
+
+
+def _depth(root: ast.AST) -> int:
+    """Nesting depth of an ``ast`` tree, a chain of + - (or * /) counting once; stops past MAX_DEPTH."""
+    deepest = 0
+    stack = [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if deepest > MAX_DEPTH:
+            break
+        if isinstance(node, ast.BinOp) and type(node.op) in _CHAIN_LEVEL:
+            level = _CHAIN_LEVEL[type(node.op)]
+            left = node.left
+            same = isinstance(left, ast.BinOp) and _CHAIN_LEVEL.get(type(left.op)) == level
+            stack.append((left, depth if same else depth + 1))
+            stack.append((node.right, depth + 1))
+            continue
+        if isinstance(node, (ast.Subscript, ast.Constant, ast.Name)):
+            continue  # a signal, number or name: a leaf of the expression
+        stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node) if not isinstance(child, (ast.operator, ast.unaryop, ast.expr_context)))
+    return deepest
 
 
 class _Builder:
@@ -121,7 +195,7 @@ class _Builder:
             if node.id in FUNCTION_ARITY:
                 raise _Refused(f"function '{node.id}' used without arguments")
             raise _Refused(
-                f"unknown name '{node.id}' (expected a number, pi, a function call "
+                f"unknown name '{short(node.id)}' (expected a number, pi, a function call "
                 f"or a signal {'/'.join(self.signals)}[k-L])"
             )
         if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY_OPS:
@@ -129,6 +203,8 @@ class _Builder:
             op = _UNARY_OPS[type(node.op)]
             folded = None if value is None else (-value if op == "-" else value)
             return Unary(op, operand), folded
+        if isinstance(node, ast.BinOp) and type(node.op) in _CHAIN_LEVEL:
+            return self._chain(node)
         if isinstance(node, ast.BinOp) and type(node.op) in _BINARY_OPS:
             left, left_value = self._node(node.left)
             right, right_value = self._node(node.right)
@@ -151,15 +227,42 @@ class _Builder:
             f"parentheses, functions {', '.join(FUNCTION_ARITY)} and signals)"
         )
 
+    def _chain(self, node: ast.BinOp) -> tuple[Expr, float | None]:
+        """A run of + - (or * /) operators, walked without recursion along its left spine.
+
+        Constants fold left to right as written. Up to ``_LEFT_DEEP`` operands
+        the tree is left-deep as written; a longer chain becomes a balanced
+        tree of the same value (``a - b - c`` = ``a - (b + c)``), so its depth
+        is logarithmic in its length.
+        """
+        level = _CHAIN_LEVEL[type(node.op)]
+        rights: list[tuple[str, ast.AST]] = []
+        current: ast.AST = node
+        while isinstance(current, ast.BinOp) and _CHAIN_LEVEL.get(type(current.op)) == level:
+            rights.append((_BINARY_OPS[type(current.op)], current.right))
+            current = current.left
+        first, value = self._node(current)
+        items: list[tuple[str, Expr]] = [("", first)]
+        for op, right_node in reversed(rights):
+            right, right_value = self._node(right_node)
+            value = None if value is None or right_value is None else _fold(STRICT_BINARY[op], value, right_value)
+            items.append((op, right))
+        if len(items) <= _LEFT_DEEP:
+            tree = first
+            for op, right in items[1:]:
+                tree = Binary(op, tree, right)
+            return tree, value
+        return _balanced(items), value
+
     def _constant(self, value: object) -> Number:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise _Refused(f"unsupported constant {value!r} (expected a real number)")
+            raise _Refused(f"unsupported constant {short(repr(value))} (expected a real number)")
         try:
             number = float(value)
         except OverflowError:
-            raise _Refused(f"constant is not a finite double (expected a finite number, got {value})") from None
+            raise _Refused(f"constant is not a finite double (expected a finite number, got {short(value)})") from None
         if not math.isfinite(number):
-            raise _Refused(f"constant is not a finite double (expected a finite number, got {value})")
+            raise _Refused(f"constant is not a finite double (expected a finite number, got {short(value)})")
         # Integers that a double cannot hold exactly are kept as doubles.
         exact = isinstance(value, int) and abs(value) <= 2**53
         return Number(number, integer=exact)
@@ -171,7 +274,7 @@ class _Builder:
         if name == "table":
             return self._table(node), None
         if name not in FUNCTION_ARITY:
-            raise _Refused(f"unknown function '{name}' (expected one of {', '.join(FUNCTION_ARITY)}, table)")
+            raise _Refused(f"unknown function '{short(name)}' (expected one of {', '.join(FUNCTION_ARITY)}, table)")
         if node.keywords:
             raise _Refused(f"function '{name}' takes no keyword arguments")
         if any(isinstance(arg, ast.Starred) for arg in node.args):
@@ -217,7 +320,7 @@ class _Builder:
                 raise _Refused("table file= needs a model file to be relative to")
             x, v = self.read_table(file.value)
         else:
-            raise _Refused(f"table data must be x= and v=, or file= (expected {usage}, got {', '.join(sorted(map(str, keywords))) or 'none'})")
+            raise _Refused(f"table data must be x= and v=, or file= (expected {usage}, got {short(', '.join(sorted(map(str, keywords)))) or 'none'})")
         reason = table_problem(x, v)
         if reason:
             raise _Refused(f"table {reason}")
@@ -245,6 +348,17 @@ class _Builder:
         if abs(lag) > MAX_LAG:
             raise _Refused(f"lag too large (expected at most {MAX_LAG}, got {lag})")
         return Signal(name, lag)
+
+
+def _balanced(items: list[tuple[str, Expr]]) -> Expr:
+    """``items[0] op1 items[1] op2 ...`` as a balanced tree (recursion depth log2 of the length)."""
+    if len(items) == 1:
+        return items[0][1]
+    middle = len(items) // 2
+    op, head = items[middle]
+    flip = op in ("-", "/")  # a - (b + c) = a - b - c: the right half's operators invert
+    rest = [(_INVERSE[o] if flip else o, e) for o, e in items[middle + 1:]]
+    return Binary(op, _balanced(items[:middle]), _balanced([("", head)] + rest))
 
 
 def _fold(func: Callable[..., float], *values: float) -> float:

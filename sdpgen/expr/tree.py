@@ -13,7 +13,7 @@ from typing import Callable, Union
 
 __all__ = [
     "Number", "NamedConstant", "Signal", "Unary", "Binary", "Call", "Table", "Expr", "TableReader",
-    "MAX_EXPONENT", "MAX_LAG", "MAX_TEXT",
+    "MAX_EXPONENT", "MAX_LAG", "MAX_TEXT", "MAX_DEPTH",
     "signals_in", "tables_in", "table_lookup", "table_problem", "format_expression",
 ]
 
@@ -21,8 +21,11 @@ __all__ = [
 MAX_EXPONENT = 64
 # Lags beyond this would make absurdly large controller state; refused.
 MAX_LAG = 10_000
-# Longer expression texts are refused before parsing.
+# Longer expression texts are refused before parsing (inline table data not counted).
 MAX_TEXT = 10_000
+# Deeper nesting (parentheses, calls, signs, powers) is refused; a chain of
+# + - or * / operands is one level however long.
+MAX_DEPTH = 100
 
 
 @dataclass(frozen=True)

@@ -626,3 +626,23 @@ def test_codegen_limits_are_read():
     assert (defaults.u_min, defaults.u_max, defaults.du_max, defaults.b_min) == (None, None, None, 1e-6)
     data["codegen"] = {"u_max": 1.0}  # a one-sided limit is fine
     assert spec_from_mapping(data, "mem.toml").codegen.u_min is None
+
+
+# ---------------------------------------------------------------- the hardening corpus: bad inputs, one short line each
+
+# (id, overrides of the example, field, reason): every one a one-line SpecError
+# naming the field, never a traceback, never the whole bad value.
+HARDENING_CORPUS = [
+    ("deep signs", {"model.b": s("2 + " + "-" * 3000 + "u[k-4]")}, "model.b", r"nested too deeply \(expected at most 100 levels"),
+    ("deep powers", {"model.b": s("2 + u[k-4]" + "**1" * 2000)}, "model.b", r"nested too deeply"),
+    ("deep calls", {"model.b": s("2 + " + "sin(" * 150 + "u[k-4]" + ")" * 150)}, "model.b", r"nested too deeply"),
+    ("too many parentheses", {"model.b": s("(" * 250 + "2" + ")" * 250)}, "model.b", r"nested too deeply .*got more than 200 parentheses"),
+    ("long unknown name", {"model.b": s("2 + " + "q" * 5000)}, "model.b", r"unknown name 'q{20}\.\.\.'"),
+    ("long string constant", {"model.b": s("'" + "q" * 5000 + "'")}, "model.b", r"unsupported constant 'q{19}\.\.\."),
+]
+
+
+@pytest.mark.parametrize("overrides, field, reason", [case[1:] for case in HARDENING_CORPUS], ids=[case[0] for case in HARDENING_CORPUS])
+def test_hardening_corpus(model_file, overrides, field, reason):
+    error = expect_error(model_file(overrides), field, reason)
+    assert len(str(error)) < 400, str(error)
