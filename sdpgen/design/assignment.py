@@ -19,12 +19,14 @@ general eq. 18) multiplied through by b(tau).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import sympy as sp
 
-from .symbolic import Sdp, SymbolicModel, shift, signal_of, signal_symbol
+from ..errors import DesignError
+from .symbolic import Sdp, SymbolicModel, non_finite_number, shift, signal_of, signal_symbol
 
 __all__ = [
     "Assignment",
@@ -269,6 +271,7 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
     """
     n, tau = model.n, model.delay
     d = characteristic_polynomial(poles)
+    _check_polynomial(model, d)
     solution = pole_assignment(
         n,
         tau,
@@ -289,6 +292,8 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         needed += [max(_lags(expression, name) + [0]) for stored in sdps for _, expression in stored.predicted]
         return max([floor] + needed)
 
+    _check_constants(model, solution.dc_gain, numerator, prediction, design_filter or 0,
+                     *(a.value for a in assignments), *(value for _, value in previous), *(a.value for a in future))
     return Design(
         model=model,
         d=d,
@@ -306,6 +311,28 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         # a signal keeps at least its last valid value (for a non-finite one)
         signal_history=tuple((name, history_needed(name, 1)) for name in model.signals),
     )
+
+
+def _check_polynomial(model: SymbolicModel, d: tuple[float, ...]) -> None:
+    """The design polynomial D and D(1) must be finite doubles (n + tau poles near 1 overflow them)."""
+    for index, coefficient in enumerate(d, start=1):
+        if not math.isfinite(coefficient):
+            raise DesignError(
+                f"{model.source}: design.poles: the design polynomial's coefficient d_{index} is not a finite double "
+                f"(expected |d_i| < 1.8e308: fewer poles or poles nearer 0, got {coefficient})"
+            )
+    if not math.isfinite(1.0 + sum(d)):
+        raise DesignError(f"{model.source}: design.poles: D(1) = 1 + sum d_i is not a finite double (expected < 1.8e308, got {1.0 + sum(d)})")
+
+
+def _check_constants(model: SymbolicModel, *expressions: sp.Expr) -> None:
+    """Every number the C will print (gains folded with the SDPs and D) must be a finite double."""
+    bad_number = non_finite_number(*expressions)
+    if bad_number is not None:
+        raise DesignError(
+            f"{model.source}: design.poles: a constant of the pole assignment is not a finite double for these "
+            f"poles and SDPs (expected magnitudes from 4.9e-324 to 1.8e308, got {bad_number})"
+        )
 
 
 def _sdp_value(sdp: Sdp, s: int) -> sp.Expr:

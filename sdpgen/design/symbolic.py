@@ -7,6 +7,7 @@ every ``x[k-L]`` by ``x[k+s-L]`` (:func:`shift`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -17,7 +18,10 @@ from ..errors import DesignError
 from ..expr.functions import FUNCTIONS
 from ..spec import CodegenSection, Spec
 
-__all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "symbolic_model"]
+__all__ = [
+    "Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "symbolic_model",
+    "non_finite_number",
+]
 
 
 @lru_cache(maxsize=None)
@@ -118,6 +122,23 @@ def to_sympy(node: ex.Expr, tables: dict[ex.Table, int] | None = None) -> sp.Exp
     raise TypeError(f"not an expression node: {node!r}")
 
 
+def non_finite_number(*expressions: sp.Basic) -> str | None:
+    """The first number in ``expressions`` that C cannot write as a double literal
+    (beyond 1.8e308, or non-zero but below the smallest double), as short text; else None."""
+    for expression in expressions:
+        for atom in sorted(sp.sympify(expression).atoms(sp.Number), key=sp.default_sort_key):
+            if atom in (sp.nan, sp.zoo, sp.oo, -sp.oo):
+                return str(atom)
+            try:
+                value = float(atom)
+            except (OverflowError, TypeError, ValueError):
+                value = math.inf
+            if not math.isfinite(value) or (value == 0.0 and atom != 0):
+                text = sp.sstr(sp.N(atom, 6), full_prec=False)
+                return text if len(text) <= 20 else text[:20] + "..."
+    return None
+
+
 @dataclass(frozen=True)
 class Sdp:
     """One state dependent parameter of the model."""
@@ -174,6 +195,13 @@ def _sdp(spec: Spec, label: str, field: str, tree: ex.Expr, tables: dict[ex.Tabl
                 f"{spec.source}: {field}: the SDP is {what} for real signals "
                 f"(expected a real expression, got {sp.sstr(expression)!r})"
             )
+    # SymPy folds constants in arbitrary precision (1e200*y*1e200 is 1e400*y): C needs doubles.
+    bad_number = non_finite_number(expression)
+    if bad_number is not None:
+        raise DesignError(
+            f"{spec.source}: {field}: a constant of the SDP, as SymPy folds it, is not a finite double "
+            f"(expected magnitudes from 4.9e-324 to 1.8e308, got {bad_number})"
+        )
     return Sdp(label=label, field=field, tree=tree, expression=expression)
 
 

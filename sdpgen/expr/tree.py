@@ -87,16 +87,24 @@ class Table:
     @property
     def slopes(self) -> tuple[float, ...]:
         """(v[i+1] - v[i]) / (x[i+1] - x[i]): precomputed, so a lookup divides nothing."""
-        return tuple((self.v[i + 1] - self.v[i]) / (self.x[i + 1] - self.x[i]) for i in range(len(self.x) - 1))
+        return _slopes(self.x, self.v)
 
     @property
     def uniform_step(self) -> float | None:
         """1/dx when the breakpoints are uniform within round-off (direct indexing), else None."""
-        steps = [self.x[i + 1] - self.x[i] for i in range(len(self.x) - 1)]
-        mean = (self.x[-1] - self.x[0]) / len(steps)
-        if all(abs(step - mean) <= 1e-9 * mean for step in steps):
-            return 1.0 / mean
-        return None
+        return _uniform_step(self.x)
+
+
+def _slopes(x: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple((v[i + 1] - v[i]) / (x[i + 1] - x[i]) for i in range(len(x) - 1))
+
+
+def _uniform_step(x: tuple[float, ...]) -> float | None:
+    steps = [x[i + 1] - x[i] for i in range(len(x) - 1)]
+    mean = (x[-1] - x[0]) / len(steps)
+    if all(abs(step - mean) <= 1e-9 * mean for step in steps):
+        return 1.0 / mean
+    return None
 
 
 Expr = Union[Number, NamedConstant, Signal, Unary, Binary, Call, Table]
@@ -116,6 +124,19 @@ def table_problem(x: tuple[float, ...], v: tuple[float, ...]) -> str | None:
     for index in range(1, len(x)):
         if not x[index] > x[index - 1]:
             return f"breakpoints must be strictly increasing (expected x[{index}] > {x[index - 1]!r}, got {x[index]!r})"
+    # What the C stores and computes from the data must be finite doubles too.
+    span = x[-1] - x[0]
+    if not math.isfinite(span):
+        return f"x span x[{len(x) - 1}] - x[0] is not a finite double (expected breakpoints less than 1.7e308 apart, got {span})"
+    for index, slope in enumerate(_slopes(x, v)):
+        if not math.isfinite(slope):
+            return (
+                f"slope between x[{index}] and x[{index + 1}] is not a finite double "
+                f"(expected (v[{index + 1}] - v[{index}]) / (x[{index + 1}] - x[{index}]) finite, got {slope})"
+            )
+    inverse = _uniform_step(x)
+    if inverse is not None and not math.isfinite(inverse):
+        return f"inverse of the uniform breakpoint step is not a finite double (expected a step above 5.6e-309, got 1/{span / (len(x) - 1)!r})"
     return None
 
 

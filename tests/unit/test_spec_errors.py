@@ -638,6 +638,9 @@ HARDENING_CORPUS = [
     ("deep calls", {"model.b": s("2 + " + "sin(" * 150 + "u[k-4]" + ")" * 150)}, "model.b", r"nested too deeply"),
     ("too many parentheses", {"model.b": s("(" * 250 + "2" + ")" * 250)}, "model.b", r"nested too deeply .*got more than 200 parentheses"),
     ("long unknown name", {"model.b": s("2 + " + "q" * 5000)}, "model.b", r"unknown name 'q{20}\.\.\.'"),
+    ("table slope overflows", {"model.a": a_with(0, s("table(y[k-3], x=[0, 1e-320], v=[0, 1])"))}, "model.a[0]", r"table slope between x\[0\] and x\[1\] is not a finite double"),
+    ("table span overflows", {"model.a": a_with(0, s("table(y[k-3], x=[-1e308, 1e308], v=[0, 1])"))}, "model.a[0]", r"table x span .* is not a finite double"),
+    ("table step inverse overflows", {"model.a": a_with(0, s("table(y[k-3], x=[0, 5e-324, 1e-323], v=[1, 1, 1])"))}, "model.a[0]", r"uniform breakpoint step is not a finite double"),
     ("long string constant", {"model.b": s("'" + "q" * 5000 + "'")}, "model.b", r"unsupported constant 'q{19}\.\.\."),
 ]
 
