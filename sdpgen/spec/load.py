@@ -26,7 +26,8 @@ from typing import Any
 
 from ..errors import SpecError, located
 from ..expr import Expr, compile_numeric, format_expression, number_expression, parse_expression, signals_in
-from .schema import DesignSection, ModelSection, Spec
+from .files import FileRefused, read_limited
+from .schema import MAX_MODEL_FILE, DesignSection, ModelSection, Spec
 from .sections import RawParameters, RawSpec, read_sections
 from .tables import read_table_file
 
@@ -55,11 +56,12 @@ def load_spec(path: str | Path) -> Spec:
     """
     source = str(path)
     try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise SpecError(located(source, "", f"cannot read the model file ({exc.strerror or exc})")) from None
+        raw = read_limited(Path(path), MAX_MODEL_FILE)
+    except FileRefused as exc:
+        reason = str(exc).replace("too large", "model file too large", 1) if str(exc).startswith("too large") else f"cannot read the model file: {exc}"
+        raise SpecError(located(source, "", reason)) from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")  # a UTF-8 byte-order mark is allowed
     except UnicodeDecodeError as exc:
         raise SpecError(located(source, "", f"not UTF-8 text (byte {exc.start})")) from None
     try:

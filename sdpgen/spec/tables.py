@@ -7,6 +7,9 @@ import math
 from pathlib import Path
 
 from ..errors import SpecError, located
+from ..expr.parse import SHORT, excerpt, short
+from .files import FileRefused, contained_path, read_limited
+from .schema import MAX_TABLE_FILE
 
 __all__ = ["read_table_file"]
 
@@ -14,19 +17,25 @@ def read_table_file(source: str, field_name: str, file: str) -> tuple[tuple[floa
     """Two columns (x, v) from a CSV file relative to the model file.
 
     Blank lines and lines starting with ``#`` are skipped, and so is a first
-    row that is not numeric (a header). Errors name the CSV row.
+    row that is not numeric (a header). The file must be a regular file of at
+    most ``MAX_TABLE_FILE`` bytes in the model file's folder or below. Errors
+    name the CSV row and quote at most one short cell.
     """
-    path = Path(source).parent / file
 
     def bad(what: str) -> SpecError:
-        return SpecError(located(source, field_name, f"table file {file!r}: {what}"))
+        return SpecError(located(source, field_name, f"table file {short(repr(file))}: {what}"))
 
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise bad(f"not found (expected a CSV file beside the model file, got {str(path)!r})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise bad(f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+        path = contained_path(Path(source).parent, file)
+        raw = read_limited(path, MAX_TABLE_FILE)
+    except FileRefused as exc:
+        if str(exc) == "not found":
+            raise bad(f"not found (expected a CSV file in the model file's folder or below, got {short(repr(file))})") from None
+        raise bad(str(exc)) from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise bad(f"not UTF-8 text (byte {exc.start})") from None
     x: list[float] = []
     v: list[float] = []
     seen_data = False
@@ -36,17 +45,17 @@ def read_table_file(source: str, field_name: str, file: str) -> tuple[tuple[floa
             continue
         if len(cells) != 2:
             raise bad(f"row {number}: expected 2 columns (x, v), got {len(cells)}")
-        try:
-            values = [float(cell) for cell in cells]
-        except ValueError:
+        values = [_number(cell) for cell in cells]
+        if None in values:
             if not seen_data and not x:
                 seen_data = True  # a header row
                 continue
-            raise bad(f"row {number}: not a number (expected x, v as numbers, got {','.join(cells)!r})") from None
+            cell = cells[values.index(None)]
+            raise bad(f"row {number}: not a number (expected x, v as numbers, got {excerpt(cell, SHORT)})")
         seen_data = True
-        for value in values:
+        for cell, value in zip(cells, values):
             if not math.isfinite(value):
-                raise bad(f"row {number}: not finite (expected finite numbers, got {','.join(cells)!r})")
+                raise bad(f"row {number}: not finite (expected finite numbers, got {excerpt(cell, SHORT)})")
         if x and not values[0] > x[-1]:
             raise bad(f"row {number}: breakpoints must be strictly increasing (expected x > {x[-1]!r}, got {values[0]!r})")
         x.append(values[0])
@@ -54,3 +63,10 @@ def read_table_file(source: str, field_name: str, file: str) -> tuple[tuple[floa
     if len(x) < 2:
         raise bad(f"needs at least 2 data rows (expected >= 2, got {len(x)})")
     return tuple(x), tuple(v)
+
+
+def _number(cell: str) -> float | None:
+    try:
+        return float(cell)
+    except ValueError:
+        return None

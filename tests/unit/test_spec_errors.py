@@ -641,6 +641,9 @@ HARDENING_CORPUS = [
     ("table slope overflows", {"model.a": a_with(0, s("table(y[k-3], x=[0, 1e-320], v=[0, 1])"))}, "model.a[0]", r"table slope between x\[0\] and x\[1\] is not a finite double"),
     ("table span overflows", {"model.a": a_with(0, s("table(y[k-3], x=[-1e308, 1e308], v=[0, 1])"))}, "model.a[0]", r"table x span .* is not a finite double"),
     ("table step inverse overflows", {"model.a": a_with(0, s("table(y[k-3], x=[0, 5e-324, 1e-323], v=[1, 1, 1])"))}, "model.a[0]", r"uniform breakpoint step is not a finite double"),
+    ("absolute table file", {"model.a": a_with(0, s('table(y[k-3], file="/etc/passwd")'))}, "model.a[0]", r"table file '/etc/passwd': outside the model file's folder"),
+    ("table file above the folder", {"model.a": a_with(0, s('table(y[k-3], file="../a.csv")'))}, "model.a[0]", r"table file '../a.csv': outside the model file's folder"),
+    ("table file is a folder", {"model.a": a_with(0, s('table(y[k-3], file=".")'))}, "model.a[0]", r"table file '.': not a regular file"),
     ("long string constant", {"model.b": s("'" + "q" * 5000 + "'")}, "model.b", r"unsupported constant 'q{19}\.\.\."),
 ]
 
