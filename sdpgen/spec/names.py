@@ -12,6 +12,7 @@ import re
 
 from ..errors import SpecError, located
 from ..expr import FUNCTION_ARITY
+from .c_names import reserved_by
 from .reader import describe
 
 __all__ = ["IDENTIFIER", "check_name", "check_signal_names"]
@@ -48,6 +49,9 @@ def check_name(source: str, name: str) -> None:
         raise bad("is the stem of a standard C header (expected a name whose NAME.h cannot shadow one")
     if name.startswith("_"):
         raise bad("starts with an underscore, reserved in C (expected a name starting with a letter")
+    rule = reserved_by(name)
+    if rule is not None:
+        raise bad(f"is declared or reserved by the C standard library: {rule} (expected a name no standard header declares or reserves")
 
 
 def check_signal_names(source: str, model_name: str, raw: list) -> tuple[str, ...]:
@@ -63,6 +67,12 @@ def check_signal_names(source: str, model_name: str, raw: list) -> tuple[str, ..
             raise bad(
                 f"reserved name (expected a name other than y, u, r, k, pi, the functions, C keywords "
                 f"and the generated code's own identifiers, got {signal_name!r})"
+            )
+        rule = reserved_by(signal_name)
+        if rule is not None:
+            raise bad(
+                f"is declared or reserved by the C standard library: {rule} "
+                f"(expected a name no standard header declares or reserves, got {signal_name!r})"
             )
         if signal_name.startswith(f"{model_name}_"):
             raise bad(

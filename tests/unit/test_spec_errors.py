@@ -644,6 +644,11 @@ HARDENING_CORPUS = [
     ("absolute table file", {"model.a": a_with(0, s('table(y[k-3], file="/etc/passwd")'))}, "model.a[0]", r"table file '/etc/passwd': outside the model file's folder"),
     ("table file above the folder", {"model.a": a_with(0, s('table(y[k-3], file="../a.csv")'))}, "model.a[0]", r"table file '../a.csv': outside the model file's folder"),
     ("table file is a folder", {"model.a": a_with(0, s('table(y[k-3], file=".")'))}, "model.a[0]", r"table file '.': not a regular file"),
+    ("model name INFINITY", {"name": s("INFINITY")}, "name", r"declared or reserved by the C standard library: math\.h"),
+    ("model name EOF", {"name": s("EOF")}, "name", r"C standard library: stdio\.h"),
+    ("signal errno", {"model.signals": '["errno"]'}, "model.signals[0]", r"C standard library: errno\.h"),
+    ("signal M_PI", {"model.signals": '["M_PI"]'}, "model.signals[0]", r"C standard library: math\.h \(common extension"),
+    ("signal INT32_MAX", {"model.signals": '["INT32_MAX"]'}, "model.signals[0]", r"C standard library: stdint\.h"),
     ("long string constant", {"model.b": s("'" + "q" * 5000 + "'")}, "model.b", r"unsupported constant 'q{19}\.\.\."),
 ]
 
