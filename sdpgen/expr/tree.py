@@ -209,8 +209,13 @@ def table_lookup(table: Table) -> Callable[[float], float]:
     return lookup
 
 
-def format_expression(expr: Expr) -> str:
-    """Readable text of ``expr`` with full parentheses where precedence needs them."""
+def format_expression(expr: Expr, inline_tables: bool = False) -> str:
+    """Readable text of ``expr`` with full parentheses where precedence needs them.
+
+    With ``inline_tables`` a table is written with its data, ``table(ARG,
+    x=[...], v=[...])`` in 17-digit floats: the text parses back to an equal
+    tree (what the model-file writer needs); without, it is summarised.
+    """
 
     def fmt(node: Expr, parent: int) -> str:
         if isinstance(node, Number):
@@ -234,6 +239,8 @@ def format_expression(expr: Expr) -> str:
             return f"({text})" if level < parent else text
         if isinstance(node, Call):
             return f"{node.func}({', '.join(fmt(arg, 0) for arg in node.args)})"
+        if isinstance(node, Table) and inline_tables:
+            return f"table({fmt(node.arg, 0)}, x=[{', '.join(map(repr, node.x))}], v=[{', '.join(map(repr, node.v))}])"
         if isinstance(node, Table):
             return f"table({fmt(node.arg, 0)}, {len(node.x)} points on [{node.x[0]!r}, {node.x[-1]!r}])"
         raise TypeError(f"not an expression node: {node!r}")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 
+from ..expr import Expr, Number, format_expression, tables_in
 from .schema import ModelSection, Spec
 
 __all__ = ["model_file_text"]
@@ -21,13 +22,23 @@ def _pole_text(pole: complex) -> str:
     return repr(pole.real) if pole.imag == 0 else _toml_string(f"{pole.real!r}{pole.imag:+}j")
 
 
+def _entry(tree: Expr, text: str) -> str:
+    """One a_m or b: a plain number as a TOML number, an expression with a table
+    written inline (a table file's path would be relative to the old folder), else the text as written."""
+    if isinstance(tree, Number):
+        return repr(int(tree.value)) if tree.integer else repr(tree.value)
+    if tables_in(tree):
+        return _toml_string(format_expression(tree, inline_tables=True))
+    return _toml_string(text)
+
+
 def model_file_text(spec: Spec) -> str:
     """The model file of ``model`` as TOML text (what ``sdpgen linearize`` writes)."""
 
     def section(label: str, part: ModelSection) -> list[str]:
         lines = [f"[{label}]", f"n = {part.n}", f"delay = {part.delay}"]
-        lines.append("a = [" + ", ".join(_toml_string(text) for text in part.a_text) + "]")
-        lines.append(f"b = {_toml_string(part.b_text)}")
+        lines.append("a = [" + ", ".join(_entry(tree, text) for tree, text in zip(part.a, part.a_text)) + "]")
+        lines.append(f"b = {_entry(part.b, part.b_text)}")
         if label == "model" and part.signals:
             lines.append("signals = [" + ", ".join(_toml_string(name) for name in part.signals) + "]")
         return lines + [""]
