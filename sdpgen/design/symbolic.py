@@ -133,7 +133,7 @@ def non_finite_number(*expressions: sp.Basic) -> str | None:
                 value = float(atom)
             except (OverflowError, TypeError, ValueError):
                 value = math.inf
-            if not math.isfinite(value) or (value == 0.0 and atom != 0):
+            if not math.isfinite(value) or (value == 0.0 and not atom.is_zero):
                 text = sp.sstr(sp.N(atom, 6), full_prec=False)
                 return text if len(text) <= 20 else text[:20] + "..."
     return None

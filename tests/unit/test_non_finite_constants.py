@@ -69,3 +69,8 @@ def test_constant_gains_that_overflow_are_a_design_error():
     spec = spec_from_mapping(mapping(n=2, a="1e300", b="1e-300", delay=2, poles=[0.1, 0.2, 0.3, 0.4]), "m.toml")
     with pytest.raises(DesignError, match=r"^m\.toml: .*not a finite double"):
         generate(spec)
+
+
+@pytest.mark.parametrize("a", ["0.0", "0", "-0.0", "1e-310*y[k-1]"])
+def test_zero_and_subnormal_constants_stay_valid(a):
+    generate(spec_from_mapping(mapping(a=a), "m.toml"))
