@@ -7,6 +7,7 @@ every ``x[k-L]`` by ``x[k+s-L]`` (:func:`shift`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -17,7 +18,10 @@ from ..errors import DesignError
 from ..expr.functions import FUNCTIONS
 from ..spec import CodegenSection, Spec
 
-__all__ = ["Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "symbolic_model"]
+__all__ = [
+    "Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "symbolic_model",
+    "non_finite_number",
+]
 
 
 @lru_cache(maxsize=None)
@@ -62,6 +66,27 @@ def table_function(index: int) -> sp.FunctionClass:
     return sp.Function(f"table{index}")
 
 
+_PAIRWISE = 32  # chains up to this many operands are combined one at a time, longer ones n-ary
+_CHAINS = {"+": ("+", "-"), "-": ("+", "-"), "*": ("*", "/"), "/": ("*", "/")}
+_INVERT = {"+": lambda e: -e, "-": lambda e: -e, "*": lambda e: 1 / e, "/": lambda e: 1 / e}
+
+
+def _chain(node: ex.Binary) -> list[tuple[ex.Expr, bool]]:
+    """The operands of the + - (or * /) chain at ``node``, left to right, each with
+    whether it is subtracted (divided by); walked with a stack, not recursion."""
+    ops = _CHAINS[node.op]
+    operands: list[tuple[ex.Expr, bool]] = []
+    stack: list[tuple[ex.Expr, bool]] = [(node, False)]
+    while stack:
+        current, inverted = stack.pop()
+        if isinstance(current, ex.Binary) and current.op in ops:
+            stack.append((current.right, inverted != (current.op == ops[1])))
+            stack.append((current.left, inverted))
+        else:
+            operands.append((current, inverted))
+    return operands
+
+
 def to_sympy(node: ex.Expr, tables: dict[ex.Table, int] | None = None) -> sp.Expr:
     """Build the SymPy expression of an expression tree (no parsing of text).
 
@@ -81,20 +106,37 @@ def to_sympy(node: ex.Expr, tables: dict[ex.Table, int] | None = None) -> sp.Exp
         return -operand if node.op == "-" else operand
     if isinstance(node, ex.Table):
         return table_function(tables[node])(to_sympy_here(node.arg))
+    if isinstance(node, ex.Binary) and node.op in _CHAINS:
+        # a chain of + - (or * /) becomes one n-ary Add (Mul), collected without recursion
+        operands = [to_sympy_here(child) if not inverted else _INVERT[node.op](to_sympy_here(child)) for child, inverted in _chain(node)]
+        if len(operands) > _PAIRWISE:
+            return sp.Add(*operands) if node.op in "+-" else sp.Mul(*operands)
+        result = operands[0]  # as written, one operation at a time (SymPy distributes a*(b+c) only then)
+        for operand in operands[1:]:
+            result = result + operand if node.op in "+-" else result * operand
+        return result
     if isinstance(node, ex.Binary):
-        left, right = to_sympy_here(node.left), to_sympy_here(node.right)
-        if node.op == "+":
-            return left + right
-        if node.op == "-":
-            return left - right
-        if node.op == "*":
-            return left * right
-        if node.op == "/":
-            return left / right
-        return left**right
+        return to_sympy_here(node.left) ** to_sympy_here(node.right)
     if isinstance(node, ex.Call):
         return getattr(sp, FUNCTIONS[node.func].sympy)(*(to_sympy_here(arg) for arg in node.args))
     raise TypeError(f"not an expression node: {node!r}")
+
+
+def non_finite_number(*expressions: sp.Basic) -> str | None:
+    """The first number in ``expressions`` that C cannot write as a double literal
+    (beyond 1.8e308, or non-zero but below the smallest double), as short text; else None."""
+    for expression in expressions:
+        for atom in sorted(sp.sympify(expression).atoms(sp.Number), key=sp.default_sort_key):
+            if atom in (sp.nan, sp.zoo, sp.oo, -sp.oo):
+                return str(atom)
+            try:
+                value = float(atom)
+            except (OverflowError, TypeError, ValueError):
+                value = math.inf
+            if not math.isfinite(value) or (value == 0.0 and not atom.is_zero):
+                text = sp.sstr(sp.N(atom, 6), full_prec=False)
+                return text if len(text) <= 20 else text[:20] + "..."
+    return None
 
 
 @dataclass(frozen=True)
@@ -153,6 +195,13 @@ def _sdp(spec: Spec, label: str, field: str, tree: ex.Expr, tables: dict[ex.Tabl
                 f"{spec.source}: {field}: the SDP is {what} for real signals "
                 f"(expected a real expression, got {sp.sstr(expression)!r})"
             )
+    # SymPy folds constants in arbitrary precision (1e200*y*1e200 is 1e400*y): C needs doubles.
+    bad_number = non_finite_number(expression)
+    if bad_number is not None:
+        raise DesignError(
+            f"{spec.source}: {field}: a constant of the SDP, as SymPy folds it, is not a finite double "
+            f"(expected magnitudes from 4.9e-324 to 1.8e308, got {bad_number})"
+        )
     return Sdp(label=label, field=field, tree=tree, expression=expression)
 
 

@@ -13,7 +13,7 @@ from typing import Callable, Union
 
 __all__ = [
     "Number", "NamedConstant", "Signal", "Unary", "Binary", "Call", "Table", "Expr", "TableReader",
-    "MAX_EXPONENT", "MAX_LAG", "MAX_TEXT",
+    "MAX_EXPONENT", "MAX_LAG", "MAX_TEXT", "MAX_DEPTH",
     "signals_in", "tables_in", "table_lookup", "table_problem", "format_expression",
 ]
 
@@ -21,8 +21,11 @@ __all__ = [
 MAX_EXPONENT = 64
 # Lags beyond this would make absurdly large controller state; refused.
 MAX_LAG = 10_000
-# Longer expression texts are refused before parsing.
+# Longer expression texts are refused before parsing (inline table data not counted).
 MAX_TEXT = 10_000
+# Deeper nesting (parentheses, calls, signs, powers) is refused; a chain of
+# + - or * / operands is one level however long.
+MAX_DEPTH = 100
 
 
 @dataclass(frozen=True)
@@ -84,16 +87,24 @@ class Table:
     @property
     def slopes(self) -> tuple[float, ...]:
         """(v[i+1] - v[i]) / (x[i+1] - x[i]): precomputed, so a lookup divides nothing."""
-        return tuple((self.v[i + 1] - self.v[i]) / (self.x[i + 1] - self.x[i]) for i in range(len(self.x) - 1))
+        return _slopes(self.x, self.v)
 
     @property
     def uniform_step(self) -> float | None:
         """1/dx when the breakpoints are uniform within round-off (direct indexing), else None."""
-        steps = [self.x[i + 1] - self.x[i] for i in range(len(self.x) - 1)]
-        mean = (self.x[-1] - self.x[0]) / len(steps)
-        if all(abs(step - mean) <= 1e-9 * mean for step in steps):
-            return 1.0 / mean
-        return None
+        return _uniform_step(self.x)
+
+
+def _slopes(x: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple((v[i + 1] - v[i]) / (x[i + 1] - x[i]) for i in range(len(x) - 1))
+
+
+def _uniform_step(x: tuple[float, ...]) -> float | None:
+    steps = [x[i + 1] - x[i] for i in range(len(x) - 1)]
+    mean = (x[-1] - x[0]) / len(steps)
+    if all(abs(step - mean) <= 1e-9 * mean for step in steps):
+        return 1.0 / mean
+    return None
 
 
 Expr = Union[Number, NamedConstant, Signal, Unary, Binary, Call, Table]
@@ -113,6 +124,19 @@ def table_problem(x: tuple[float, ...], v: tuple[float, ...]) -> str | None:
     for index in range(1, len(x)):
         if not x[index] > x[index - 1]:
             return f"breakpoints must be strictly increasing (expected x[{index}] > {x[index - 1]!r}, got {x[index]!r})"
+    # What the C stores and computes from the data must be finite doubles too.
+    span = x[-1] - x[0]
+    if not math.isfinite(span):
+        return f"x span x[{len(x) - 1}] - x[0] is not a finite double (expected breakpoints less than 1.7e308 apart, got {span})"
+    for index, slope in enumerate(_slopes(x, v)):
+        if not math.isfinite(slope):
+            return (
+                f"slope between x[{index}] and x[{index + 1}] is not a finite double "
+                f"(expected (v[{index + 1}] - v[{index}]) / (x[{index + 1}] - x[{index}]) finite, got {slope})"
+            )
+    inverse = _uniform_step(x)
+    if inverse is not None and not math.isfinite(inverse):
+        return f"inverse of the uniform breakpoint step is not a finite double (expected a step above 5.6e-309, got 1/{span / (len(x) - 1)!r})"
     return None
 
 
@@ -185,8 +209,13 @@ def table_lookup(table: Table) -> Callable[[float], float]:
     return lookup
 
 
-def format_expression(expr: Expr) -> str:
-    """Readable text of ``expr`` with full parentheses where precedence needs them."""
+def format_expression(expr: Expr, inline_tables: bool = False) -> str:
+    """Readable text of ``expr`` with full parentheses where precedence needs them.
+
+    With ``inline_tables`` a table is written with its data, ``table(ARG,
+    x=[...], v=[...])`` in 17-digit floats: the text parses back to an equal
+    tree (what the model-file writer needs); without, it is summarised.
+    """
 
     def fmt(node: Expr, parent: int) -> str:
         if isinstance(node, Number):
@@ -210,6 +239,8 @@ def format_expression(expr: Expr) -> str:
             return f"({text})" if level < parent else text
         if isinstance(node, Call):
             return f"{node.func}({', '.join(fmt(arg, 0) for arg in node.args)})"
+        if isinstance(node, Table) and inline_tables:
+            return f"table({fmt(node.arg, 0)}, x=[{', '.join(map(repr, node.x))}], v=[{', '.join(map(repr, node.v))}])"
         if isinstance(node, Table):
             return f"table({fmt(node.arg, 0)}, {len(node.x)} points on [{node.x[0]!r}, {node.x[-1]!r}])"
         raise TypeError(f"not an expression node: {node!r}")

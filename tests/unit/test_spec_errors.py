@@ -626,3 +626,34 @@ def test_codegen_limits_are_read():
     assert (defaults.u_min, defaults.u_max, defaults.du_max, defaults.b_min) == (None, None, None, 1e-6)
     data["codegen"] = {"u_max": 1.0}  # a one-sided limit is fine
     assert spec_from_mapping(data, "mem.toml").codegen.u_min is None
+
+
+# ---------------------------------------------------------------- the hardening corpus: bad inputs, one short line each
+
+# (id, overrides of the example, field, reason): every one a one-line SpecError
+# naming the field, never a traceback, never the whole bad value.
+HARDENING_CORPUS = [
+    ("deep signs", {"model.b": s("2 + " + "-" * 3000 + "u[k-4]")}, "model.b", r"nested too deeply \(expected at most 100 levels"),
+    ("deep powers", {"model.b": s("2 + u[k-4]" + "**1" * 2000)}, "model.b", r"nested too deeply"),
+    ("deep calls", {"model.b": s("2 + " + "sin(" * 150 + "u[k-4]" + ")" * 150)}, "model.b", r"nested too deeply"),
+    ("too many parentheses", {"model.b": s("(" * 250 + "2" + ")" * 250)}, "model.b", r"nested too deeply .*got more than 200 parentheses"),
+    ("long unknown name", {"model.b": s("2 + " + "q" * 5000)}, "model.b", r"unknown name 'q{20}\.\.\.'"),
+    ("table slope overflows", {"model.a": a_with(0, s("table(y[k-3], x=[0, 1e-320], v=[0, 1])"))}, "model.a[0]", r"table slope between x\[0\] and x\[1\] is not a finite double"),
+    ("table span overflows", {"model.a": a_with(0, s("table(y[k-3], x=[-1e308, 1e308], v=[0, 1])"))}, "model.a[0]", r"table x span .* is not a finite double"),
+    ("table step inverse overflows", {"model.a": a_with(0, s("table(y[k-3], x=[0, 5e-324, 1e-323], v=[1, 1, 1])"))}, "model.a[0]", r"uniform breakpoint step is not a finite double"),
+    ("absolute table file", {"model.a": a_with(0, s('table(y[k-3], file="/etc/passwd")'))}, "model.a[0]", r"table file '/etc/passwd': outside the model file's folder"),
+    ("table file above the folder", {"model.a": a_with(0, s('table(y[k-3], file="../a.csv")'))}, "model.a[0]", r"table file '../a.csv': outside the model file's folder"),
+    ("table file is a folder", {"model.a": a_with(0, s('table(y[k-3], file=".")'))}, "model.a[0]", r"table file '.': not a regular file"),
+    ("model name INFINITY", {"name": s("INFINITY")}, "name", r"declared or reserved by the C standard library: math\.h"),
+    ("model name EOF", {"name": s("EOF")}, "name", r"C standard library: stdio\.h"),
+    ("signal errno", {"model.signals": '["errno"]'}, "model.signals[0]", r"C standard library: errno\.h"),
+    ("signal M_PI", {"model.signals": '["M_PI"]'}, "model.signals[0]", r"C standard library: math\.h \(common extension"),
+    ("signal INT32_MAX", {"model.signals": '["INT32_MAX"]'}, "model.signals[0]", r"C standard library: stdint\.h"),
+    ("long string constant", {"model.b": s("'" + "q" * 5000 + "'")}, "model.b", r"unsupported constant 'q{19}\.\.\."),
+]
+
+
+@pytest.mark.parametrize("overrides, field, reason", [case[1:] for case in HARDENING_CORPUS], ids=[case[0] for case in HARDENING_CORPUS])
+def test_hardening_corpus(model_file, overrides, field, reason):
+    error = expect_error(model_file(overrides), field, reason)
+    assert len(str(error)) < 400, str(error)
