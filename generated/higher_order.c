@@ -210,8 +210,9 @@ higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, 
     higher_order_real u;
     int trusted;
     status = higher_order_prepare(s, &y, &r, &sample);
-    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
-    u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - sample.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] - sample.gains.bg[2]*s->u[2] + s->previous.bg[2]*s->u[3] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - sample.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] - sample.gains.fbar[2]*s->y[1] + s->previous.fbar[2]*s->y[2] - sample.gains.fbar[3]*s->y[2] + s->previous.fbar[3]*s->y[3] + 0.0088200000000007162*r - 0.0088200000000007162*y) / sample.gains.divisor;
+    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
+     * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
+    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.0088200000000007162*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.bg[2]*(-s->u[2] + s->u[3]) + s->u[3]*(-sample.gains.bg[2] + s->previous.bg[2])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2])) + (sample.gains.fbar[3]*(-s->y[2] + s->y[3]) + s->y[3]*(-sample.gains.fbar[3] + s->previous.fbar[3]))) / sample.gains.divisor;
     trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & HIGHER_ORDER_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];

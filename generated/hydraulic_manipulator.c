@@ -180,8 +180,9 @@ hydraulic_manipulator_real hydraulic_manipulator_step(hydraulic_manipulator_stat
     hydraulic_manipulator_real u;
     int trusted;
     status = hydraulic_manipulator_prepare(s, &y, &r, &sample);
-    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
-    u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] + s->previous.divisor*s->u[0] + s->previous.fbar[0]*s->y[0] + 0.080000000000000071*r - 0.56000000000000005*y) / sample.gains.divisor;
+    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
+     * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
+    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.080000000000000071*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (s->y[0]*(s->previous.fbar[0] - 0.48000000000000004) + 0.48000000000000004*(s->y[0] - y))) / sample.gains.divisor;
     trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];

@@ -201,8 +201,9 @@ paper_example_real paper_example_step(paper_example_state *s, paper_example_real
     paper_example_real u;
     int trusted;
     status = paper_example_prepare(s, &y, &r, &sample);
-    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
-    u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] - sample.gains.bg[1]*s->u[1] + s->previous.bg[1]*s->u[2] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] - sample.gains.fbar[1]*s->y[0] + s->previous.fbar[1]*s->y[1] - sample.gains.fbar[2]*s->y[1] + s->previous.fbar[2]*s->y[2] + 0.02361599999999997*r - 0.02361599999999997*y) / sample.gains.divisor;
+    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
+     * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
+    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.02361599999999997*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2]))) / sample.gains.divisor;
     trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & PAPER_EXAMPLE_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];

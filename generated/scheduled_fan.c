@@ -197,8 +197,9 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
     int trusted;
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
-    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
-    u = (-sample.gains.bg[0]*s->u[0] + s->previous.bg[0]*s->u[1] + s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] + 0.15000000000000013*r - 0.15000000000000013*y) / sample.gains.divisor;
+    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
+     * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
+    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.15000000000000013*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
     trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & SCHEDULED_FAN_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];

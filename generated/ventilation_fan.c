@@ -167,8 +167,9 @@ ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_
     ventilation_fan_real u;
     int trusted;
     status = ventilation_fan_prepare(s, &y, &r, &sample);
-    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample */
-    u = (s->previous.divisor*s->u[0] - sample.gains.fbar[0]*y + s->previous.fbar[0]*s->y[0] + 0.12000000000000011*r - 0.12000000000000011*y) / sample.gains.divisor;
+    /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
+     * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
+    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.12000000000000011*(r - y) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
     trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & VENTILATION_FAN_STATUS_GAINS_HELD);
     if (!isfinite(u)) {
         u = s->u[0];

@@ -18,7 +18,7 @@ import sympy as sp
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from ..contract import STATUS_FLAGS
-from ..design import DESIGN_NEW, R_LAST, R_SYMBOL, Design, design_history, signal_symbol
+from ..design import DESIGN_NEW, DIVISOR, R_LAST, R_SYMBOL, Design, design_history, signal_symbol
 from ..errors import DesignError
 from ..expr import format_expression
 from .printer import CPrinter
@@ -58,7 +58,7 @@ class FloatRoutine(Routine):
     tables: tuple[Table, ...]  # lookup tables of the SDPs (static const data)
     gain_arrays: tuple[GainArray, ...]  # what NAME_finite loops over (the divisor is checked last)
     prediction: str  # C expression: the model's one-step prediction of y_k
-    numerator: str  # C expression: b_tau u_k by the incremental law
+    increment: str  # C expression: b_tau (u_k - u_{k-1}) by the incremental law, exactly 0 at steady state
 
 
 def _signal_name(name: str, lag: int) -> str:
@@ -187,6 +187,7 @@ def controller_routine(design: Design) -> FloatRoutine:
         law_names[previous] = f"s->previous.bg[{index}]"
         law_names[current] = f"sample.gains.bg[{index}]"
     law_names[design.previous[-1][0]] = "s->previous.divisor"
+    law_names[DIVISOR] = "sample.gains.divisor"
     divisor = sp.Symbol("divisor", real=True)
     abs_divisor = CPrinter(model.real, {divisor: "sample->gains.divisor"}).doprint(sp.Abs(divisor))
 
@@ -205,7 +206,7 @@ def controller_routine(design: Design) -> FloatRoutine:
         tables=tuple(_table(model, index, table) for index, table in enumerate(model.tables)),
         gain_arrays=(GainArray("fbar", n),) + ((GainArray("bg", tau - 1),) if tau > 1 else ()),
         prediction=CPrinter(model.real, signal_names, _table_names(model)).doprint(design.prediction),
-        numerator=CPrinter(model.real, law_names).doprint(design.numerator),
+        increment=CPrinter(model.real, law_names).doprint(design.increment),
     )
 
 

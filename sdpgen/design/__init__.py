@@ -8,6 +8,7 @@ prints the solution for ``sdpgen show``.
 
 from .assignment import (
     DESIGN_NEW,
+    DIVISOR,
     R_LAST,
     R_SYMBOL,
     Assignment,
@@ -26,7 +27,7 @@ from .symbolic import Sdp, SymbolicModel, shift, signal_of, signal_symbol, symbo
 
 __all__ = [
     "Assignment", "Solution", "StoredSdp", "Design", "characteristic_polynomial", "pole_assignment", "sigma_system",
-    "design_controller", "design_history", "predicted_output", "R_SYMBOL", "R_LAST", "DESIGN_NEW",
+    "design_controller", "design_history", "predicted_output", "R_SYMBOL", "R_LAST", "DESIGN_NEW", "DIVISOR",
     "Sdp", "SymbolicModel", "signal_symbol", "signal_of", "shift", "table_function", "to_sympy", "symbolic_model",
     "explain",
 ]

@@ -36,9 +36,11 @@ __all__ = [
     "sigma_system",
     "design_controller",
     "R_SYMBOL",
+    "DIVISOR",
 ]
 
 R_SYMBOL = sp.Symbol("r[k]", real=True)
+DIVISOR = sp.Symbol("divisor", real=True)  # b(tau)_k as applied this sample (the previous one while gains are held)
 
 
 @dataclass(frozen=True)
@@ -216,7 +218,8 @@ class Design:
     solution: Solution  # gains in terms of SDP value symbols, as solved
     assignments: tuple[Assignment, ...]  # the solution's assignments after constant folding
     sdps: tuple[StoredSdp, ...]  # non-constant SDPs, in model order (a1 .. an, b)
-    numerator: sp.Expr  # b(tau) u_k by the incremental law
+    numerator: sp.Expr  # b(tau) u_k by the incremental law, as b(tau)_{k-1} u_{k-1} + differences
+    increment: sp.Expr  # b(tau)_k (u_k - u_{k-1}): u_k = u_{k-1} + increment / DIVISOR, exact at steady state
     previous: tuple[tuple[sp.Symbol, sp.Expr], ...]  # (stored previous value, this sample's value)
     prediction: sp.Expr  # the model's one-step prediction of y_k from the stored history
     future: tuple[Assignment, ...]  # ordered: predicted SDP values and outputs yhat_j (y lags < tau)
@@ -279,7 +282,7 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
     sdps = _stored_sdps(model)
     future, design_filter = _future_outputs(model, sdps, d)
     assignments, constants = _fold_constant_gains(solution)
-    numerator, previous = _incremental_law(model, solution, constants)
+    numerator, increment, previous = _incremental_law(model, solution, constants)
     y = [signal_symbol("y", lag) for lag in range(n + 1)]
     prediction = -sp.Add(*(_sdp_value(model.a[m - 1], 0) * y[m] for m in range(1, n + 1)))
     prediction += _sdp_value(model.b, 0) * signal_symbol("u", tau)
@@ -296,6 +299,7 @@ def design_controller(model: SymbolicModel, poles: Sequence[complex]) -> Design:
         assignments=assignments,
         sdps=sdps,
         numerator=numerator,
+        increment=increment,
         previous=previous,
         prediction=prediction,
         future=tuple(future),
@@ -313,24 +317,42 @@ def _sdp_value(sdp: Sdp, s: int) -> sp.Expr:
     return sdp.expression if sdp.constant else _sdp_value_symbol(sdp, s)
 
 
-def _incremental_law(model: SymbolicModel, solution: Solution, constants: dict[sp.Symbol, sp.Expr]) -> tuple[sp.Expr, tuple]:
-    """The incremental law (general eq. 18) times b(tau), and the previous-sample values it reads."""
+def _incremental_law(model: SymbolicModel, solution: Solution, constants: dict[sp.Symbol, sp.Expr]) -> tuple[sp.Expr, sp.Expr, tuple]:
+    """The incremental law (general eq. 18) times b(tau), in a form exact at steady state.
+
+    Each pair c_k x_j - c_{k-1} x_{j+1} of the law is written
+    c_k (x_j - x_{j+1}) + (c_k - c_{k-1}) x_{j+1} (sign folded in), so every
+    term is a difference that is exactly zero when the loop is at rest, at any
+    operating point. Returns the numerator b(tau)_{k-1} u_{k-1} + law terms
+    (b(tau)_k u_k), the increment (b(tau)_{k-1} - b(tau)_k) u_{k-1} + law terms
+    (so u_k = u_{k-1} + increment / b(tau)_k), and the previous-sample values
+    they read. Unevaluated sums and products keep SymPy from expanding them.
+    """
     n, tau = model.n, model.delay
     previous_f = tuple(sp.Symbol(f"{f.name}_prev", real=True) for f in solution.fbar)
     previous_bg = tuple(sp.Symbol(f"{g.name}_prev", real=True) for g in solution.bg)
     previous_divisor = sp.Symbol("divisor_prev", real=True)
     y = [signal_symbol("y", lag) for lag in range(n + 1)]
     u = [signal_symbol("u", lag) for lag in range(tau + 1)]
-    numerator = (
-        previous_divisor * u[1]
-        - sp.Add(*(solution.fbar[i] * y[i] - previous_f[i] * y[i + 1] for i in range(n)))
-        - sp.Add(*(solution.bg[i - 1] * u[i] - previous_bg[i - 1] * u[i + 1] for i in range(1, tau)))
-        + solution.dc_gain * (R_SYMBOL - y[0])
-    )
+
+    def minus_pair(current: sp.Symbol, previous: sp.Symbol, new: sp.Expr, old: sp.Expr) -> sp.Expr:
+        """-(current new - previous old) = current (old - new) + (previous - current) old."""
+        current = constants.get(current, current)
+        return sp.Add(
+            sp.Mul(current, sp.Add(old, -new), evaluate=False),
+            sp.Mul(sp.Add(previous, -current), old, evaluate=False),
+            evaluate=False,
+        )
+
+    terms = [minus_pair(solution.fbar[i], previous_f[i], y[i], y[i + 1]) for i in range(n)]
+    terms += [minus_pair(solution.bg[i - 1], previous_bg[i - 1], u[i], u[i + 1]) for i in range(1, tau)]
+    terms.append(sp.Mul(solution.dc_gain, sp.Add(R_SYMBOL, -y[0]), evaluate=False))
+    numerator = sp.Add(sp.Mul(previous_divisor, u[1]), *terms, evaluate=False)
+    increment = sp.Add(sp.Mul(sp.Add(previous_divisor, -DIVISOR), u[1], evaluate=False), *terms, evaluate=False)
     previous = tuple(zip(previous_f, (f.xreplace(constants) for f in solution.fbar)))
     previous += tuple(zip(previous_bg, (g.xreplace(constants) for g in solution.bg)))
     previous += ((previous_divisor, solution.divisor),)
-    return numerator.xreplace(constants), previous
+    return numerator, increment, previous
 
 
 def _fold_constant_gains(solution: Solution) -> tuple[tuple[Assignment, ...], dict[sp.Symbol, sp.Expr]]:
