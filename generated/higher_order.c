@@ -5,6 +5,7 @@
 #include "higher_order.h"
 
 #include <math.h>
+#include <stdint.h>
 
 /* What one sample computes, before anything is stored. */
 typedef struct higher_order_sample {
@@ -12,18 +13,46 @@ typedef struct higher_order_sample {
     higher_order_gain_set gains; /* this sample's gains */
 } higher_order_sample;
 
+/* IEEE 754 classification on the bit pattern, not isfinite()/isnan(): those
+ * may be folded to constants under -ffast-math/-ffinite-math-only/-Ofast, the
+ * bit test survives them. Type punning through a union (C99 6.5.2.3, TC3
+ * footnote 82) compiles to a register move and calls nothing; the typedef
+ * below stops the build where double is not 64-bit IEEE. */
+typedef char higher_order_real_is_binary64[(sizeof(higher_order_real) == sizeof(uint64_t)) ? 1 : -1];
+
+typedef union higher_order_bits {
+    higher_order_real value;
+    uint64_t bits;
+} higher_order_bits;
+
+/* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
+static int higher_order_isfinite(higher_order_real x)
+{
+    higher_order_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
+
+/* 1 if x is NaN: exponent all ones and a non-zero fraction. */
+static int higher_order_isnan(higher_order_real x)
+{
+    higher_order_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FFFFFFFFFFFFFFF)) > UINT64_C(0x7FF0000000000000);
+}
+
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
 static unsigned higher_order_condition(const higher_order_state *s, higher_order_real *y, higher_order_real *r, higher_order_sample *sample)
 {
     unsigned status = 0u;
     (void)sample;
-    if (!isfinite(*y)) {
+    if (!higher_order_isfinite(*y)) {
         const higher_order_real predicted = -s->sdp[0][3]*s->y[0] - s->sdp[1][3]*s->y[1] - s->sdp[2][3]*s->y[2] - s->sdp[3][3]*s->y[3] + s->sdp[4][3]*s->u[3];
-        *y = isfinite(predicted) ? predicted : s->y[0];
+        *y = higher_order_isfinite(predicted) ? predicted : s->y[0];
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*r)) {
+    if (!higher_order_isfinite(*r)) {
         *r = s->r;
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
@@ -79,16 +108,16 @@ static int higher_order_finite(const higher_order_gain_set *g)
 {
     int i;
     for (i = 0; i < 4; ++i) {
-        if (!isfinite(g->fbar[i])) {
+        if (!higher_order_isfinite(g->fbar[i])) {
             return 0;
         }
     }
     for (i = 0; i < 3; ++i) {
-        if (!isfinite(g->bg[i])) {
+        if (!higher_order_isfinite(g->bg[i])) {
             return 0;
         }
     }
-    return isfinite(g->divisor);
+    return higher_order_isfinite(g->divisor);
 }
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
@@ -97,7 +126,7 @@ static unsigned higher_order_prepare(const higher_order_state *s, higher_order_r
 {
     unsigned status = higher_order_condition(s, y, r, sample);
     higher_order_gains(s, *y, sample);
-    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+    if (!(!higher_order_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
         sample->gains = s->previous;
         status |= HIGHER_ORDER_STATUS_GAINS_HELD;
     }
@@ -126,7 +155,7 @@ static unsigned higher_order_commit(higher_order_state *s, const higher_order_sa
             for (i = 3; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(sample->sdp[j])) {
+            if (higher_order_isfinite(sample->sdp[j])) {
                 s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
@@ -171,7 +200,7 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
     /* first pass: the SDPs at the constant state */
     higher_order_gains(s, y0, sample);
     for (j = 0; j < 5; ++j) {
-        if (!isfinite(sample->sdp[j])) {
+        if (!higher_order_isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 4; ++i) {
@@ -194,7 +223,7 @@ void higher_order_init(higher_order_state *s)
 void higher_order_init_at(higher_order_state *s, higher_order_real y0, higher_order_real u0)
 {
     higher_order_sample sample = {0}; /* every member defined before use */
-    if (!(isfinite(y0) && isfinite(u0))) {
+    if (!(higher_order_isfinite(y0) && higher_order_isfinite(u0))) {
         higher_order_init(s);
         s->status = HIGHER_ORDER_STATUS_INPUT_FAULT;
     } else if (!higher_order_settle(s, y0, u0, &sample)) {
@@ -213,8 +242,8 @@ higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, 
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.0088200000000007162*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.bg[2]*(-s->u[2] + s->u[3]) + s->u[3]*(-sample.gains.bg[2] + s->previous.bg[2])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2])) + (sample.gains.fbar[3]*(-s->y[2] + s->y[3]) + s->y[3]*(-sample.gains.fbar[3] + s->previous.fbar[3]))) / sample.gains.divisor;
-    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & HIGHER_ORDER_STATUS_GAINS_HELD);
-    if (!isfinite(u)) {
+    trusted = higher_order_isfinite(u) && higher_order_isfinite(sample.gains.divisor) && !(status & HIGHER_ORDER_STATUS_GAINS_HELD);
+    if (!higher_order_isfinite(u)) {
         u = s->u[0];
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
@@ -228,7 +257,7 @@ void higher_order_track(higher_order_state *s, higher_order_real y, higher_order
     higher_order_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = higher_order_prepare(s, &y, &r, &sample);
-    if (!isfinite(u_applied)) {
+    if (!higher_order_isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }

@@ -5,6 +5,7 @@
 #include "hydraulic_manipulator.h"
 
 #include <math.h>
+#include <stdint.h>
 
 /* What one sample computes, before anything is stored. */
 typedef struct hydraulic_manipulator_sample {
@@ -12,18 +13,46 @@ typedef struct hydraulic_manipulator_sample {
     hydraulic_manipulator_gain_set gains; /* this sample's gains */
 } hydraulic_manipulator_sample;
 
+/* IEEE 754 classification on the bit pattern, not isfinite()/isnan(): those
+ * may be folded to constants under -ffast-math/-ffinite-math-only/-Ofast, the
+ * bit test survives them. Type punning through a union (C99 6.5.2.3, TC3
+ * footnote 82) compiles to a register move and calls nothing; the typedef
+ * below stops the build where double is not 64-bit IEEE. */
+typedef char hydraulic_manipulator_real_is_binary64[(sizeof(hydraulic_manipulator_real) == sizeof(uint64_t)) ? 1 : -1];
+
+typedef union hydraulic_manipulator_bits {
+    hydraulic_manipulator_real value;
+    uint64_t bits;
+} hydraulic_manipulator_bits;
+
+/* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
+static int hydraulic_manipulator_isfinite(hydraulic_manipulator_real x)
+{
+    hydraulic_manipulator_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
+
+/* 1 if x is NaN: exponent all ones and a non-zero fraction. */
+static int hydraulic_manipulator_isnan(hydraulic_manipulator_real x)
+{
+    hydraulic_manipulator_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FFFFFFFFFFFFFFF)) > UINT64_C(0x7FF0000000000000);
+}
+
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
 static unsigned hydraulic_manipulator_condition(const hydraulic_manipulator_state *s, hydraulic_manipulator_real *y, hydraulic_manipulator_real *r, hydraulic_manipulator_sample *sample)
 {
     unsigned status = 0u;
     (void)sample;
-    if (!isfinite(*y)) {
+    if (!hydraulic_manipulator_isfinite(*y)) {
         const hydraulic_manipulator_real predicted = s->sdp[0][1]*s->u[1] + 1.0*s->y[0];
-        *y = isfinite(predicted) ? predicted : s->y[0];
+        *y = hydraulic_manipulator_isfinite(predicted) ? predicted : s->y[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*r)) {
+    if (!hydraulic_manipulator_isfinite(*r)) {
         *r = s->r;
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
@@ -52,16 +81,16 @@ static int hydraulic_manipulator_finite(const hydraulic_manipulator_gain_set *g)
 {
     int i;
     for (i = 0; i < 1; ++i) {
-        if (!isfinite(g->fbar[i])) {
+        if (!hydraulic_manipulator_isfinite(g->fbar[i])) {
             return 0;
         }
     }
     for (i = 0; i < 1; ++i) {
-        if (!isfinite(g->bg[i])) {
+        if (!hydraulic_manipulator_isfinite(g->bg[i])) {
             return 0;
         }
     }
-    return isfinite(g->divisor);
+    return hydraulic_manipulator_isfinite(g->divisor);
 }
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
@@ -70,7 +99,7 @@ static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state 
 {
     unsigned status = hydraulic_manipulator_condition(s, y, r, sample);
     hydraulic_manipulator_gains(s, *y, sample);
-    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+    if (!(!hydraulic_manipulator_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
         sample->gains = s->previous;
         status |= HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD;
     }
@@ -99,7 +128,7 @@ static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, con
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(sample->sdp[j])) {
+            if (hydraulic_manipulator_isfinite(sample->sdp[j])) {
                 s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
@@ -141,7 +170,7 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
     /* first pass: the SDPs at the constant state */
     hydraulic_manipulator_gains(s, y0, sample);
     for (j = 0; j < 1; ++j) {
-        if (!isfinite(sample->sdp[j])) {
+        if (!hydraulic_manipulator_isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
@@ -164,7 +193,7 @@ void hydraulic_manipulator_init(hydraulic_manipulator_state *s)
 void hydraulic_manipulator_init_at(hydraulic_manipulator_state *s, hydraulic_manipulator_real y0, hydraulic_manipulator_real u0)
 {
     hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
-    if (!(isfinite(y0) && isfinite(u0))) {
+    if (!(hydraulic_manipulator_isfinite(y0) && hydraulic_manipulator_isfinite(u0))) {
         hydraulic_manipulator_init(s);
         s->status = HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     } else if (!hydraulic_manipulator_settle(s, y0, u0, &sample)) {
@@ -183,8 +212,8 @@ hydraulic_manipulator_real hydraulic_manipulator_step(hydraulic_manipulator_stat
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.080000000000000071*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (s->y[0]*(s->previous.fbar[0] - 0.48000000000000004) + 0.48000000000000004*(s->y[0] - y))) / sample.gains.divisor;
-    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD);
-    if (!isfinite(u)) {
+    trusted = hydraulic_manipulator_isfinite(u) && hydraulic_manipulator_isfinite(sample.gains.divisor) && !(status & HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD);
+    if (!hydraulic_manipulator_isfinite(u)) {
         u = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
     }
@@ -200,7 +229,7 @@ void hydraulic_manipulator_track(hydraulic_manipulator_state *s, hydraulic_manip
     hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = hydraulic_manipulator_prepare(s, &y, &r, &sample);
-    if (!isfinite(u_applied)) {
+    if (!hydraulic_manipulator_isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }

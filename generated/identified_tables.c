@@ -5,12 +5,41 @@
 #include "identified_tables.h"
 
 #include <math.h>
+#include <stdint.h>
 
 /* What one sample computes, before anything is stored. */
 typedef struct identified_tables_sample {
     identified_tables_real sdp[3]; /* a1 at chi[k+2], a2 at chi[k+2], b at chi[k+2] */
     identified_tables_gain_set gains; /* this sample's gains */
 } identified_tables_sample;
+
+/* IEEE 754 classification on the bit pattern, not isfinite()/isnan(): those
+ * may be folded to constants under -ffast-math/-ffinite-math-only/-Ofast, the
+ * bit test survives them. Type punning through a union (C99 6.5.2.3, TC3
+ * footnote 82) compiles to a register move and calls nothing; the typedef
+ * below stops the build where double is not 64-bit IEEE. */
+typedef char identified_tables_real_is_binary64[(sizeof(identified_tables_real) == sizeof(uint64_t)) ? 1 : -1];
+
+typedef union identified_tables_bits {
+    identified_tables_real value;
+    uint64_t bits;
+} identified_tables_bits;
+
+/* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
+static int identified_tables_isfinite(identified_tables_real x)
+{
+    identified_tables_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
+
+/* 1 if x is NaN: exponent all ones and a non-zero fraction. */
+static int identified_tables_isnan(identified_tables_real x)
+{
+    identified_tables_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FFFFFFFFFFFFFFF)) > UINT64_C(0x7FF0000000000000);
+}
 
 /* table 0: 8 breakpoints on [-2.0, 3.0], linear between them, clamped outside */
 static const identified_tables_real identified_tables_table0_x[8] = { -2.0, -1.0, -0.25, 0.0, 0.5, 1.2, 2.0, 3.0 };
@@ -19,7 +48,7 @@ static const identified_tables_real identified_tables_table0_slope[7] = { 0.0800
 
 static identified_tables_real identified_tables_table0(identified_tables_real a)
 {
-    if (isnan(a)) {
+    if (identified_tables_isnan(a)) {
         return a; /* NaN in, NaN out */
     }
     if (a <= identified_tables_table0_x[0]) {
@@ -51,7 +80,7 @@ static const identified_tables_real identified_tables_table1_slope[4] = { -0.400
 
 static identified_tables_real identified_tables_table1(identified_tables_real a)
 {
-    if (isnan(a)) {
+    if (identified_tables_isnan(a)) {
         return a; /* NaN in, NaN out */
     }
     if (a <= identified_tables_table1_x[0]) {
@@ -77,7 +106,7 @@ static const identified_tables_real identified_tables_table2_slope[5] = { 0.2000
 
 static identified_tables_real identified_tables_table2(identified_tables_real a)
 {
-    if (isnan(a)) {
+    if (identified_tables_isnan(a)) {
         return a; /* NaN in, NaN out */
     }
     if (a <= identified_tables_table2_x[0]) {
@@ -102,12 +131,12 @@ static unsigned identified_tables_condition(const identified_tables_state *s, id
 {
     unsigned status = 0u;
     (void)sample;
-    if (!isfinite(*y)) {
+    if (!identified_tables_isfinite(*y)) {
         const identified_tables_real predicted = -s->sdp[0][1]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][1]*s->u[1];
-        *y = isfinite(predicted) ? predicted : s->y[0];
+        *y = identified_tables_isfinite(predicted) ? predicted : s->y[0];
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*r)) {
+    if (!identified_tables_isfinite(*r)) {
         *r = s->r;
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
@@ -146,16 +175,16 @@ static int identified_tables_finite(const identified_tables_gain_set *g)
 {
     int i;
     for (i = 0; i < 2; ++i) {
-        if (!isfinite(g->fbar[i])) {
+        if (!identified_tables_isfinite(g->fbar[i])) {
             return 0;
         }
     }
     for (i = 0; i < 1; ++i) {
-        if (!isfinite(g->bg[i])) {
+        if (!identified_tables_isfinite(g->bg[i])) {
             return 0;
         }
     }
-    return isfinite(g->divisor);
+    return identified_tables_isfinite(g->divisor);
 }
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
@@ -164,7 +193,7 @@ static unsigned identified_tables_prepare(const identified_tables_state *s, iden
 {
     unsigned status = identified_tables_condition(s, y, r, sample);
     identified_tables_gains(s, *y, sample);
-    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+    if (!(!identified_tables_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
         sample->gains = s->previous;
         status |= IDENTIFIED_TABLES_STATUS_GAINS_HELD;
     }
@@ -193,7 +222,7 @@ static unsigned identified_tables_commit(identified_tables_state *s, const ident
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(sample->sdp[j])) {
+            if (identified_tables_isfinite(sample->sdp[j])) {
                 s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
@@ -238,7 +267,7 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
     /* first pass: the SDPs at the constant state */
     identified_tables_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!isfinite(sample->sdp[j])) {
+        if (!identified_tables_isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
@@ -261,7 +290,7 @@ void identified_tables_init(identified_tables_state *s)
 void identified_tables_init_at(identified_tables_state *s, identified_tables_real y0, identified_tables_real u0)
 {
     identified_tables_sample sample = {0}; /* every member defined before use */
-    if (!(isfinite(y0) && isfinite(u0))) {
+    if (!(identified_tables_isfinite(y0) && identified_tables_isfinite(u0))) {
         identified_tables_init(s);
         s->status = IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     } else if (!identified_tables_settle(s, y0, u0, &sample)) {
@@ -280,8 +309,8 @@ identified_tables_real identified_tables_step(identified_tables_state *s, identi
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.099999999999999978*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1]))) / sample.gains.divisor;
-    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & IDENTIFIED_TABLES_STATUS_GAINS_HELD);
-    if (!isfinite(u)) {
+    trusted = identified_tables_isfinite(u) && identified_tables_isfinite(sample.gains.divisor) && !(status & IDENTIFIED_TABLES_STATUS_GAINS_HELD);
+    if (!identified_tables_isfinite(u)) {
         u = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
@@ -295,7 +324,7 @@ void identified_tables_track(identified_tables_state *s, identified_tables_real 
     identified_tables_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = identified_tables_prepare(s, &y, &r, &sample);
-    if (!isfinite(u_applied)) {
+    if (!identified_tables_isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }

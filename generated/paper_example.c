@@ -5,6 +5,7 @@
 #include "paper_example.h"
 
 #include <math.h>
+#include <stdint.h>
 
 /* What one sample computes, before anything is stored. */
 typedef struct paper_example_sample {
@@ -12,18 +13,46 @@ typedef struct paper_example_sample {
     paper_example_gain_set gains; /* this sample's gains */
 } paper_example_sample;
 
+/* IEEE 754 classification on the bit pattern, not isfinite()/isnan(): those
+ * may be folded to constants under -ffast-math/-ffinite-math-only/-Ofast, the
+ * bit test survives them. Type punning through a union (C99 6.5.2.3, TC3
+ * footnote 82) compiles to a register move and calls nothing; the typedef
+ * below stops the build where double is not 64-bit IEEE. */
+typedef char paper_example_real_is_binary64[(sizeof(paper_example_real) == sizeof(uint64_t)) ? 1 : -1];
+
+typedef union paper_example_bits {
+    paper_example_real value;
+    uint64_t bits;
+} paper_example_bits;
+
+/* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
+static int paper_example_isfinite(paper_example_real x)
+{
+    paper_example_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
+
+/* 1 if x is NaN: exponent all ones and a non-zero fraction. */
+static int paper_example_isnan(paper_example_real x)
+{
+    paper_example_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FFFFFFFFFFFFFFF)) > UINT64_C(0x7FF0000000000000);
+}
+
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
 static unsigned paper_example_condition(const paper_example_state *s, paper_example_real *y, paper_example_real *r, paper_example_sample *sample)
 {
     unsigned status = 0u;
     (void)sample;
-    if (!isfinite(*y)) {
+    if (!paper_example_isfinite(*y)) {
         const paper_example_real predicted = -s->sdp[0][2]*s->y[0] - s->sdp[1][2]*s->y[1] - s->sdp[2][2]*s->y[2] + s->sdp[3][2]*s->u[2];
-        *y = isfinite(predicted) ? predicted : s->y[0];
+        *y = paper_example_isfinite(predicted) ? predicted : s->y[0];
         status |= PAPER_EXAMPLE_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*r)) {
+    if (!paper_example_isfinite(*r)) {
         *r = s->r;
         status |= PAPER_EXAMPLE_STATUS_INPUT_FAULT;
     }
@@ -70,16 +99,16 @@ static int paper_example_finite(const paper_example_gain_set *g)
 {
     int i;
     for (i = 0; i < 3; ++i) {
-        if (!isfinite(g->fbar[i])) {
+        if (!paper_example_isfinite(g->fbar[i])) {
             return 0;
         }
     }
     for (i = 0; i < 2; ++i) {
-        if (!isfinite(g->bg[i])) {
+        if (!paper_example_isfinite(g->bg[i])) {
             return 0;
         }
     }
-    return isfinite(g->divisor);
+    return paper_example_isfinite(g->divisor);
 }
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
@@ -88,7 +117,7 @@ static unsigned paper_example_prepare(const paper_example_state *s, paper_exampl
 {
     unsigned status = paper_example_condition(s, y, r, sample);
     paper_example_gains(s, *y, sample);
-    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+    if (!(!paper_example_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
         sample->gains = s->previous;
         status |= PAPER_EXAMPLE_STATUS_GAINS_HELD;
     }
@@ -117,7 +146,7 @@ static unsigned paper_example_commit(paper_example_state *s, const paper_example
             for (i = 2; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(sample->sdp[j])) {
+            if (paper_example_isfinite(sample->sdp[j])) {
                 s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
@@ -162,7 +191,7 @@ static int paper_example_settle(paper_example_state *s, paper_example_real y0, p
     /* first pass: the SDPs at the constant state */
     paper_example_gains(s, y0, sample);
     for (j = 0; j < 4; ++j) {
-        if (!isfinite(sample->sdp[j])) {
+        if (!paper_example_isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 3; ++i) {
@@ -185,7 +214,7 @@ void paper_example_init(paper_example_state *s)
 void paper_example_init_at(paper_example_state *s, paper_example_real y0, paper_example_real u0)
 {
     paper_example_sample sample = {0}; /* every member defined before use */
-    if (!(isfinite(y0) && isfinite(u0))) {
+    if (!(paper_example_isfinite(y0) && paper_example_isfinite(u0))) {
         paper_example_init(s);
         s->status = PAPER_EXAMPLE_STATUS_INPUT_FAULT;
     } else if (!paper_example_settle(s, y0, u0, &sample)) {
@@ -204,8 +233,8 @@ paper_example_real paper_example_step(paper_example_state *s, paper_example_real
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.02361599999999997*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2]))) / sample.gains.divisor;
-    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & PAPER_EXAMPLE_STATUS_GAINS_HELD);
-    if (!isfinite(u)) {
+    trusted = paper_example_isfinite(u) && paper_example_isfinite(sample.gains.divisor) && !(status & PAPER_EXAMPLE_STATUS_GAINS_HELD);
+    if (!paper_example_isfinite(u)) {
         u = s->u[0];
         status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
     }
@@ -219,7 +248,7 @@ void paper_example_track(paper_example_state *s, paper_example_real y, paper_exa
     paper_example_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = paper_example_prepare(s, &y, &r, &sample);
-    if (!isfinite(u_applied)) {
+    if (!paper_example_isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= PAPER_EXAMPLE_STATUS_INPUT_FAULT;
     }

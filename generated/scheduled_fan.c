@@ -5,6 +5,7 @@
 #include "scheduled_fan.h"
 
 #include <math.h>
+#include <stdint.h>
 
 /* What one sample computes, before anything is stored. */
 typedef struct scheduled_fan_sample {
@@ -13,22 +14,50 @@ typedef struct scheduled_fan_sample {
     scheduled_fan_gain_set gains; /* this sample's gains */
 } scheduled_fan_sample;
 
+/* IEEE 754 classification on the bit pattern, not isfinite()/isnan(): those
+ * may be folded to constants under -ffast-math/-ffinite-math-only/-Ofast, the
+ * bit test survives them. Type punning through a union (C99 6.5.2.3, TC3
+ * footnote 82) compiles to a register move and calls nothing; the typedef
+ * below stops the build where double is not 64-bit IEEE. */
+typedef char scheduled_fan_real_is_binary64[(sizeof(scheduled_fan_real) == sizeof(uint64_t)) ? 1 : -1];
+
+typedef union scheduled_fan_bits {
+    scheduled_fan_real value;
+    uint64_t bits;
+} scheduled_fan_bits;
+
+/* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
+static int scheduled_fan_isfinite(scheduled_fan_real x)
+{
+    scheduled_fan_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
+
+/* 1 if x is NaN: exponent all ones and a non-zero fraction. */
+static int scheduled_fan_isnan(scheduled_fan_real x)
+{
+    scheduled_fan_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FFFFFFFFFFFFFFF)) > UINT64_C(0x7FF0000000000000);
+}
+
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r,
  * a measured signal its last valid value. */
 static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *sample)
 {
     unsigned status = 0u;
-    if (!isfinite(sample->signal[0])) {
+    if (!scheduled_fan_isfinite(sample->signal[0])) {
         sample->signal[0] = s->signal_w[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*y)) {
+    if (!scheduled_fan_isfinite(*y)) {
         const scheduled_fan_real predicted = -s->sdp[0][1]*s->y[0] + s->sdp[1][1]*s->u[1];
-        *y = isfinite(predicted) ? predicted : s->y[0];
+        *y = scheduled_fan_isfinite(predicted) ? predicted : s->y[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*r)) {
+    if (!scheduled_fan_isfinite(*r)) {
         *r = s->r;
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
@@ -62,16 +91,16 @@ static int scheduled_fan_finite(const scheduled_fan_gain_set *g)
 {
     int i;
     for (i = 0; i < 1; ++i) {
-        if (!isfinite(g->fbar[i])) {
+        if (!scheduled_fan_isfinite(g->fbar[i])) {
             return 0;
         }
     }
     for (i = 0; i < 1; ++i) {
-        if (!isfinite(g->bg[i])) {
+        if (!scheduled_fan_isfinite(g->bg[i])) {
             return 0;
         }
     }
-    return isfinite(g->divisor);
+    return scheduled_fan_isfinite(g->divisor);
 }
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
@@ -80,7 +109,7 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
 {
     unsigned status = scheduled_fan_condition(s, y, r, sample);
     scheduled_fan_gains(s, *y, sample);
-    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+    if (!(!scheduled_fan_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
         sample->gains = s->previous;
         status |= SCHEDULED_FAN_STATUS_GAINS_HELD;
     }
@@ -109,7 +138,7 @@ static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan
             for (i = 1; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(sample->sdp[j])) {
+            if (scheduled_fan_isfinite(sample->sdp[j])) {
                 s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
@@ -155,7 +184,7 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
     /* first pass: the SDPs at the constant state */
     scheduled_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!isfinite(sample->sdp[j])) {
+        if (!scheduled_fan_isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
@@ -180,7 +209,7 @@ void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, schedu
 {
     scheduled_fan_sample sample = {0}; /* every member defined before use */
     sample.signal[0] = w;
-    if (!(isfinite(y0) && isfinite(u0) && isfinite(w))) {
+    if (!(scheduled_fan_isfinite(y0) && scheduled_fan_isfinite(u0) && scheduled_fan_isfinite(w))) {
         scheduled_fan_init(s);
         s->status = SCHEDULED_FAN_STATUS_INPUT_FAULT;
     } else if (!scheduled_fan_settle(s, y0, u0, &sample)) {
@@ -200,8 +229,8 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.15000000000000013*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
-    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & SCHEDULED_FAN_STATUS_GAINS_HELD);
-    if (!isfinite(u)) {
+    trusted = scheduled_fan_isfinite(u) && scheduled_fan_isfinite(sample.gains.divisor) && !(status & SCHEDULED_FAN_STATUS_GAINS_HELD);
+    if (!scheduled_fan_isfinite(u)) {
         u = s->u[0];
         status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
@@ -216,7 +245,7 @@ void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled
     unsigned status;
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
-    if (!isfinite(u_applied)) {
+    if (!scheduled_fan_isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }

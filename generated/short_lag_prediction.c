@@ -5,6 +5,7 @@
 #include "short_lag_prediction.h"
 
 #include <math.h>
+#include <stdint.h>
 
 /* What one sample computes, before anything is stored. */
 typedef struct short_lag_prediction_sample {
@@ -12,18 +13,46 @@ typedef struct short_lag_prediction_sample {
     short_lag_prediction_gain_set gains; /* this sample's gains */
 } short_lag_prediction_sample;
 
+/* IEEE 754 classification on the bit pattern, not isfinite()/isnan(): those
+ * may be folded to constants under -ffast-math/-ffinite-math-only/-Ofast, the
+ * bit test survives them. Type punning through a union (C99 6.5.2.3, TC3
+ * footnote 82) compiles to a register move and calls nothing; the typedef
+ * below stops the build where double is not 64-bit IEEE. */
+typedef char short_lag_prediction_real_is_binary64[(sizeof(short_lag_prediction_real) == sizeof(uint64_t)) ? 1 : -1];
+
+typedef union short_lag_prediction_bits {
+    short_lag_prediction_real value;
+    uint64_t bits;
+} short_lag_prediction_bits;
+
+/* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
+static int short_lag_prediction_isfinite(short_lag_prediction_real x)
+{
+    short_lag_prediction_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
+
+/* 1 if x is NaN: exponent all ones and a non-zero fraction. */
+static int short_lag_prediction_isnan(short_lag_prediction_real x)
+{
+    short_lag_prediction_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FFFFFFFFFFFFFFF)) > UINT64_C(0x7FF0000000000000);
+}
+
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
 static unsigned short_lag_prediction_condition(const short_lag_prediction_state *s, short_lag_prediction_real *y, short_lag_prediction_real *r, short_lag_prediction_sample *sample)
 {
     unsigned status = 0u;
     (void)sample;
-    if (!isfinite(*y)) {
+    if (!short_lag_prediction_isfinite(*y)) {
         const short_lag_prediction_real predicted = -s->sdp[0][0]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][0]*s->u[2];
-        *y = isfinite(predicted) ? predicted : s->y[0];
+        *y = short_lag_prediction_isfinite(predicted) ? predicted : s->y[0];
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*r)) {
+    if (!short_lag_prediction_isfinite(*r)) {
         *r = s->r;
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
@@ -73,16 +102,16 @@ static int short_lag_prediction_finite(const short_lag_prediction_gain_set *g)
 {
     int i;
     for (i = 0; i < 2; ++i) {
-        if (!isfinite(g->fbar[i])) {
+        if (!short_lag_prediction_isfinite(g->fbar[i])) {
             return 0;
         }
     }
     for (i = 0; i < 2; ++i) {
-        if (!isfinite(g->bg[i])) {
+        if (!short_lag_prediction_isfinite(g->bg[i])) {
             return 0;
         }
     }
-    return isfinite(g->divisor);
+    return short_lag_prediction_isfinite(g->divisor);
 }
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
@@ -91,7 +120,7 @@ static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s
 {
     unsigned status = short_lag_prediction_condition(s, y, r, sample);
     short_lag_prediction_gains(s, *y, sample);
-    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+    if (!(!short_lag_prediction_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
         sample->gains = s->previous;
         status |= SHORT_LAG_PREDICTION_STATUS_GAINS_HELD;
     }
@@ -120,7 +149,7 @@ static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const
             for (i = 2; i > 0; --i) {
                 s->sdp[j][i] = s->sdp[j][i - 1];
             }
-            if (isfinite(sample->sdp[j])) {
+            if (short_lag_prediction_isfinite(sample->sdp[j])) {
                 s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
@@ -165,7 +194,7 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
     /* first pass: the SDPs at the constant state */
     short_lag_prediction_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!isfinite(sample->sdp[j])) {
+        if (!short_lag_prediction_isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 3; ++i) {
@@ -188,7 +217,7 @@ void short_lag_prediction_init(short_lag_prediction_state *s)
 void short_lag_prediction_init_at(short_lag_prediction_state *s, short_lag_prediction_real y0, short_lag_prediction_real u0)
 {
     short_lag_prediction_sample sample = {0}; /* every member defined before use */
-    if (!(isfinite(y0) && isfinite(u0))) {
+    if (!(short_lag_prediction_isfinite(y0) && short_lag_prediction_isfinite(u0))) {
         short_lag_prediction_init(s);
         s->status = SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     } else if (!short_lag_prediction_settle(s, y0, u0, &sample)) {
@@ -207,8 +236,8 @@ short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.1512*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1]))) / sample.gains.divisor;
-    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & SHORT_LAG_PREDICTION_STATUS_GAINS_HELD);
-    if (!isfinite(u)) {
+    trusted = short_lag_prediction_isfinite(u) && short_lag_prediction_isfinite(sample.gains.divisor) && !(status & SHORT_LAG_PREDICTION_STATUS_GAINS_HELD);
+    if (!short_lag_prediction_isfinite(u)) {
         u = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
@@ -222,7 +251,7 @@ void short_lag_prediction_track(short_lag_prediction_state *s, short_lag_predict
     short_lag_prediction_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
-    if (!isfinite(u_applied)) {
+    if (!short_lag_prediction_isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }

@@ -5,6 +5,7 @@
 #include "ventilation_fan.h"
 
 #include <math.h>
+#include <stdint.h>
 
 /* What one sample computes, before anything is stored. */
 typedef struct ventilation_fan_sample {
@@ -12,18 +13,46 @@ typedef struct ventilation_fan_sample {
     ventilation_fan_gain_set gains; /* this sample's gains */
 } ventilation_fan_sample;
 
+/* IEEE 754 classification on the bit pattern, not isfinite()/isnan(): those
+ * may be folded to constants under -ffast-math/-ffinite-math-only/-Ofast, the
+ * bit test survives them. Type punning through a union (C99 6.5.2.3, TC3
+ * footnote 82) compiles to a register move and calls nothing; the typedef
+ * below stops the build where double is not 64-bit IEEE. */
+typedef char ventilation_fan_real_is_binary64[(sizeof(ventilation_fan_real) == sizeof(uint64_t)) ? 1 : -1];
+
+typedef union ventilation_fan_bits {
+    ventilation_fan_real value;
+    uint64_t bits;
+} ventilation_fan_bits;
+
+/* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
+static int ventilation_fan_isfinite(ventilation_fan_real x)
+{
+    ventilation_fan_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
+
+/* 1 if x is NaN: exponent all ones and a non-zero fraction. */
+static int ventilation_fan_isnan(ventilation_fan_real x)
+{
+    ventilation_fan_bits b;
+    b.value = x;
+    return (b.bits & UINT64_C(0x7FFFFFFFFFFFFFFF)) > UINT64_C(0x7FF0000000000000);
+}
+
 /* Non-finite inputs: y becomes the model's one-step prediction of y_k from the
  * stored history (the last y if that is not finite either), r the last valid r. */
 static unsigned ventilation_fan_condition(const ventilation_fan_state *s, ventilation_fan_real *y, ventilation_fan_real *r, ventilation_fan_sample *sample)
 {
     unsigned status = 0u;
     (void)sample;
-    if (!isfinite(*y)) {
+    if (!ventilation_fan_isfinite(*y)) {
         const ventilation_fan_real predicted = -s->sdp[0][0]*s->y[0] + s->sdp[1][0]*s->u[0];
-        *y = isfinite(predicted) ? predicted : s->y[0];
+        *y = ventilation_fan_isfinite(predicted) ? predicted : s->y[0];
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
-    if (!isfinite(*r)) {
+    if (!ventilation_fan_isfinite(*r)) {
         *r = s->r;
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
@@ -54,11 +83,11 @@ static int ventilation_fan_finite(const ventilation_fan_gain_set *g)
 {
     int i;
     for (i = 0; i < 1; ++i) {
-        if (!isfinite(g->fbar[i])) {
+        if (!ventilation_fan_isfinite(g->fbar[i])) {
             return 0;
         }
     }
-    return isfinite(g->divisor);
+    return ventilation_fan_isfinite(g->divisor);
 }
 
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
@@ -67,7 +96,7 @@ static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilat
 {
     unsigned status = ventilation_fan_condition(s, y, r, sample);
     ventilation_fan_gains(s, *y, sample);
-    if (!(fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
+    if (!(!ventilation_fan_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
         sample->gains = s->previous;
         status |= VENTILATION_FAN_STATUS_GAINS_HELD;
     }
@@ -89,7 +118,7 @@ static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilati
         s->previous = sample->gains;
     } else {
         for (j = 0; j < 2; ++j) {
-            if (isfinite(sample->sdp[j])) {
+            if (ventilation_fan_isfinite(sample->sdp[j])) {
                 s->sdp[j][0] = sample->sdp[j];
             } else {
                 status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
@@ -128,7 +157,7 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
     /* first pass: the SDPs at the constant state */
     ventilation_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!isfinite(sample->sdp[j])) {
+        if (!ventilation_fan_isfinite(sample->sdp[j])) {
             finite = 0;
         }
         for (i = 0; i < 1; ++i) {
@@ -151,7 +180,7 @@ void ventilation_fan_init(ventilation_fan_state *s)
 void ventilation_fan_init_at(ventilation_fan_state *s, ventilation_fan_real y0, ventilation_fan_real u0)
 {
     ventilation_fan_sample sample = {0}; /* every member defined before use */
-    if (!(isfinite(y0) && isfinite(u0))) {
+    if (!(ventilation_fan_isfinite(y0) && ventilation_fan_isfinite(u0))) {
         ventilation_fan_init(s);
         s->status = VENTILATION_FAN_STATUS_INPUT_FAULT;
     } else if (!ventilation_fan_settle(s, y0, u0, &sample)) {
@@ -170,8 +199,8 @@ ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.12000000000000011*(r - y) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
-    trusted = isfinite(u) && isfinite(sample.gains.divisor) && !(status & VENTILATION_FAN_STATUS_GAINS_HELD);
-    if (!isfinite(u)) {
+    trusted = ventilation_fan_isfinite(u) && ventilation_fan_isfinite(sample.gains.divisor) && !(status & VENTILATION_FAN_STATUS_GAINS_HELD);
+    if (!ventilation_fan_isfinite(u)) {
         u = s->u[0];
         status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
@@ -185,7 +214,7 @@ void ventilation_fan_track(ventilation_fan_state *s, ventilation_fan_real y, ven
     ventilation_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = ventilation_fan_prepare(s, &y, &r, &sample);
-    if (!isfinite(u_applied)) {
+    if (!ventilation_fan_isfinite(u_applied)) {
         u_applied = s->u[0];
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }

@@ -199,7 +199,8 @@ def controller_routine(design: Design) -> FloatRoutine:
         summary=tuple(design_summary(design)),
         settle_command="y0",
         gains_statements=tuple(_gains_body(design, signal_names, real_name)),
-        assignable=f"{abs_divisor} >= {literal(options.b_min)}",
+        # NaN fails the comparison by the bit test, so it holds the gains under finite-math flags too
+        assignable=f"!{model.name}_isnan(sample->gains.divisor) && {abs_divisor} >= {literal(options.b_min)}",
         limits=Limits(limit(options.du_max), limit(options.u_max), limit(options.u_min)),
         zero=literal(0.0),
         real_type=model.real,

@@ -75,7 +75,7 @@ def test_c_api_and_header_structure():
     for flag, value in (("U_LIMIT", 1), ("RATE_LIMIT", 2), ("GAINS_HELD", 4), ("INPUT_FAULT", 8), ("NUMERIC_FAULT", 16)):
         assert f"#define PAPER_EXAMPLE_STATUS_{flag} {value}u" in header
     includes = re.findall(r"#include\s+(\S+)", header + sources.source)
-    assert includes == ['"paper_example.h"', "<math.h>"]
+    assert includes == ['"paper_example.h"', "<math.h>", "<stdint.h>"]  # stdint.h: the bit tests of NAME_isfinite
     for forbidden in ("malloc", "calloc", "free(", "M_PI", "M_E"):
         assert forbidden not in sources.source
 
