@@ -9,13 +9,18 @@ so a second build of the same source compiles nothing.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
+import io
 import os
+import re
 import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -33,6 +38,10 @@ STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 _QUOTED_LINES = 8
 
 _LOADED: dict[str, ModuleType] = {}
+# The file descriptors 1 and 2 are the process's: one capture at a time.
+_CAPTURE_LOCK = threading.Lock()
+# "file:line[:column]: warning: ..." (gcc, clang) or "file(line): warning ..." (MSVC).
+_WARNING = re.compile(r"^(?P<file>.+?)(?::\d+(?::\d+)?:|\(\d+(?:,\d+)?\)\s*:)\s*warning\b", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -262,6 +271,43 @@ def _build(sources: GeneratedSources, module_name: str, directory: Path) -> Path
         shutil.rmtree(scratch, ignore_errors=True)
 
 
+@contextlib.contextmanager
+def _captured_output():
+    """Everything written to stdout and stderr meanwhile, by Python or by the compiler
+    processes setuptools starts (they inherit file descriptors 1 and 2); the text is
+    appended to the yielded list on exit. Nothing reaches the terminal."""
+    text: list[str] = []
+    with _CAPTURE_LOCK, tempfile.TemporaryFile() as sink:
+        python_output = io.StringIO()
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        saved = (os.dup(1), os.dup(2))
+        try:
+            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
+            with contextlib.redirect_stdout(python_output), contextlib.redirect_stderr(python_output):
+                yield text
+        finally:
+            for stream in (sys.stdout, sys.stderr):
+                stream.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+            sink.seek(0)
+            text.append(sink.read().decode("utf-8", errors="replace") + python_output.getvalue())
+
+
+def _generated_file_warnings(output: str, names: tuple[str, ...]) -> str | None:
+    """The compiler output from the first warning located in one of the generated files ``names``."""
+    lines = output.splitlines()
+    for index, line in enumerate(lines):
+        match = _WARNING.match(line.strip())
+        if match and Path(match.group("file").strip()).name in names:
+            return _first_lines("\n".join(lines[index:]))
+    return None
+
+
 def _cffi_build(sources: GeneratedSources, module_name: str, directory: Path, object_file: Path) -> Path:
     import cffi
 
@@ -277,8 +323,17 @@ def _cffi_build(sources: GeneratedSources, module_name: str, directory: Path, ob
         extra_objects=[str(object_file)],
         libraries=["m"],
     )
-    try:
-        library = ffi.compile(tmpdir=str(directory), verbose=False)
-    except (cffi.VerificationError, OSError) as exc:  # cffi wraps compiler failures
-        raise BuildError(f"cffi build of {module_name} in {directory}: {_first_lines(str(exc))}") from None
+    failure = None
+    with _captured_output() as captured:
+        try:
+            library = ffi.compile(tmpdir=str(directory), verbose=False)
+        except (cffi.VerificationError, OSError, SystemExit) as exc:  # cffi wraps compiler failures
+            failure = exc
+    output = captured[0]
+    if failure is not None:
+        raise BuildError(f"cffi build of {module_name} in {directory}: {_first_lines(str(failure))}: {_first_lines(output)}") from None
+    # The wrapper compiles the generated header again, after Python.h: a warning there is a defect too.
+    warnings = _generated_file_warnings(output, (sources.header_name, sources.source_name))
+    if warnings is not None:
+        raise BuildError(f"cffi build of {module_name} in {directory}: the compiler warned in the generated code: {warnings}")
     return Path(library)
