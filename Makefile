@@ -10,7 +10,7 @@ EXAMPLES := $(wildcard examples/*.toml)
 DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind
 TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind
 
-.PHONY: demo test generate firmware figures bench toolchains clean venv
+.PHONY: demo test test-fast generate firmware figures bench toolchains clean venv
 
 venv: $(STAMP)
 
@@ -28,6 +28,10 @@ demo: $(STAMP)
 
 test: $(STAMP) toolchains
 	$(BIN)/python -m pytest -q
+
+# The fast tier: no external tool, no slow test, on two workers (well under a minute).
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 -m "not toolchain and not slow"
 
 # Installs what is missing (as root, or through sudo); without either it says
 # what is missing, and the tests that need it skip locally and fail in CI.
