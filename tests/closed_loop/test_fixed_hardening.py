@@ -16,6 +16,7 @@ from sdpgen.verify import verify
 from tests.conftest import C_SOURCES, EXAMPLES, require
 from tests.helpers.c_harness import run, write
 from tests.helpers.models import RATE_LIMIT, U_LIMIT, _spec
+from tests.helpers.models import fuzz_c_against_twin
 
 # ---------------------------------------------------------------- item 7: min/max/abs alignment
 
@@ -62,22 +63,7 @@ def test_min_max_abs_extreme_integers_c_equals_twin(word, rounding, workdir):
     controller = sdpgen.build(spec, workdir=workdir)
     twin = sdpgen.fixed_twin(controller)
     limit = (1 << (word - 1)) - 1
-    rng = np.random.default_rng(7 + word)
-    picks = [-(limit + 1), limit, 0, 1, -1, 2, -2]
-    seen = 0
-    for k in range(3000):
-        y, r, u = (int(picks[i]) if i < len(picks) else int(rng.integers(-limit, limit + 1)) >> int(rng.integers(0, 14))
-                   for i in rng.integers(0, 10, 3))
-        if k % 500 == 499:
-            controller.init_at_integer(y, u)
-            twin.init_at_integer(y, u)
-        elif k % 7 == 3:
-            controller.track_integer(y, r, u)
-            twin.track_integer(y, r, u)
-        else:
-            assert controller.step_integer(y, r) == twin.step_integer(y, r), k
-        assert controller.status == twin.status, k
-        seen |= controller.status
+    seen = fuzz_c_against_twin(controller, twin, word, 7 + word, [-(limit + 1), limit, 0, 1, -1, 2, -2], 14)
     assert seen & SATURATED
 
 

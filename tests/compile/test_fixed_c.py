@@ -16,6 +16,7 @@ from sdpgen.spec import spec_from_mapping
 
 from tests.conftest import EXAMPLES, STRICT_FLAGS
 from tests.helpers.models import _spec
+from tests.helpers.models import fuzz_c_against_twin
 
 
 def test_conversions_match_the_generated_c(workdir):
@@ -84,21 +85,6 @@ def test_extreme_integers_c_equals_twin(word, b, workdir):
     controller = sdpgen.build(spec, workdir=workdir)
     twin = sdpgen.fixed_twin(controller)
     limit = (1 << (word - 1)) - 1
-    rng = np.random.default_rng(word)
-    picks = [-(limit + 1), limit, 0, 1, -1]
-    seen = 0
-    for k in range(3000):
-        y, r, u = (int(picks[i]) if i < len(picks) else int(rng.integers(-limit, limit + 1)) >> int(rng.integers(0, 12))
-                   for i in rng.integers(0, 8, 3))
-        if k % 500 == 499:
-            controller.init_at_integer(y, u)
-            twin.init_at_integer(y, u)
-        elif k % 7 == 3:
-            controller.track_integer(y, r, u)
-            twin.track_integer(y, r, u)
-        else:
-            assert controller.step_integer(y, r) == twin.step_integer(y, r), k
-        assert controller.status == twin.status, k
-        seen |= controller.status
+    seen = fuzz_c_against_twin(controller, twin, word, word, [-(limit + 1), limit, 0, 1, -1], 12)
     assert seen & SATURATED  # the saturating paths were exercised
     assert bool(seen & 4) == ("sin" in b)  # held gains where b can pass through zero

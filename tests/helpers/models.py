@@ -116,3 +116,27 @@ def short_lag_mapping(mode, real="double", plant=None):
     if plant:
         mapping["plant"] = plant
     return mapping
+
+
+def fuzz_c_against_twin(controller, twin, word: int, seed: int, picks: list[int], shifts: int, steps: int = 3000) -> int:
+    """Drive a fixed-point C controller and its twin with integers at and near the word's limits
+    (steps, tracks and init_at), asserting they agree bit for bit; returns the union of status flags."""
+    import numpy as np
+
+    limit = (1 << (word - 1)) - 1
+    rng = np.random.default_rng(seed)
+    seen = 0
+    for k in range(steps):
+        y, r, u = (int(picks[i]) if i < len(picks) else int(rng.integers(-limit, limit + 1)) >> int(rng.integers(0, shifts))
+                   for i in rng.integers(0, len(picks) + 3, 3))
+        if k % 500 == 499:
+            controller.init_at_integer(y, u)
+            twin.init_at_integer(y, u)
+        elif k % 7 == 3:
+            controller.track_integer(y, r, u)
+            twin.track_integer(y, r, u)
+        else:
+            assert controller.step_integer(y, r) == twin.step_integer(y, r), k
+        assert controller.status == twin.status, k
+        seen |= controller.status
+    return seen

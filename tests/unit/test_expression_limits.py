@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import sdpgen
 from sdpgen import SpecError, load_model
 from sdpgen.design import symbolic_model
 from sdpgen.expr import MAX_DEPTH, MAX_TEXT, compile_numeric, format_expression, parse_expression, signals_in, tables_in
