@@ -15,8 +15,7 @@ from sdpgen.verify import verify
 
 from tests.conftest import C_SOURCES, EXAMPLES, require
 from tests.helpers.c_harness import run, write
-from tests.helpers.models import RATE_LIMIT, U_LIMIT, _spec
-from tests.helpers.models import fuzz_c_against_twin
+from tests.helpers.models import RATE_LIMIT, U_LIMIT, _spec, fuzz_c_against_twin
 
 # ---------------------------------------------------------------- item 7: min/max/abs alignment
 
