@@ -35,21 +35,6 @@ static paper_example_q_wide paper_example_q_down(paper_example_q_wide x, int bit
     return x >= 0 ? x >> bits : ~(~x >> bits);
 }
 
-/* x * 2^bits, saturated to the intermediate range. */
-static paper_example_q_wide paper_example_q_up(paper_example_q_wide x, int bits, unsigned *status)
-{
-    const paper_example_q_wide bound = PAPER_EXAMPLE_Q_WIDE_MAX >> bits;
-    if (x > bound) {
-        *status |= PAPER_EXAMPLE_Q_STATUS_SATURATED;
-        return PAPER_EXAMPLE_Q_WIDE_MAX;
-    }
-    if (x < -bound) {
-        *status |= PAPER_EXAMPLE_Q_STATUS_SATURATED;
-        return -PAPER_EXAMPLE_Q_WIDE_MAX;
-    }
-    return x * ((paper_example_q_wide)1 << bits);
-}
-
 /* n / d rounded half away from zero, saturated; d == 0 saturates too. */
 static paper_example_q_int paper_example_q_divide(paper_example_q_wide n, paper_example_q_wide d, unsigned *status)
 {
@@ -221,26 +206,9 @@ paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example
     paper_example_q_prepare(s, y, &sample, status);
     {
         /* incremental control law (general eq. 18), multiplied through by b_tau */
-        const paper_example_q_int v82 = (paper_example_q_int)-y; /* Q2.29 */
-        const paper_example_q_int v83 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->y[0] + (paper_example_q_wide)v82), 3, status), status); /* */
-        const paper_example_q_int v86 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->previous.fbar[0] - (paper_example_q_wide)sample.gains.fbar[0]), 2, status), status); /* Q0.31 */
-        const paper_example_q_int v88 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)sample.gains.fbar[0] * v83, 2) + paper_example_q_down((paper_example_q_wide)s->y[0] * v86, 1)), 28), status); /* Q0.31 */
-        const paper_example_q_int v90 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->y[1] - (paper_example_q_wide)s->y[0]), 3, status), status); /* */
-        const paper_example_q_int v93 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->previous.fbar[1] - (paper_example_q_wide)sample.gains.fbar[1]), 2, status), status); /* Q2.29 */
-        const paper_example_q_int v95 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)sample.gains.fbar[1] * v90, 2) + paper_example_q_down((paper_example_q_wide)s->y[1] * v93, 1)), 29), status); /* Q3.28 */
-        const paper_example_q_int v97 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->y[2] - (paper_example_q_wide)s->y[1]), 3, status), status); /* */
-        const paper_example_q_int v100 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->previous.fbar[2] - (paper_example_q_wide)sample.gains.fbar[2]), 3, status), status); /* Q2.29 */
-        const paper_example_q_int v102 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)sample.gains.fbar[2] * v97, 1) + paper_example_q_down((paper_example_q_wide)s->y[2] * v100, 1)), 30), status); /* Q4.27 */
-        const paper_example_q_int v104 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->u[1] - (paper_example_q_wide)s->u[0]), 3, status), status); /* Q1.30 */
-        const paper_example_q_int v107 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->previous.bg[0] - (paper_example_q_wide)sample.gains.bg[0]), 5, status), status); /* */
-        const paper_example_q_int v109 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)sample.gains.bg[0] * v104, 1) + paper_example_q_down((paper_example_q_wide)s->u[1] * v107, 3)), 29), status); /* Q3.28 */
-        const paper_example_q_int v111 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->u[2] - (paper_example_q_wide)s->u[1]), 3, status), status); /* Q1.30 */
-        const paper_example_q_int v114 = paper_example_q_narrow(paper_example_q_up(((paper_example_q_wide)s->previous.bg[1] - (paper_example_q_wide)sample.gains.bg[1]), 3, status), status); /* Q2.29 */
-        const paper_example_q_int v116 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)sample.gains.bg[1] * v111, 1) + paper_example_q_down((paper_example_q_wide)s->u[2] * v114, 1)), 28), status); /* Q4.27 */
-        const paper_example_q_int v118 = paper_example_q_narrow((paper_example_q_wide)r * INT64_C(2) + (paper_example_q_wide)v82, status); /* Q2.29 */
-        const paper_example_q_int v120 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)s->u[0] * s->previous.divisor, 1) + (paper_example_q_wide)v88 * INT64_C(8388608) + (paper_example_q_wide)v95 * INT64_C(67108864) + (paper_example_q_wide)v102 * INT64_C(134217728) + (paper_example_q_wide)v109 * INT64_C(67108864) + (paper_example_q_wide)v116 * INT64_C(134217728) + paper_example_q_down((paper_example_q_wide)INT32_C(1622879163) * v118, 11)), 28), status); /* Q5.26 */
+        const paper_example_q_int v101 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)r * INT32_C(1622879163), 13) - paper_example_q_down((paper_example_q_wide)y * INT32_C(1622879163), 14) + paper_example_q_down((paper_example_q_wide)s->u[1] * s->previous.bg[0], 4) + paper_example_q_down((paper_example_q_wide)s->u[2] * s->previous.bg[1], 2) + paper_example_q_down((paper_example_q_wide)s->u[0] * s->previous.divisor, 4) + paper_example_q_down((paper_example_q_wide)s->y[0] * s->previous.fbar[0], 7) + paper_example_q_down((paper_example_q_wide)s->y[1] * s->previous.fbar[1], 5) + paper_example_q_down((paper_example_q_wide)s->y[2] * s->previous.fbar[2], 4) - paper_example_q_down((paper_example_q_wide)s->u[0] * sample.gains.bg[0], 4) - paper_example_q_down((paper_example_q_wide)s->u[1] * sample.gains.bg[1], 2) - paper_example_q_down((paper_example_q_wide)y * sample.gains.fbar[0], 7) - paper_example_q_down((paper_example_q_wide)s->y[0] * sample.gains.fbar[1], 5) - paper_example_q_down((paper_example_q_wide)s->y[1] * sample.gains.fbar[2], 4)), 25), status); /* Q5.26 */
         /* the one division per sample */
-        u = paper_example_q_divide((paper_example_q_wide)v120 * INT64_C(536870912), (paper_example_q_wide)sample.gains.divisor, status);
+        u = paper_example_q_divide((paper_example_q_wide)v101 * INT64_C(536870912), (paper_example_q_wide)sample.gains.divisor, status);
     }
     paper_example_q_commit(s, &sample, y, r, u);
     s->status = flags;

@@ -11,7 +11,7 @@
  * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-3], D(1) = 0.02361599999999997
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  * Fixed point: 32-bit values, 64-bit intermediates, rounding nearest, formats from the verification run's ranges x headroom 2 (or [codegen.fixed] ranges)
- * Cross-check: naive interval propagation encloses the run's ranges but would widen them by up to 4.5 bits (at v88), so formats come from the run
+ * Cross-check: naive interval propagation encloses the run's ranges but would widen them by up to 4.2 bits (at v67), so formats come from the run
  * Functions replaced by lookup tables (linear interpolation; the error is the table's alone):
  *   atan(x) on [-6.58342, 2.29158]: max error 0.000317
  *

@@ -220,7 +220,7 @@ class Design:
     solution: Solution  # gains in terms of SDP value symbols, as solved
     assignments: tuple[Assignment, ...]  # the solution's assignments after constant folding
     sdps: tuple[StoredSdp, ...]  # non-constant SDPs, in model order (a1 .. an, b)
-    numerator: sp.Expr  # b(tau) u_k by the incremental law, as b(tau)_{k-1} u_{k-1} + differences
+    numerator: sp.Expr  # b(tau) u_k by the incremental law, expanded as the paper writes it (the fixed-point build: exact at rest in integers)
     increment: sp.Expr  # b(tau)_k (u_k - u_{k-1}): u_k = u_{k-1} + increment / DIVISOR, exact at steady state
     previous: tuple[tuple[sp.Symbol, sp.Expr], ...]  # (stored previous value, this sample's value)
     prediction: sp.Expr  # the model's one-step prediction of y_k from the stored history
@@ -345,15 +345,17 @@ def _sdp_value(sdp: Sdp, s: int) -> sp.Expr:
 
 
 def _incremental_law(model: SymbolicModel, solution: Solution, constants: dict[sp.Symbol, sp.Expr]) -> tuple[sp.Expr, sp.Expr, tuple]:
-    """The incremental law (general eq. 18) times b(tau), in a form exact at steady state.
+    """The incremental law (general eq. 18) times b(tau), in two arithmetic forms.
 
-    Each pair c_k x_j - c_{k-1} x_{j+1} of the law is written
-    c_k (x_j - x_{j+1}) + (c_k - c_{k-1}) x_{j+1} (sign folded in), so every
-    term is a difference that is exactly zero when the loop is at rest, at any
-    operating point. Returns the numerator b(tau)_{k-1} u_{k-1} + law terms
-    (b(tau)_k u_k), the increment (b(tau)_{k-1} - b(tau)_k) u_{k-1} + law terms
-    (so u_k = u_{k-1} + increment / b(tau)_k), and the previous-sample values
-    they read. Unevaluated sums and products keep SymPy from expanding them.
+    For floating point the increment: each pair c_k x_j - c_{k-1} x_{j+1} of
+    the law is written c_k (x_j - x_{j+1}) + (c_k - c_{k-1}) x_{j+1} (sign folded
+    in), so every term is a difference that is exactly zero when the loop is
+    at rest, at any operating point, and u_k = u_{k-1} + increment / b(tau)_k;
+    the expanded law would cancel large equal products in rounded arithmetic.
+    For fixed point the numerator b(tau)_k u_k as the paper writes it: integer
+    products of equal operands cancel exactly at rest, and the expanded form
+    needs fewer operations. Unevaluated sums and products keep SymPy from
+    expanding the increment. Also returns the previous-sample values both read.
     """
     n, tau = model.n, model.delay
     previous_f = tuple(sp.Symbol(f"{f.name}_prev", real=True) for f in solution.fbar)
@@ -374,7 +376,12 @@ def _incremental_law(model: SymbolicModel, solution: Solution, constants: dict[s
     terms = [minus_pair(solution.fbar[i], previous_f[i], y[i], y[i + 1]) for i in range(n)]
     terms += [minus_pair(solution.bg[i - 1], previous_bg[i - 1], u[i], u[i + 1]) for i in range(1, tau)]
     terms.append(sp.Mul(solution.dc_gain, sp.Add(R_SYMBOL, -y[0]), evaluate=False))
-    numerator = sp.Add(sp.Mul(previous_divisor, u[1]), *terms, evaluate=False)
+    numerator = (
+        previous_divisor * u[1]
+        - sp.Add(*(solution.fbar[i] * y[i] - previous_f[i] * y[i + 1] for i in range(n)))
+        - sp.Add(*(solution.bg[i - 1] * u[i] - previous_bg[i - 1] * u[i + 1] for i in range(1, tau)))
+        + solution.dc_gain * (R_SYMBOL - y[0])
+    ).xreplace(constants)
     increment = sp.Add(sp.Mul(sp.Add(previous_divisor, -DIVISOR), u[1], evaluate=False), *terms, evaluate=False)
     previous = tuple(zip(previous_f, (f.xreplace(constants) for f in solution.fbar)))
     previous += tuple(zip(previous_bg, (g.xreplace(constants) for g in solution.bg)))

@@ -70,3 +70,17 @@ def test_paper_example_at_1e5_is_bumpless(controller):
     controller.init_at(1e5, -3.0)
     assert controller.step(1e5, 1e5) == -3.0
     assert controller.status == 0
+
+
+def test_fixed_point_is_exact_at_rest_to_the_quantum_of_u():
+    # the fixed-point build keeps the law as the paper writes it: at rest equal integer
+    # products cancel exactly, so u_k is u0 as stored, within one quantum of u's format
+
+    spec = sdpgen.load_model(EXAMPLES / "paper_example_q.toml")
+    controller = sdpgen.build(spec)
+    quantum = 2.0 ** -controller.program.slot_frac("u")
+    for y0 in (0.0, 0.5, 1.0, 1.5, -0.5):
+        u0 = equilibrium_input(spec, y0)
+        controller.init_at(y0, u0)
+        for _ in range(3):
+            assert abs(controller.step(y0, y0) - u0) <= quantum and controller.status == 0, y0
