@@ -30,7 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("codegen",),
     ("compile",),
     ("pipeline",),
-    ("verify", "analysis", "testing"),
+    ("verify", "analysis", "identification", "testing"),
     ("pytest_plugin", "cli"),
 )
 RANK = {unit: rank for rank, units in enumerate(LAYERS) for unit in units}

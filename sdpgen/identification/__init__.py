@@ -1,0 +1,11 @@
+"""Identification: from logged plant data to an SDP model file.
+
+The stage before the spec in the pipeline (data -> identify -> spec): a CSV
+log is read (``data``), each SDP is estimated as a random walk or integrated
+random walk along its sorted scheduling variable by backfitting with a
+Kalman filter and fixed-interval smoother (``estimate``), a structure search
+picks n, the delay and the scheduling variables by a stated criterion
+(``search``), the SDPs become lookup tables refined by the simulation error
+(``tables``), and the result is a complete model file (``model_text``).
+``validate`` judges any model file against a log by free-run simulation.
+"""
