@@ -7,8 +7,9 @@ on stderr, never a traceback; ``--debug`` adds the traceback of an internal
 error.
 
 Each subcommand is an ``add_NAME(commands)`` that declares its options and
-sets ``run``, a function of the parsed arguments and the loaded spec;
-adding a subcommand is one entry in :data:`SUBCOMMANDS`.
+sets ``run``, a function of the parsed arguments and the loaded spec (a
+subcommand that reads no model file sets ``needs_spec=False`` and gets
+None); adding a subcommand is one entry in :data:`SUBCOMMANDS`.
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sdpgen`` console script; returns the exit code."""
     arguments = _parser().parse_args(argv)
     try:
-        return arguments.run(arguments, load_spec(arguments.spec))
+        spec = load_spec(arguments.spec) if getattr(arguments, "needs_spec", True) else None
+        return arguments.run(arguments, spec)
     except BuildError as exc:
         print(f"sdpgen: error: {exc}", file=sys.stderr)
         return EXIT_BUILD_FAILED
