@@ -76,8 +76,8 @@ class Controller(ControllerBase):
         The cffi module built from the model's generated C.
     """
 
-    def __init__(self, spec: Spec, compiled: CompiledController):
-        self.spec = spec
+    def __init__(self, model: Spec, compiled: CompiledController):
+        self.spec = model
         self.compiled = compiled
         self._state = compiled.ffi.new(f"{compiled.name}_state *")
         self._init = getattr(compiled.lib, f"{compiled.name}_init")
@@ -135,12 +135,12 @@ class FixedController(Controller):
     program both the C and :class:`sdpgen.fixedpoint.FixedTwin` were made from.
     """
 
-    def __init__(self, spec: Spec, compiled: CompiledController, program: Any):
+    def __init__(self, model: Spec, compiled: CompiledController, program: Any):
         self.program = program
         lib, name = compiled.lib, compiled.name
-        self._from_real = {signal: getattr(lib, f"{name}_{signal}_from_real") for signal in ("y", "r", "u") + spec.model.signals}
+        self._from_real = {signal: getattr(lib, f"{name}_{signal}_from_real") for signal in ("y", "r", "u") + model.model.signals}
         self._u_to_real = getattr(lib, f"{name}_u_to_real")
-        super().__init__(spec, compiled)
+        super().__init__(model, compiled)
 
     def clone(self) -> "FixedController":
         """Another controller of the same compiled model, with its own state (zero history)."""

@@ -22,7 +22,7 @@ __all__ = ["Trace", "closed_loop"]
 class Trace:
     """A closed-loop run; arrays indexed by sample k."""
 
-    spec: Spec  # the controller's model file
+    model: Spec  # the controller's model file (its spec; the public name the field has always had)
     k: np.ndarray  # 0 .. steps-1
     r: np.ndarray  # command r_k
     y: np.ndarray  # measured output y_k
@@ -36,9 +36,9 @@ class Trace:
     status: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
-    def model(self) -> Spec:
-        """The spec under its public name (``sdpgen.Model``); the same object as :attr:`spec`."""
-        return self.spec
+    def spec(self) -> Spec:
+        """The controller's model file: the same object as :attr:`model`, by the name the package uses."""
+        return self.model
 
     def sdp(self, name: str) -> np.ndarray:
         """The values of one SDP (``"a1"`` .. ``"b"``) over the run."""
@@ -111,7 +111,7 @@ def closed_loop(
         plant.apply(k, u[k])
     d = characteristic_polynomial(spec.design.poles)
     return Trace(
-        spec=spec,
+        model=spec,
         k=np.arange(count),
         r=r,
         y=y,
