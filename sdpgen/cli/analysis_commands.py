@@ -116,7 +116,7 @@ def run_montecarlo(arguments: argparse.Namespace, spec: Spec) -> int:
     if arguments.plot:
         figure_format(arguments.plot)
     nominal = build(spec)
-    result = monte_carlo(spec, nominal.clone, arguments.runs, spread(arguments.param_spread), arguments.noise, arguments.seed)
+    result = monte_carlo(spec, nominal.clone, arguments.runs, spread(arguments.param_spread), arguments.noise, arguments.seed, progress=sys.stderr)
     summary = result.summary()
     if arguments.plot:
         plot_envelope(result, arguments.plot, f"{spec.name}: Monte Carlo envelope")
