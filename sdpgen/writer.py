@@ -1,18 +1,22 @@
-"""The one writer: generated C (both files or neither) and CSV traces."""
+"""The one writer: generated C (both files or neither), CSV traces, text and figures."""
 
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 import uuid
 from pathlib import Path
-from typing import Protocol, Sequence
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 
 from .errors import OutputError
 
-__all__ = ["SourceFiles", "write_sources", "write_csv", "write_text", "write_bytes"]
+__all__ = ["SourceFiles", "write_sources", "write_csv", "write_text", "write_bytes", "figure_format", "write_figure", "FIGURE_FORMATS"]
+
+#: The figure formats a plot's file suffix may name.
+FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 
 
 class SourceFiles(Protocol):
@@ -164,3 +168,28 @@ def write_bytes(path: str | Path, data: bytes) -> Path:
         if temporary is not None and temporary.exists():
             temporary.unlink()
     return target
+
+
+def figure_format(path: str | Path) -> str:
+    """The matplotlib format ``path``'s suffix names; an unknown suffix is an OutputError."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in FIGURE_FORMATS:
+        raise OutputError(f"{path}: unsupported figure format (expected .png, .pdf or .svg, got {suffix!r})")
+    return FIGURE_FORMATS[suffix]
+
+
+def write_figure(figure: Any, path: str | Path) -> Path:
+    """Render a matplotlib figure in the format ``path``'s suffix names, in memory, then write it atomically.
+
+    No creation date goes into PDF or SVG metadata: the same figure gives the same bytes.
+
+    Raises
+    ------
+    OutputError
+        An unknown suffix, or the file cannot be written.
+    """
+    kind = figure_format(path)
+    metadata = {"CreationDate": None} if kind == "pdf" else {"Date": None} if kind == "svg" else {}
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format=kind, dpi=110, metadata=metadata)
+    return write_bytes(path, buffer.getvalue())

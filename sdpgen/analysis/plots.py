@@ -5,15 +5,12 @@ Figures are rendered to bytes here and written through :mod:`sdpgen.writer`.
 
 from __future__ import annotations
 
-import io
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import OutputError
 from ..sim import Trace
-from ..writer import write_bytes
+from ..writer import FIGURE_FORMATS, figure_format, write_figure
 from .montecarlo import MonteCarlo
 
 __all__ = ["plot_response", "plot_sdps", "plot_envelope", "figure_format", "FIGURE_FORMATS"]
@@ -26,27 +23,6 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-#: The figure formats a plot's file suffix may name.
-FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
-
-
-def figure_format(path: str) -> str:
-    """The matplotlib format ``path``'s suffix names; an unknown suffix is an OutputError."""
-    suffix = Path(path).suffix.lower()
-    if suffix not in FIGURE_FORMATS:
-        raise OutputError(f"{path}: unsupported figure format (expected .png, .pdf or .svg, got {suffix!r})")
-    return FIGURE_FORMATS[suffix]
-
-
-def _save(figure: Any, path: str) -> None:
-    """Render in the format the suffix names, in memory; the writer puts it on disk."""
-    buffer = io.BytesIO()
-    # no creation date in PDF or SVG metadata: the same figure gives the same bytes
-    metadata = {"CreationDate": None} if figure_format(path) == "pdf" else {"Date": None} if figure_format(path) == "svg" else {}
-    figure.savefig(buffer, format=figure_format(path), dpi=110, metadata=metadata)
-    write_bytes(path, buffer.getvalue())
 
 
 def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | None = None) -> Any:
@@ -72,7 +48,7 @@ def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | N
     lower.grid(alpha=0.3)
     upper.set_title(title or "SDP/PIP closed loop")
     figure.tight_layout()
-    _save(figure, path)
+    write_figure(figure, path)
     plt.close(figure)
     return figure  # closed, but its axes and lines can still be inspected
 
@@ -91,7 +67,7 @@ def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
     axes.legend(fontsize=8)
     axes.set_title(title or "State dependent parameters")
     figure.tight_layout()
-    _save(figure, path)
+    write_figure(figure, path)
     plt.close(figure)
     return figure  # closed, but its axes and lines can still be inspected
 
@@ -116,6 +92,6 @@ def plot_envelope(result: MonteCarlo, path: str, title: str | None = None) -> An
     axes.legend(fontsize=8)
     axes.set_title(title or f"Monte Carlo: {result.runs} runs, spread {100 * result.spread:g} %, noise {result.noise:g}")
     figure.tight_layout()
-    _save(figure, path)
+    write_figure(figure, path)
     plt.close(figure)
     return figure  # closed, but its axes and lines can still be inspected
