@@ -1,0 +1,229 @@
+"""Logged plant data: the CSV format ``sdpgen identify`` and ``sdpgen validate`` read.
+
+One header row names the columns; ``u`` (the input) and ``y`` (the output)
+are required, the measured signals are the columns the caller names, and
+every other column (``k``, ``t``, ...) is ignored without being read. Lines
+whose first non-blank character is ``#`` and blank lines are skipped; the
+text is UTF-8 (a byte-order mark is allowed); cells are separated by commas,
+with spaces around them tolerated.
+
+Missing values: an empty cell or ``nan`` (any case) in a column that is used
+makes its row missing. Missing rows are dropped at the start and the end of
+the record only; a missing row inside the record is an error, because
+dropping it would shift every lag after it (the samples must stay equally
+spaced). Infinities are an error. At least :data:`MIN_SAMPLES` samples must
+remain, and the input must take at least two distinct values (a constant
+input does not excite the plant).
+
+Every error is one :class:`~sdpgen.errors.SpecError` line,
+``FILE: FIELD: what is wrong (expected ..., got ...)``, quoting at most a
+short excerpt of one bad cell; nothing in the file is evaluated as code.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import SpecError, located
+from ..expr.parse import SHORT, excerpt, short
+from ..spec.files import FileRefused, read_limited
+from ..spec.schema import MAX_DATA_FILE
+
+__all__ = ["Log", "read_log", "log_from_arrays", "MIN_SAMPLES", "MAX_DATA_FILE"]
+
+#: The fewest samples a record may have (after missing rows at its ends are dropped).
+MIN_SAMPLES = 20
+
+_FINITE = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+_MISSING = {"", "nan", "+nan", "-nan"}
+_INFINITE = {"inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
+_SHOWN_NAMES = 12  # header names listed in a message, at most
+
+
+@dataclass(frozen=True, eq=False)
+class Log:
+    """A logged record: the input u, the output y and the measured signals, equally spaced.
+
+    ``rows`` holds, for each kept sample, its 1-based line number in the file
+    (for a log made from arrays, its 0-based index there). The arrays are
+    read-only.
+    """
+
+    source: str
+    u: np.ndarray
+    y: np.ndarray
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+    @property
+    def samples(self) -> int:
+        """The number of samples N."""
+        return len(self.y)
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+
+def read_log(path: str | Path, signals: Sequence[str] = ()) -> Log:
+    """Read a CSV log: the columns ``u``, ``y`` and the measured ``signals``, in the order asked.
+
+    The file must be a regular file of at most ``MAX_DATA_FILE`` bytes
+    (64 MiB). See the module docstring (and docs/identification.md) for
+    the format and the rules.
+
+    Raises
+    ------
+    SpecError
+        One line naming the file, the row or column, and what is wrong.
+    """
+    source = str(path)
+    names = _requested(source, signals)
+    try:
+        raw = read_limited(Path(path), MAX_DATA_FILE)
+    except FileRefused as exc:
+        reason = f"data file {exc}" if str(exc).startswith("too large") else f"cannot read the data file: {exc}"
+        raise SpecError(located(source, "", reason)) from None
+    try:
+        text = raw.decode("utf-8-sig")  # a UTF-8 byte-order mark is allowed
+    except UnicodeDecodeError as exc:
+        raise SpecError(located(source, "", f"not UTF-8 text (byte {exc.start})")) from None
+    lines = _data_lines(text)
+    header_row, header = next(lines, (0, None))
+    if header is None:
+        raise SpecError(located(source, "header", f"no header row (expected a row naming the columns {', '.join(names)}, got an empty file)"))
+    positions = _positions(source, header_row, header, names)
+    columns: list[list[float]] = [[] for _ in names]
+    rows: list[int] = []
+    for number, cells in lines:
+        if len(cells) != len(header):
+            raise SpecError(located(source, f"row {number}", f"wrong number of cells (expected {len(header)} as in the header, got {len(cells)})"))
+        for column, position, name in zip(columns, positions, names):
+            column.append(_cell(source, number, name, cells[position]))
+        rows.append(number)
+    return _checked_log(source, names, [np.array(column, dtype=float) for column in columns], np.array(rows, dtype=int), "row")
+
+
+def log_from_arrays(u: Iterable[float], y: Iterable[float], signals: Mapping[str, Iterable[float]] | None = None,
+                    source: str = "<arrays>") -> Log:
+    """A :class:`Log` from arrays, with the rules of :func:`read_log` (missing values are NaN).
+
+    Raises
+    ------
+    SpecError
+        Arrays of different lengths, infinities, missing values inside the
+        record, too few samples, a constant input.
+    """
+    given = dict(signals or {})
+    names = _requested(source, tuple(given))
+    arrays = []
+    for name, values in zip(names, [u, y, *given.values()]):
+        try:
+            array = np.array(values, dtype=float)
+        except (TypeError, ValueError):
+            raise SpecError(located(source, name, "not numbers (expected a sequence of floats)")) from None
+        if array.ndim != 1:
+            raise SpecError(located(source, name, f"not a sequence (expected a 1-D array, got {array.ndim} dimensions)"))
+        arrays.append(array)
+    if len({len(array) for array in arrays}) > 1:
+        lengths = ", ".join(f"{name} {len(array)}" for name, array in zip(names, arrays))
+        raise SpecError(located(source, "", f"arrays of different lengths (expected one length, got {lengths})"))
+    for name, array in zip(names, arrays):
+        if np.isinf(array).any():
+            index = int(np.flatnonzero(np.isinf(array))[0])
+            raise SpecError(located(source, f"sample {index}", f"{name} is not finite (expected a finite number or NaN for missing, got {array[index]!r})"))
+    return _checked_log(source, names, arrays, np.arange(len(arrays[0])), "sample")
+
+
+def _requested(source: str, signals: Sequence[str]) -> tuple[str, ...]:
+    """``u``, ``y`` and the signal names, checked: distinct, non-empty strings other than u and y."""
+    if isinstance(signals, str):
+        raise SpecError(located(source, "signals", f"expected a sequence of column names, got the string {excerpt(signals, SHORT)}"))
+    names = ["u", "y"]
+    for name in signals:
+        if not isinstance(name, str) or not name.strip():
+            raise SpecError(located(source, "signals", f"not a column name (expected a non-empty string, got {short(repr(name))})"))
+        if name in names:
+            raise SpecError(located(source, "signals", f"named twice or as u or y (expected distinct measured-signal columns, got {short(repr(name))})"))
+        names.append(name)
+    return tuple(names)
+
+
+def _data_lines(text: str) -> Iterable[tuple[int, list[str]]]:
+    """(1-based line number, stripped cells) of every line that is neither blank nor a ``#`` comment."""
+    for number, line in enumerate(text.split("\n"), start=1):
+        stripped = line.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        cells = line.split(",") if '"' not in line else next(csv.reader([line], skipinitialspace=True), [])
+        yield number, [cell.strip() for cell in cells]
+
+
+def _positions(source: str, row: int, header: list[str], names: tuple[str, ...]) -> list[int]:
+    """The column of each requested name; duplicates and missing names are errors."""
+    seen: dict[str, int] = {}
+    for position, name in enumerate(header):
+        if name and name in seen:
+            raise SpecError(located(source, f"header (row {row})", f"column {excerpt(name, SHORT)} named twice (expected distinct column names, got columns {seen[name] + 1} and {position + 1})"))
+        seen.setdefault(name, position)
+    missing = [name for name in names if name not in seen]
+    if missing:
+        shown = ", ".join(excerpt(name, SHORT) for name in header[:_SHOWN_NAMES]) + (", ..." if len(header) > _SHOWN_NAMES else "")
+        plural = "s" if len(missing) > 1 else ""
+        raise SpecError(located(source, f"header (row {row})", f"missing column{plural} {', '.join(missing)} (expected a header row naming {', '.join(names)}; the header has {shown})"))
+    return [seen[name] for name in names]
+
+
+def _cell(source: str, row: int, name: str, cell: str) -> float:
+    """The number in ``cell``; NaN when it is missing (empty or nan)."""
+    if _FINITE.fullmatch(cell):
+        value = float(cell)
+        if math.isfinite(value):
+            return value
+        raise SpecError(located(source, f"row {row}, column {name}", f"not finite (expected a finite double, got {excerpt(cell, SHORT)})"))
+    lowered = cell.lower()
+    if lowered in _MISSING:
+        return math.nan
+    if lowered in _INFINITE:
+        raise SpecError(located(source, f"row {row}, column {name}", f"not finite (expected a finite number, or an empty cell or nan for a missing value, got {excerpt(cell, SHORT)})"))
+    raise SpecError(located(source, f"row {row}, column {name}", f"not a number (expected a decimal number such as 1.5 or -2e-3, got {excerpt(cell, SHORT)})"))
+
+
+def _checked_log(source: str, names: tuple[str, ...], columns: list[np.ndarray], rows: np.ndarray, unit: str) -> Log:
+    """The record with missing rows at its ends dropped, after the rules on missing values, length and excitation."""
+    missing = np.zeros(len(rows), dtype=bool)
+    for column in columns:
+        missing |= np.isnan(column)
+    present = np.flatnonzero(~missing)
+    if len(present) == 0:
+        raise SpecError(located(source, "samples", f"too few samples (expected at least {MIN_SAMPLES} {unit}s with {', '.join(names)}, got 0)"))
+    first, last = int(present[0]), int(present[-1])
+    inside = np.flatnonzero(missing[first:last + 1])
+    if len(inside):
+        index = first + int(inside[0])
+        name = next(name for name, column in zip(names, columns) if np.isnan(column[index]))
+        raise SpecError(located(
+            source, f"{unit} {rows[index]}, column {name}",
+            "missing value inside the record (expected a number: only rows at the start or the end of the record may have "
+            "missing values, since dropping a row inside it would shift every lag after it; got an empty cell or nan)",
+        ))
+    kept = slice(first, last + 1)
+    columns = [column[kept].copy() for column in columns]
+    rows = rows[kept].copy()
+    if len(rows) < MIN_SAMPLES:
+        raise SpecError(located(source, "samples", f"too few samples (expected at least {MIN_SAMPLES} {unit}s with {', '.join(names)}, got {len(rows)})"))
+    u = columns[0]
+    if np.unique(u).size < 2 or not np.std(u) > 0.0:
+        raise SpecError(located(
+            source, "column u",
+            f"the input does not excite the plant (expected u to take at least 2 distinct values, got {short(repr(float(u[0])))} in all {len(u)} samples)",
+        ))
+    for array in (*columns, rows):
+        array.setflags(write=False)
+    return Log(source=source, u=u, y=columns[1], signals=dict(zip(names[2:], columns[2:])), rows=rows)
