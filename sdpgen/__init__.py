@@ -22,6 +22,7 @@ from . import linear, testing  # noqa: E402
 from .compile import Controller, FixedController  # noqa: E402
 from .errors import BuildError, DesignError, OutputError, SdpgenError, SpecError  # noqa: E402
 from .fixedpoint import FixedTwin  # noqa: E402
+from .identification import Log, Validation, read_log, simulate_open_loop, validate  # noqa: E402
 from .pipeline import build, fixed_twin  # noqa: E402
 from .sim import PastValues, Plant, Trace, closed_loop, reference_controller  # noqa: E402
 from .spec import Spec as Model  # noqa: E402
@@ -48,4 +49,9 @@ __all__ = [
     "DesignError",
     "BuildError",
     "OutputError",
+    "read_log",
+    "Log",
+    "simulate_open_loop",
+    "validate",
+    "Validation",
 ]
