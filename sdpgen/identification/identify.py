@@ -1,0 +1,242 @@
+"""``identify``: from logged u, y (and measured signals) to a complete SDP model file.
+
+Stage (a) (:mod:`.estimate`) on the structures of the search (:mod:`.search`);
+stage (b) (:mod:`.tables`) on the best FINAL_CANDIDATES of the ranking; the
+one written is the one with the smallest simulation-error BIC,
+N ln(mean squared simulation error) + P ln N with P the number of table values
+and constants (control design needs a model that simulates well, and stage (a)
+ranks with unrefined tables). Nothing the user wrote is evaluated as code:
+``--sdp`` values go through the model file's expression parser.
+"""
+
+from __future__ import annotations
+
+import time
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import SpecError, UsageError
+from ..expr import Signal, parse_expression
+from ..spec import spec_from_mapping
+from .estimate import KINDS, SdpCurve, Structure, backfit
+from .model_text import default_poles, model_text
+from .search import Candidate, search, simulation_error, split_point
+from .tables import TableSdp, free_run, refine
+
+__all__ = ["Identification", "identify", "identify_log", "parse_sdp", "parse_poles", "FINAL_CANDIDATES"]
+
+FINAL_CANDIDATES = 3
+MIN_SAMPLES = 30
+
+Var = tuple[str, int]
+
+
+@dataclass
+class Identification:
+    """The written model file's text, and how it was found."""
+
+    text: str
+    structure: Structure
+    ranking: list[Candidate]
+    curves: list[SdpCurve]
+    sdps: list[TableSdp]
+    poles: list[complex]
+    figures: dict[str, Any] = field(default_factory=dict)
+
+    def ranking_text(self, limit: int = 10) -> str:
+        lines = ["rank  held-out sim. RMSE  pred. RMSE    P   edf  structure (stage (a) on the first 2/3, tables not refined)"]
+        for rank, c in enumerate(self.ranking[:limit], 1):
+            lines.append(f"{rank:4d}  {c.criterion:18.4g}  {c.prediction_rmse:10.4g}  "
+                         f"{c.parameters:3d}  {c.edf:4.1f}  {c.structure.label()}")
+        return "\n".join(lines) + "\n"
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            **self.figures,
+            "structure": self.structure.label(),
+            "poles": [str(p.real) if p.imag == 0 else f"{p.real}{p.imag:+}j" for p in self.poles],
+            "ranking": [{"structure": c.structure.label(), "heldout_simulation_rmse": c.criterion,
+                         "prediction_rmse": c.prediction_rmse, "parameters": c.parameters, "edf": c.edf}
+                        for c in self.ranking],
+            "sdps": [{"name": c.name, "state": None if c.state is None else f"{c.state[0]}[k-{c.state[1]}]",
+                      "nvr": c.nvr, "edf": c.edf} for c in self.curves],
+        }
+
+
+def parse_sdp(text: str, signal_names: Sequence[str] = (), source: str = "--sdp") -> tuple[str, Var]:
+    """``a1=y[k-1]`` -> ("a1", ("y", 1)), through the expression parser (one lagged signal only)."""
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not sep or not (name == "b" or (name.startswith("a") and name[1:].isdigit() and int(name[1:]) >= 1)):
+        raise UsageError(f"{source}: expected NAME=SIGNAL[k-L] with NAME a1..an or b, got {text[:40]!r}")
+    tree = parse_expression(value, source, name, signals=("y", "u", *signal_names))
+    if not isinstance(tree, Signal) or tree.lag < 1:
+        raise UsageError(f"{source}: {name}: expected one lagged signal such as y[k-1], got {value.strip()[:40]!r}")
+    return name, (tree.name, tree.lag)
+
+
+def parse_poles(text: str) -> list[complex]:
+    """``0.5+0.4j,0.5-0.4j,0.7`` -> poles (Python complex literals only, never eval)."""
+    poles = []
+    for item in text.split(","):
+        try:
+            poles.append(complex(item.replace(" ", "")))
+        except ValueError:
+            raise UsageError(f"--poles: expected numbers or complex literals like 0.5+0.4j, got {item.strip()[:20]!r}") from None
+    return poles
+
+
+def _check_data(u, y, signals) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    u = np.asarray(u, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    if len(u) != len(y):
+        raise SpecError(f"u and y differ in length (expected equal, got {len(u)} and {len(y)})")
+    if len(y) < MIN_SAMPLES:
+        raise SpecError(f"too few samples (expected at least {MIN_SAMPLES}, got {len(y)})")
+    out = {}
+    for name, values in (signals or {}).items():
+        values = np.asarray(values, dtype=float).ravel()
+        if len(values) != len(y):
+            raise SpecError(f"signal {name} differs in length from y (expected {len(y)}, got {len(values)})")
+        out[name] = values
+    for name, values in (("u", u), ("y", y), *out.items()):
+        if not np.all(np.isfinite(values)):
+            raise SpecError(f"{name}: non-finite samples (expected finite numbers, got NaN or inf at sample {int(np.argmin(np.isfinite(values)))})")
+    if np.ptp(u) <= 1e-12 * max(1.0, float(np.max(np.abs(u)))):
+        raise SpecError("u does not excite the plant (expected a varying input, got a constant)")
+    return u, y, out
+
+
+def _fixed_states(sdp, signal_names) -> dict[str, Var]:
+    fixed: dict[str, Var] = {}
+    items = sdp.items() if isinstance(sdp, Mapping) else (parse_sdp(t, signal_names) for t in (sdp or ()))
+    for name, state in items:
+        if isinstance(state, str):
+            name, state = parse_sdp(f"{name}={state}", signal_names)
+        if state is not None and state[0] not in ("y", "u", *signal_names):
+            raise UsageError(f"--sdp: {name}: unknown signal {state[0][:20]!r} (expected y, u or a declared signal)")
+        fixed[name] = state
+    return fixed
+
+
+def _allowed(fixed: dict[str, Var], n: int | None, delay: int | None) -> tuple[int | None, list[int] | None]:
+    """Check the fixed states' causality for a given delay."""
+    if delay is not None:
+        for name, state in fixed.items():
+            if state is None:
+                continue
+            if state[0] == "u" and state[1] < delay + 1:
+                raise UsageError(f"--sdp: {name}: u[k-{state[1]}] is not causal for delay {delay} (expected u lag >= {delay + 1})")
+            if state[0] not in ("y", "u") and state[1] < delay:
+                raise UsageError(f"--sdp: {name}: {state[0]}[k-{state[1]}] is not causal (expected lag >= delay = {delay})")
+    orders = [int(name[1:]) for name in fixed if name != "b"]
+    if n is not None and orders and max(orders) > n:
+        raise UsageError(f"--sdp: a{max(orders)} names more a-parameters than n (expected a1..a{n})")
+    return n, orders
+
+
+def identify(u, y, *, signals: Mapping[str, Any] | None = None, n: int | None = None, delay: int | None = None,
+             sdp: Mapping[str, Any] | Sequence[str] | None = None, name: str = "identified",
+             poles: Sequence[complex] | str | None = None, source: str = "<memory>", kind: str = "RW") -> Identification:
+    """Identify an SDP model from u, y (and measured signals) and write its model file text."""
+    started = time.perf_counter()
+    u, y, signals = _check_data(u, y, signals)
+    if kind not in KINDS:
+        raise UsageError(f"kind: expected one of {', '.join(KINDS)}, got {str(kind)[:20]!r}")
+    for label, value in (("n", n), ("delay", delay)):
+        if value is not None and (not isinstance(value, (int, np.integer)) or value < 1):
+            raise UsageError(f"--{label}: expected an integer >= 1, got {value!r:.20}")
+    fixed = _fixed_states(sdp, tuple(signals))
+    _, orders = _allowed(fixed, n, delay)
+    ns = None if n is not None or not orders else max(orders)
+    ranking = _ranking(y, u, signals, n, delay, fixed, kind, ns)
+    searched = time.perf_counter()
+    chosen, score = _final_choice(y, u, signals, ranking, kind)
+    structure = chosen.structure
+    stage_a = backfit(y, u, signals, structure, kind=kind)
+    stage_b = refine(stage_a, y, u, signals)
+    medians = {"y": float(np.median(y)), "u": float(np.median(u)), **{k: float(np.median(v)) for k, v in signals.items()}}
+    if isinstance(poles, str):
+        poles = parse_poles(poles)
+    chosen_poles = [complex(p) for p in poles] if poles is not None else default_poles(structure, stage_b.sdps, medians)
+    figures = _figures(y, u, signals, structure, stage_a, stage_b, chosen, score)
+    figures.update(seconds_search=searched - started, seconds=time.perf_counter() - started)
+    header = _header(source, len(y), structure, figures, poles is None, chosen_poles)
+    text = model_text(name=name, structure=structure, sdps=stage_b.sdps, poles=chosen_poles, y=y,
+                      signal_levels={k: medians[k] for k in signals}, header=header)
+    spec_from_mapping(tomllib.loads(text), source=f"model identified from {source}")  # it must read back
+    return Identification(text, structure, ranking, stage_a.curves, stage_b.sdps, chosen_poles, figures)
+
+
+def _final_choice(y, u, signals, ranking, kind) -> tuple[Candidate, float]:
+    """Of the best FINAL_CANDIDATES, the one whose refined tables (fitted on the first part)
+    simulate the held-out part best; the chosen one is then fitted again on the whole record."""
+    if len(ranking) == 1:
+        return ranking[0], ranking[0].criterion
+    cut = split_point(len(y))
+    head = {k: v[:cut] for k, v in signals.items()}
+    start = max(c.structure.start for c in ranking[:FINAL_CANDIDATES])
+    scores = []
+    for candidate in ranking[:FINAL_CANDIDATES]:
+        stage_b = refine(backfit(y[:cut], u[:cut], head, candidate.structure, kind=kind), y[:cut], u[:cut], head)
+        error = simulation_error(candidate.structure, stage_b.sdps, y, u, signals, start)[cut - start:]
+        scores.append((float(np.sqrt(np.mean(error ** 2))), candidate))
+    score, chosen = min(scores, key=lambda item: item[0])
+    return chosen, score
+
+
+def identify_log(log, **options) -> Identification:
+    """:func:`identify` on a :class:`~sdpgen.identification.data.Log` (fields source, u, y, signals)."""
+    return identify(log.u, log.y, signals=log.signals, source=log.source, **options)
+
+
+def _ranking(y, u, signals, n, delay, fixed, kind, at_least) -> list[Candidate]:
+    if at_least is not None:
+        from .search import N_RANGE
+        if at_least > max(N_RANGE):
+            raise UsageError(f"--sdp: a{at_least} needs --n (the search covers n = 1..{max(N_RANGE)})")
+    ranking = search(y, u, signals, n=n, delay=delay, fixed=fixed, kind=kind)
+    if at_least is not None:
+        ranking = [c for c in ranking if c.structure.n >= at_least]
+    ranking = [c for c in ranking if _causal(c.structure)]
+    if not ranking:
+        raise UsageError("--sdp: no structure of the search keeps the controller causal with these scheduling variables")
+    return ranking
+
+
+def _causal(structure: Structure) -> bool:
+    for state in structure.states:
+        if state is None:
+            continue
+        if state[0] == "u" and state[1] < structure.delay + 1:
+            return False
+        if state[0] not in ("y", "u") and state[1] < structure.delay:
+            return False
+    return True
+
+
+def _figures(y, u, signals, structure, stage_a, stage_b, chosen, score) -> dict[str, Any]:
+    L = structure.start
+    simulated = free_run(structure, stage_b.sdps, [t.v[None, :] for t in stage_b.sdps], y, u, signals, (1, len(y)))[0, 0]
+    error = simulated[L:] - y[L:]
+    rt2 = 1.0 - float(np.var(error)) / max(float(np.var(y[L:])), 1e-300)
+    return {
+        "samples": int(len(y)), "heldout_rmse_stage_a": float(chosen.criterion), "heldout_rmse": float(score),
+        "prediction_rmse": stage_a.prediction_rmse, "simulation_rmse": stage_b.simulation_rmse,
+        "simulation_rmse_stage_a": stage_b.initial_rmse, "rt2": rt2, "backfitting_iterations": stage_a.iterations,
+        "simulations": stage_b.evaluations, "table_values": int(sum(len(t.v) for t in stage_b.sdps)),
+    }
+
+
+def _header(source, samples, structure, figures, default, poles) -> list[str]:
+    rule = "default design: all poles at p_d^2 of the model at its median operating point" if default else "poles given"
+    return [
+        f"identified by sdpgen identify from {source}: {samples} samples",
+        f"structure: {structure.label()} (held-out simulation RMSE {figures['heldout_rmse']:.4g}; one-step RMSE {figures['prediction_rmse']:.4g})",
+        f"free-run simulation RMSE {figures['simulation_rmse']:.4g} (stage (a) tables {figures['simulation_rmse_stage_a']:.4g}), "
+        f"R_T^2 {figures['rt2']:.4f}",
+        f"{rule}: {poles[0].real:g}" if default else rule,
+    ]

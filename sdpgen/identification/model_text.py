@@ -1,0 +1,102 @@
+"""The identified model as a complete model file (TOML text), and its default design.
+
+Default design (``--poles`` overrides it): the identified model is linearised
+at the operating point, each SDP taken at the median of its measured state;
+the open-loop poles are the roots of z^n + a_1 z^(n-1) + ... + a_n and p_d is
+the largest modulus. All n + delay closed-loop poles are put at p_d^SPEED_UP
+(the dominant time constant -1/ln p_d divided by SPEED_UP = 2), kept in
+[POLE_MIN, POLE_MAX] = [0.5, 0.98]: real poles, no overshoot in the design
+response, and no faster than twice the plant's own dominant mode, so that the
+input moves moderately and the controller tolerates the model's error.
+
+[simulation]: four 150-sample steps between the 25 %, 75 % and 50 % quantiles
+of the measured y, so that ``sdpgen verify`` runs the model where it was
+identified. [codegen]: no input limits.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .estimate import Structure
+from .tables import TableSdp
+
+__all__ = ["default_poles", "model_text", "operating_point_model", "SPEED_UP", "POLE_MIN", "POLE_MAX"]
+
+SPEED_UP = 2.0
+POLE_MIN = 0.5
+POLE_MAX = 0.98
+STEP_SAMPLES = 150
+
+
+def _string(text: str) -> str:
+    return json.dumps(text)
+
+
+def _number(value: float) -> str:
+    return repr(float(value))
+
+
+def _value_at(sdp: TableSdp, state_value: float) -> float:
+    if sdp.x is None:
+        return float(sdp.v[0])
+    return float(np.interp(state_value, sdp.x, sdp.v))
+
+
+def operating_point_model(structure: Structure, sdps: list[TableSdp], medians: dict[str, float]) -> tuple[np.ndarray, float]:
+    """(a_1..a_n, b) with each SDP at the median of its state."""
+    values = [_value_at(sdp, medians.get(sdp.state[0], 0.0) if sdp.state else 0.0) for sdp in sdps]
+    return np.array(values[:structure.n]), values[structure.n]
+
+
+def default_poles(structure: Structure, sdps: list[TableSdp], medians: dict[str, float]) -> list[complex]:
+    """The default design rule of the module docstring."""
+    a, _ = operating_point_model(structure, sdps, medians)
+    roots = np.roots(np.concatenate([[1.0], a]))
+    dominant = float(np.max(np.abs(roots))) if len(roots) else 0.0
+    dominant = min(max(dominant, 1e-3), 0.999)
+    pole = float(np.clip(dominant ** SPEED_UP, POLE_MIN, POLE_MAX))
+    pole = float(f"{pole:.4f}")
+    return [complex(pole)] * (structure.n + structure.delay)
+
+
+def _pole_text(pole: complex) -> str:
+    return _number(pole.real) if pole.imag == 0 else _string(f"{pole.real!r}{pole.imag:+}j")
+
+
+def sdp_text(sdp: TableSdp) -> str:
+    """One SDP as model-file text: a number, or table(var[k-L], x=[...], v=[...])."""
+    if sdp.x is None:
+        return _number(sdp.v[0])
+    name, lag = sdp.state
+    xs = ", ".join(_number(x) for x in sdp.x)
+    vs = ", ".join(_number(v) for v in sdp.v)
+    return _string(f"table({name}[k-{lag}], x=[{xs}], v=[{vs}])")
+
+
+def _reference(y: np.ndarray) -> list[tuple[int, float]]:
+    q25, q50, q75 = (float(f"{q:.3g}") for q in np.quantile(y, [0.25, 0.5, 0.75]))
+    return [(0, q25), (STEP_SAMPLES, q75), (2 * STEP_SAMPLES, q50), (3 * STEP_SAMPLES, q25)]
+
+
+def model_text(*, name: str, structure: Structure, sdps: list[TableSdp], poles: list[complex], y: np.ndarray,
+               signal_levels: dict[str, float], header: list[str]) -> str:
+    """The complete model file."""
+    lines = [f"# {line}" for line in header]
+    lines += ["format = 1", f"name = {_string(name)}", "", "[model]", f"n = {structure.n}",
+              f"delay = {structure.delay}"]
+    lines.append("a = [" + ", ".join(sdp_text(sdp) for sdp in sdps[:structure.n]) + "]")
+    lines.append(f"b = {sdp_text(sdps[structure.n])}")
+    if signal_levels:
+        lines.append("signals = [" + ", ".join(_string(s) for s in signal_levels) + "]")
+    lines += ["", "[design]", "poles = [" + ", ".join(_pole_text(p) for p in poles) + "]"]
+    if any(state is not None and state[0] == "y" and state[1] < structure.delay for state in structure.states):
+        lines.append('future_outputs = "model"')
+    lines += ["", "[codegen]", 'real = "double"', "", "[simulation]", f"steps = {4 * STEP_SAMPLES}"]
+    lines.append("reference = [" + ", ".join(f"[{k}, {_number(v)}]" for k, v in _reference(y)) + "]")
+    if signal_levels:
+        entries = ", ".join(f"{key} = [[0, {_number(level)}]]" for key, level in signal_levels.items())
+        lines.append(f"signals = {{ {entries} }}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,221 @@
+"""Stage (b): each SDP as a table() with few breakpoints, refined by the simulation error.
+
+Breakpoints: for each varying SDP of stage (a), the fewest equally spaced knots
+K = 1, 2, ..., MAX_KNOTS over its visited range whose piecewise-linear least-
+squares fit to the smoothed curve (weights 1/se^2) stays inside the +-2 sigma
+band on at least COVERAGE of the sorted samples (K = 1 is a constant). Then
+all table values and constants together minimise the free-run simulation error
+(scipy.optimize.least_squares, forward-difference Jacobian computed in one
+batched simulation). The simulation starts from the first L measured samples
+and then uses only the model's own outputs, as ``sdpgen validate`` does;
+records longer than LONG samples are refined on free runs of SEGMENT-sample
+segments, each started from its measured samples, simulated side by side.
+The values of b are bounded to keep the sign of their median and at least
+B_FLOOR = 10 % of it. A diverging trial is kept finite by clipping the simulated y to the measured
+range widened by its span on each side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .estimate import SdpCurve, StageA, Structure, _series
+
+__all__ = ["TableSdp", "StageB", "choose_knots", "free_run", "refine", "MAX_KNOTS", "COVERAGE"]
+
+MAX_KNOTS = 5
+COVERAGE = 0.98
+LONG = 4096
+SEGMENT = 2048
+B_FLOOR = 0.1
+
+
+@dataclass
+class TableSdp:
+    """One SDP: constant (x is None, v has one value) or table(state, x, v) with uniform x."""
+
+    name: str
+    state: tuple[str, int] | None
+    x: np.ndarray | None
+    v: np.ndarray
+
+
+@dataclass
+class StageB:
+    structure: Structure
+    sdps: list[TableSdp]
+    simulation_rmse: float
+    initial_rmse: float
+    evaluations: int
+
+
+def _hat(x: np.ndarray, knots: np.ndarray):
+    """Index j and fraction f of uniform-knot interpolation, clamped at the ends."""
+    K = len(knots)
+    step = (knots[-1] - knots[0]) / (K - 1)
+    t = (x - knots[0]) / step
+    j = np.clip(np.floor(t), 0, K - 2).astype(np.intp)
+    f = np.clip(t - j, 0.0, 1.0)
+    return j, f
+
+
+def choose_knots(curve: SdpCurve, max_knots: int = MAX_KNOTS, coverage: float = COVERAGE) -> TableSdp:
+    """The fewest equally spaced knots whose fit stays inside the curve's +-2 sigma band."""
+    x, value = curve.x, curve.value
+    se = np.maximum(curve.se, 1e-12 * (np.max(np.abs(value)) + 1e-300))
+    weight = 1.0 / se
+    lo, hi = float(x[0]), float(x[-1])
+    best = None
+    for K in range(1, max_knots + 1):
+        if K == 1 or hi - lo <= 1e-12 * max(1.0, abs(lo)):
+            level = float(np.sum(value * weight ** 2) / np.sum(weight ** 2))
+            table = TableSdp(curve.name, None, None, np.array([level]))
+            fitted = np.full(len(x), level)
+            if hi - lo <= 1e-12 * max(1.0, abs(lo)):
+                return table
+        else:
+            knots = np.linspace(lo, hi, K)
+            j, f = _hat(x, knots)
+            basis = np.zeros((len(x), K))
+            rows = np.arange(len(x))
+            basis[rows, j] = 1.0 - f
+            basis[rows, j + 1] += f
+            v, *_ = np.linalg.lstsq(basis * weight[:, None], value * weight, rcond=None)
+            fitted = basis @ v
+            table = TableSdp(curve.name, curve.state, knots, v)
+        best = table
+        if np.mean(np.abs(fitted - value) <= 2.0 * se) >= coverage:
+            return table
+    return best
+
+
+def _segments(N: int, start: int) -> tuple[int, int]:
+    """(count, length) of the free-run segments."""
+    if N <= LONG:
+        return 1, N
+    count = N // SEGMENT
+    return count, SEGMENT
+
+
+def _lookup(V: np.ndarray, j: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Batched table values: V (B, K), j and f of any shape S -> (B, *S)."""
+    return V[:, j] * (1.0 - f) + V[:, j + 1] * f
+
+
+def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray], y, u, signals,
+             segments: tuple[int, int] | None = None, clip: bool = True, start: int | None = None) -> np.ndarray:
+    """Free-run simulation for a batch of parameter sets.
+
+    values[i] is (B, K_i): the table values (or the constant) of SDP i for each
+    of B parameter sets. Returns (B, C, M): C segments of M samples, the first
+    L of each measured (``start`` may raise L above the structure's own).
+    """
+    L = max(structure.start, start or 0)
+    n = structure.n
+    C, M = segments or _segments(len(y), L)
+    B = values[0].shape[0]
+    ym = y[:C * M].reshape(C, M)
+    um = u[:C * M].reshape(C, M)
+    span = float(np.max(y) - np.min(y)) or 1.0
+    low, high = float(np.min(y)) - span, float(np.max(y)) + span
+    Y = np.empty((B, C, M))
+    Y[:, :, :L] = ym[None, :, :L]
+    fixed: dict[int, np.ndarray] = {}
+    dynamic: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
+    for i, sdp in enumerate(sdps):
+        if sdp.x is None:
+            fixed[i] = np.broadcast_to(values[i][:, :1, None], (B, C, M))
+        elif sdp.state[0] == "y":
+            dynamic[i] = (sdp.state[1], sdp.x, values[i])
+        else:
+            series = _series(sdp.state[0], y, u, signals)[:C * M].reshape(C, M)
+            shifted = np.zeros((C, M))
+            lag = sdp.state[1]
+            shifted[:, lag:] = series[:, :M - lag]
+            j, f = _hat(shifted, sdp.x)
+            fixed[i] = _lookup(values[i], j, f)
+    rows = np.arange(B)[:, None]
+    for k in range(L, M):
+        acc = fixed[n][:, :, k] * um[None, :, k - structure.delay] if n in fixed else None
+        if acc is None:
+            lag, knots, V = dynamic[n]
+            j, f = _hat(Y[:, :, k - lag], knots)
+            acc = (V[rows, j] * (1.0 - f) + V[rows, j + 1] * f) * um[None, :, k - structure.delay]
+        for m in range(n):
+            if m in fixed:
+                a = fixed[m][:, :, k]
+            else:
+                lag, knots, V = dynamic[m]
+                j, f = _hat(Y[:, :, k - lag], knots)
+                a = V[rows, j] * (1.0 - f) + V[rows, j + 1] * f
+            acc = acc - a * Y[:, :, k - m - 1]
+        Y[:, :, k] = np.clip(acc, low, high) if clip else acc
+    return Y
+
+
+def _split(theta: np.ndarray, sizes: list[int], batch: np.ndarray | None = None) -> list[np.ndarray]:
+    """Parameter vector(s) -> per-SDP (B, K_i) arrays."""
+    rows = theta[None, :] if batch is None else batch
+    out, at = [], 0
+    for size in sizes:
+        out.append(rows[:, at:at + size])
+        at += size
+    return out
+
+
+def _b_bounds(sdps: list[TableSdp], sizes: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """b keeps the sign of its median and at least B_FLOOR of it: a b table that crosses zero
+    would make the pole assignment hold its gains (b_min) in the middle of the range."""
+    lower = np.full(sum(sizes), -np.inf)
+    upper = np.full(sum(sizes), np.inf)
+    b = sdps[-1].v
+    level = float(np.median(b))
+    at = sum(sizes[:-1])
+    if level > 0:
+        lower[at:] = B_FLOOR * level
+    elif level < 0:
+        upper[at:] = B_FLOOR * level
+    return lower, upper
+
+
+def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
+           max_knots: int = MAX_KNOTS) -> StageB:
+    """Tables from the stage (a) curves, then least-squares on the simulation error."""
+    signals = signals or {}
+    structure = stage_a.structure
+    L = structure.start
+    sdps = [choose_knots(curve, max_knots) for curve in stage_a.curves]
+    sizes = [len(sdp.v) for sdp in sdps]
+    theta0 = np.concatenate([sdp.v for sdp in sdps])
+    segments = _segments(len(y), L)
+    C, M = segments
+    target = y[:C * M].reshape(C, M)[:, L:]
+    count = [0]
+
+    def residuals_batch(batch: np.ndarray) -> np.ndarray:
+        count[0] += batch.shape[0]
+        Y = free_run(structure, sdps, _split(theta0, sizes, batch), y, u, signals, segments)
+        return (Y[:, :, L:] - target[None]).reshape(batch.shape[0], -1)
+
+    def fun(theta):
+        return residuals_batch(theta[None, :])[0]
+
+    def jac(theta):
+        step = 1e-6 * np.maximum(1.0, np.abs(theta))
+        batch = np.vstack([theta[None, :], theta[None, :] + np.diag(step)])
+        r = residuals_batch(batch)
+        return ((r[1:] - r[0]) / step[:, None]).T
+
+    lower, upper = _b_bounds(sdps, sizes)
+    theta0 = np.clip(theta0, lower, upper)
+    initial = float(np.sqrt(np.mean(fun(theta0) ** 2)))
+    result = least_squares(fun, theta0, jac=jac, bounds=(lower, upper), method="trf", x_scale="jac", max_nfev=max_nfev)
+    theta = result.x if np.all(np.isfinite(result.x)) else theta0
+    for sdp, part in zip(sdps, _split(theta, sizes)):
+        sdp.v = part[0].copy()
+    full = free_run(structure, sdps, [sdp.v[None, :] for sdp in sdps], y, u, signals, (1, len(y)))
+    rmse = float(np.sqrt(np.mean((full[0, 0, L:] - y[L:]) ** 2)))
+    return StageB(structure, sdps, rmse, initial, count[0])
