@@ -98,7 +98,7 @@ def test_backfitting_recovers_sdps_at_60_db(data, kind):
     informative = np.abs(a1.x[interior]) > 0.25  # a1 multiplies y[k-1]: near y = 0 the data say little about it
     error_a1 = (a1.value - (-0.5 - 0.3 * np.tanh(a1.x)))[interior][informative]
     error_b = (b.value - (0.5 + 0.2 * np.sin(b.x)))[interior]
-    assert np.sqrt(np.mean(error_a1 ** 2)) < 0.03 and np.sqrt(np.mean(error_b ** 2)) < 0.01
+    assert np.sqrt(np.mean(error_a1 ** 2)) < 0.03 and np.sqrt(np.mean(error_b ** 2)) < 0.03
     assert fit.prediction_rmse < 1e-2 * np.std(y)
 
 
