@@ -62,14 +62,17 @@ def _hat(x: np.ndarray, knots: np.ndarray):
     return j, f
 
 
-def choose_knots(curve: SdpCurve, max_knots: int = MAX_KNOTS, coverage: float = COVERAGE) -> TableSdp:
-    """The fewest equally spaced knots whose fit stays inside the curve's +-2 sigma band."""
+def choose_knots(curve: SdpCurve, max_knots: int = MAX_KNOTS, coverage: float = COVERAGE, knots: int | None = None) -> TableSdp:
+    """The fewest equally spaced knots whose fit stays inside the curve's +-2 sigma band
+    (``knots``: exactly that many for a varying SDP instead)."""
+    if knots is not None and curve.state is not None:
+        coverage, max_knots = 2.0, knots
     x, value = curve.x, curve.value
     se = np.maximum(curve.se, 1e-12 * (np.max(np.abs(value)) + 1e-300))
     weight = 1.0 / se
     lo, hi = float(x[0]), float(x[-1])
     best = None
-    for K in range(1, max_knots + 1):
+    for K in range(1 if knots is None or curve.state is None else knots, max_knots + 1):
         if K == 1 or hi - lo <= 1e-12 * max(1.0, abs(lo)):
             level = float(np.sum(value * weight ** 2) / np.sum(weight ** 2))
             table = TableSdp(curve.name, None, None, np.array([level]))
@@ -182,12 +185,12 @@ def _b_bounds(sdps: list[TableSdp], sizes: list[int]) -> tuple[np.ndarray, np.nd
 
 
 def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
-           max_knots: int = MAX_KNOTS) -> StageB:
+           max_knots: int = MAX_KNOTS, knots: int | None = None) -> StageB:
     """Tables from the stage (a) curves, then least-squares on the simulation error."""
     signals = signals or {}
     structure = stage_a.structure
     L = structure.start
-    sdps = [choose_knots(curve, max_knots) for curve in stage_a.curves]
+    sdps = [choose_knots(curve, max_knots, knots=knots) for curve in stage_a.curves]
     sizes = [len(sdp.v) for sdp in sdps]
     theta0 = np.concatenate([sdp.v for sdp in sdps])
     segments = _segments(len(y), L)
