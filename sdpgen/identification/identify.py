@@ -1,7 +1,8 @@
 """``identify``: from logged u, y (and measured signals) to a complete SDP model file.
 
 Stage (a) (:mod:`.estimate`) on the structures of the search (:mod:`.search`);
-stage (b) (:mod:`.tables`) on the best FINAL_CANDIDATES of the ranking; the
+stage (b) (:mod:`.tables`) on the best-ranked structure of each n (up to
+FINAL_CANDIDATES = 4); the
 one written is the one with the smallest simulation-error BIC,
 N ln(mean squared simulation error) + P ln N with P the number of table values
 and constants (control design needs a model that simulates well, and stage (a)
@@ -28,7 +29,9 @@ from .tables import TableSdp, free_run, refine
 
 __all__ = ["Identification", "identify", "identify_log", "parse_sdp", "parse_poles", "FINAL_CANDIDATES"]
 
-FINAL_CANDIDATES = 3
+FINAL_CANDIDATES = 4
+PARSIMONY = 0.1
+NOISE_FLOOR = 0.01
 MIN_SAMPLES = 30
 
 Var = tuple[str, int]
@@ -154,7 +157,7 @@ def identify(u, y, *, signals: Mapping[str, Any] | None = None, n: int | None = 
     ns = None if n is not None or not orders else max(orders)
     ranking = _ranking(y, u, signals, n, delay, fixed, kind, ns)
     searched = time.perf_counter()
-    chosen, score = _final_choice(y, u, signals, ranking, kind)
+    chosen, score, finals = _final_choice(y, u, signals, ranking, kind)
     structure = chosen.structure
     stage_a = backfit(y, u, signals, structure, kind=kind)
     stage_b = refine(stage_a, y, u, signals)
@@ -163,7 +166,8 @@ def identify(u, y, *, signals: Mapping[str, Any] | None = None, n: int | None = 
         poles = parse_poles(poles)
     chosen_poles = [complex(p) for p in poles] if poles is not None else default_poles(structure, stage_b.sdps, medians)
     figures = _figures(y, u, signals, structure, stage_a, stage_b, chosen, score)
-    figures.update(seconds_search=searched - started, seconds=time.perf_counter() - started)
+    figures.update(seconds_search=searched - started, seconds=time.perf_counter() - started,
+                   final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value} for value, c in finals])
     header = _header(source, len(y), structure, figures, poles is None, chosen_poles)
     text = model_text(name=name, structure=structure, sdps=stage_b.sdps, poles=chosen_poles, y=y,
                       signal_levels={k: medians[k] for k in signals}, header=header)
@@ -171,21 +175,31 @@ def identify(u, y, *, signals: Mapping[str, Any] | None = None, n: int | None = 
     return Identification(text, structure, ranking, stage_a.curves, stage_b.sdps, chosen_poles, figures)
 
 
-def _final_choice(y, u, signals, ranking, kind) -> tuple[Candidate, float]:
-    """Of the best FINAL_CANDIDATES, the one whose refined tables (fitted on the first part)
-    simulate the held-out part best; the chosen one is then fitted again on the whole record."""
+def _final_choice(y, u, signals, ranking, kind) -> tuple[Candidate, float, list[tuple[float, Candidate]]]:
+    """Of the best structure of each n, the one whose refined tables (fitted on the first part)
+    simulate the held-out part best, with parsimony (module docstring)."""
     if len(ranking) == 1:
-        return ranking[0], ranking[0].criterion
+        return ranking[0], ranking[0].criterion, []
     cut = split_point(len(y))
     head = {k: v[:cut] for k, v in signals.items()}
-    start = max(c.structure.start for c in ranking[:FINAL_CANDIDATES])
+    finals: list[Candidate] = []
+    for candidate in ranking:  # the best of each n, so that parsimony has a choice
+        if all(c.structure.n != candidate.structure.n for c in finals):
+            finals.append(candidate)
+    finals = finals[:FINAL_CANDIDATES]
+    start = max(c.structure.start for c in finals)
     scores = []
-    for candidate in ranking[:FINAL_CANDIDATES]:
+    for candidate in finals:
         stage_b = refine(backfit(y[:cut], u[:cut], head, candidate.structure, kind=kind), y[:cut], u[:cut], head)
         error = simulation_error(candidate.structure, stage_b.sdps, y, u, signals, start)[cut - start:]
         scores.append((float(np.sqrt(np.mean(error ** 2))), candidate))
-    score, chosen = min(scores, key=lambda item: item[0])
-    return chosen, score
+    best = min(score for score, _ in scores)
+    # parsimony for control: the smallest n (then the fewest parameters) within PARSIMONY of the best
+    # or within NOISE_FLOOR * std(y) of it (differences a 40 dB measurement cannot tell apart)
+    tolerance = max(PARSIMONY * best, NOISE_FLOOR * float(np.std(y[cut:])))
+    near = [(score, c) for score, c in scores if score <= best + tolerance]
+    score, chosen = min(near, key=lambda item: (item[1].structure.n, item[1].parameters, item[0]))
+    return chosen, score, scores
 
 
 def identify_log(log, **options) -> Identification:
