@@ -19,7 +19,8 @@ loop), which is what keeps 10^5 samples fast. The NVR maximises that
 likelihood (bounded search over log10 NVR), the standard errors are the
 smoothed covariance sigma^2 diag(A^-1) (a Takahashi recursion on the factor),
 and the smoother's effective degrees of freedom are trace(H A^-1 H').
-Constant SDPs are refitted by least squares on the remaining residual.
+After every sweep the constant SDPs and a scale factor of each varying curve are
+refitted jointly by least squares (see :func:`_constants`).
 """
 
 from __future__ import annotations
@@ -188,13 +189,19 @@ def _inverse_diagonal(factor: np.ndarray) -> np.ndarray:
 
 
 def _constants(z, Phi, P, varying):
-    fixed = [i for i in range(Phi.shape[1]) if i not in varying]
-    if not fixed:
-        return
-    rest = z - sum((Phi[:, i] * P[:, i] for i in varying), np.zeros_like(z))
-    theta, *_ = np.linalg.lstsq(Phi[:, fixed], rest, rcond=None)
-    for i, value in zip(fixed, theta):
-        P[:, i] = value
+    """The constants and a scale of each varying curve, jointly by least squares.
+
+    Backfitting alone converges slowly when a constant SDP's regressor is nearly
+    collinear with a varying one's (a level traded between them, 100+ passes);
+    this joint step after every sweep moves the levels at once.
+    """
+    columns = [Phi[:, i] * P[:, i] if i in varying else Phi[:, i] for i in range(Phi.shape[1])]
+    theta, *_ = np.linalg.lstsq(np.column_stack(columns), z, rcond=None)
+    for i, value in enumerate(theta):
+        if i in varying:
+            P[:, i] *= value
+        else:
+            P[:, i] = value
 
 
 def backfit(y, u, signals, structure: Structure, *, kind: str = "RW", max_iter: int = 30, nvr_iters: int = 30,

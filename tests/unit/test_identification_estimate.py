@@ -199,3 +199,19 @@ def test_identify_command_writes_the_model(data, tmp_path, monkeypatch, capsys):
     assert "wrote" in capsys.readouterr().out
     spec_from_mapping(tomllib.loads(out.read_text()), source="model.toml")
     assert (tmp_path / "s.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_a_measured_signal_schedules_b_and_is_declared():
+    rng = np.random.default_rng(5)
+    N = 600
+    u = np.repeat(rng.uniform(0.5, 2.0, N // 6 + 1), 6)[:N]
+    w = np.repeat(rng.uniform(-1.0, 1.0, N // 10 + 1), 10)[:N]
+    y = np.zeros(N)
+    for k in range(1, N):
+        y[k] = 0.6 * y[k - 1] + (0.8 + 0.3 * w[k - 1]) * u[k - 1]
+    result = identify(u, y, signals={"w": w}, n=1, delay=1, sdp={"a1": None, "b": "w[k-1]"}, name="fan")
+    spec = spec_from_mapping(tomllib.loads(result.text), source="fan.toml")
+    assert spec.model.signals == ("w",)
+    b = result.curves[1]
+    assert np.sqrt(np.mean((b.value - (0.8 + 0.3 * b.x)) ** 2)) < 0.02
+    assert result.figures["simulation_rmse"] < 0.02 * np.std(y)
