@@ -49,8 +49,9 @@ generate: $(STAMP)
 # docs/figures/: the paper's Figs. 5 and 6, the linear-PIP claim, Monte Carlo, the examples.
 figures: $(STAMP)
 	$(BIN)/python examples/figures.py
+	$(BIN)/python examples/cascaded_tanks/run.py
 
-# Instructions per step (callgrind) against the online solve and a hand-written controller.
+# Instructions per step (callgrind) against the online solve and a hand-written controller; identification speed.
 bench: $(STAMP) toolchains
 	$(BIN)/python bench/run.py
 

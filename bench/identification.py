@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from sdpgen.identification.identify import identify  # noqa: E402
 from sdpgen.identification.tables import free_run  # noqa: E402
 
-TANKS = "/work/shared/data/cascaded_tanks/estimation.csv"
+TANKS = Path(__file__).resolve().parents[1] / "examples" / "cascaded_tanks" / "estimation.csv"
 
 
 def synthetic(N: int, seed: int = 1):
@@ -46,34 +46,60 @@ def heldout_rmse(result, u, y, cut: int) -> tuple[float, float]:
     return float(np.sqrt(np.mean((whole[cut:] - y[cut:]) ** 2))), float(np.sqrt(np.mean((tail - y[cut:]) ** 2)))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--tanks", default=TANKS)
-    arguments = parser.parse_args()
+def measure(tanks: Path = TANKS) -> dict[str, object]:
+    """Every figure of the report, from real runs (times in seconds, RMSE in the data's units)."""
+    figures: dict[str, object] = {}
     u, y = synthetic(1024)
     started = time.perf_counter()
     result = identify(u, y)
-    print(f"1024 samples, default search: {time.perf_counter() - started:.2f} s (search {result.figures['seconds_search']:.2f} s), "
-          f"chosen {result.structure.label()}, simulation RMSE / std(y) = {result.figures['simulation_rmse'] / np.std(y):.4f}")
+    figures["search_1024_s"] = time.perf_counter() - started
+    figures["search_1024_structure"] = result.structure.label()
+    figures["search_1024_relative_rmse"] = result.figures["simulation_rmse"] / float(np.std(y))
     u, y = synthetic(100_000)
     started = time.perf_counter()
     result = identify(u, y, n=1, delay=1, sdp={"a1": "y[k-1]", "b": "u[k-2]"})
-    print(f"100000 samples, given structure: {time.perf_counter() - started:.2f} s, "
-          f"simulation RMSE / std(y) = {result.figures['simulation_rmse'] / np.std(y):.4f}")
-    if Path(arguments.tanks).is_file():
-        data = np.genfromtxt(arguments.tanks, delimiter=",", comments="#", skip_header=2)
-        u, y = data[:, 1], data[:, 2]
-        cut = 2 * len(y) // 3
-        started = time.perf_counter()
-        result = identify(u[:cut], y[:cut], source="estimation.csv[:2/3]", name="tanks")
-        whole, tail = heldout_rmse(result, u, y, cut)
-        print(f"cascaded tanks, fit on samples 0..{cut - 1} ({time.perf_counter() - started:.2f} s): {result.structure.label()}, "
-              f"in-sample simulation RMSE {result.figures['simulation_rmse']:.3f} V; last 1/3: free run from the start "
-              f"{whole:.3f} V, from the measured samples at {cut} {tail:.3f} V")
-        started = time.perf_counter()
-        full = identify(u, y, source="estimation.csv", name="tanks")
-        print(f"cascaded tanks, whole record ({time.perf_counter() - started:.2f} s): {full.structure.label()}, "
-              f"simulation RMSE {full.figures['simulation_rmse']:.3f} V, default poles {full.poles[0].real:g}")
+    figures["given_100000_s"] = time.perf_counter() - started
+    figures["given_100000_relative_rmse"] = result.figures["simulation_rmse"] / float(np.std(y))
+    data = np.genfromtxt(tanks, delimiter=",", comments="#", skip_header=2)
+    u, y = data[:, 1], data[:, 2]
+    cut = 2 * len(y) // 3
+    result = identify(u[:cut], y[:cut], source="estimation.csv[:2/3]", name="tanks")
+    whole, tail = heldout_rmse(result, u, y, cut)
+    figures.update(tanks_cut=cut, tanks_split_structure=result.structure.label(), tanks_split_in_sample=result.figures["simulation_rmse"],
+                   tanks_split_from_start=whole, tanks_split_from_measured=tail)
+    full = identify(u, y, source="estimation.csv", name="tanks")
+    figures.update(tanks_structure=full.structure.label(), tanks_rmse=full.figures["simulation_rmse"], tanks_pole=full.poles[0].real)
+    return figures
+
+
+def report_lines(figures: dict[str, object]) -> list[str]:
+    """The identification section of docs/benchmarks.md."""
+    search, given = figures["search_1024_s"], figures["given_100000_s"]
+    return [
+        "## Identification (`sdpgen identify`)",
+        "",
+        "| case | time | target |",
+        "| --- | ---: | --- |",
+        f"| 1024 samples of the recovery study's plant, default structure search | {search:.2f} s | ≤ 10 s: {'met' if search <= 10 else 'MISSED'} |",
+        f"| 10⁵ samples, structure given | {given:.2f} s | ≤ 60 s: {'met' if given <= 60 else 'MISSED'} |",
+        "",
+        f"- the search chose {figures['search_1024_structure']}; simulation RMSE / std(y) = {figures['search_1024_relative_rmse']:.4f} "
+        f"(10⁵ samples: {figures['given_100000_relative_rmse']:.4f})",
+        f"- cascaded tanks, defaults, fitted on samples 0 … {figures['tanks_cut'] - 1}: {figures['tanks_split_structure']}, in-sample "
+        f"simulation RMSE {figures['tanks_split_in_sample']:.3f} V; on the last third {figures['tanks_split_from_start']:.3f} V "
+        f"(free run from the start), {figures['tanks_split_from_measured']:.3f} V (from the measured samples at {figures['tanks_cut']}); "
+        f"target on the benchmark's held-back test record ≤ 0.45 V: "
+        f"{'met on this split' if figures['tanks_split_from_start'] <= 0.45 else 'MISSED on this split'}",
+        f"- cascaded tanks, whole record: {figures['tanks_structure']}, simulation RMSE {figures['tanks_rmse']:.3f} V, default poles {figures['tanks_pole']:g}",
+        "",
+    ]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--tanks", default=str(TANKS))
+    arguments = parser.parse_args()
+    print("\n".join(report_lines(measure(Path(arguments.tanks)))))
 
 
 if __name__ == "__main__":

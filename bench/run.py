@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
 import sdpgen  # noqa: E402
+import identification  # noqa: E402
 from online_solve import online_sources  # noqa: E402
 from sdpgen.pipeline import generate  # noqa: E402
 from sdpgen.spec import spec_from_mapping, with_real  # noqa: E402
@@ -297,6 +298,7 @@ def main() -> int:
             f"{rate:,.0f} (target ≥ 10⁴): {'met' if rate >= 1e4 else 'MISSED'}",
             "",
         ]
+    lines += identification.report_lines(identification.measure())
     (ROOT / "docs" / "benchmarks.md").write_text("\n".join(lines), encoding="utf-8")
     print("wrote docs/benchmarks.md")
     return 0

@@ -22,7 +22,7 @@ from . import linear, testing  # noqa: E402
 from .compile import Controller, FixedController  # noqa: E402
 from .errors import BuildError, DesignError, OutputError, SdpgenError, SpecError  # noqa: E402
 from .fixedpoint import FixedTwin  # noqa: E402
-from .identification import Log, Validation, read_log, simulate_open_loop, validate  # noqa: E402
+from .identification import Identification, Log, Validation, identify, read_log, simulate_open_loop, validate  # noqa: E402
 from .pipeline import build, fixed_twin  # noqa: E402
 from .sim import PastValues, Plant, Trace, closed_loop, reference_controller  # noqa: E402
 from .spec import Spec as Model  # noqa: E402
@@ -49,6 +49,8 @@ __all__ = [
     "DesignError",
     "BuildError",
     "OutputError",
+    "identify",
+    "Identification",
     "read_log",
     "Log",
     "simulate_open_loop",

@@ -26,12 +26,13 @@ from .analysis_commands import add_linearize, add_montecarlo, add_scan, add_simu
 from .codes import EXIT_BAD_INPUT, EXIT_BUILD_FAILED, EXIT_INTERNAL_ERROR, EXIT_OK, EXIT_OUT_OF_TOLERANCE
 from .controller_commands import add_generate, add_show, add_verify
 from .identification_commands import add_validate
+from .identify_command import add_identify
 
 __all__ = ["main", "console", "EXIT_OK", "EXIT_OUT_OF_TOLERANCE", "EXIT_BAD_INPUT", "EXIT_BUILD_FAILED", "EXIT_INTERNAL_ERROR"]
 
 #: The subcommands, in the order ``sdpgen --help`` lists them.
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    add_generate, add_verify, add_show, add_simulate, add_linearize, add_montecarlo, add_scan, add_validate,
+    add_generate, add_verify, add_show, add_simulate, add_linearize, add_montecarlo, add_scan, add_identify, add_validate,
 )
 
 

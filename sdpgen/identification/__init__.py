@@ -11,10 +11,12 @@ picks n, the delay and the scheduling variables by a stated criterion
 """
 
 from .data import MIN_SAMPLES, Log, log_from_arrays, read_log
+from .identify import Identification, identify, identify_log
 from .plots import plot_validation
 from .validate import Validation, initial_samples, predict_one_step, simulate_open_loop, validate
 
 __all__ = [
     "Log", "read_log", "log_from_arrays", "MIN_SAMPLES", "Validation", "validate",
     "simulate_open_loop", "predict_one_step", "initial_samples", "plot_validation",
+    "Identification", "identify", "identify_log",
 ]

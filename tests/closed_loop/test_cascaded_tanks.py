@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import sdpgen
+from sdpgen.verify import verify
 from tests.conftest import EXAMPLES
 
 TANKS_DIR = EXAMPLES / "cascaded_tanks"
@@ -158,3 +159,18 @@ def test_hand_model_settles_on_the_physical_tanks_with_sensor_noise():
     outcome = acceptance.settles(HAND, noise=0.01, seed=7)
     assert outcome.passed, outcome.table()
     assert all(math.isfinite(step.final_error) for step in outcome.steps)
+
+
+@pytest.mark.slow
+def test_identified_model_with_its_default_design_settles_on_the_physical_tanks(tmp_path):
+    # issue 14, item 3: sdpgen identify with its defaults, then only u_min = 0 and u_max = 10
+    # added; the controller from NAME_init must settle within 0.15 V of 150-sample set-point
+    # steps on the physical simulator, which is not an SDP model
+    log = sdpgen.read_log(TANKS_DIR / "estimation.csv")
+    result = sdpgen.identify(log.u, log.y, name="tanks", source=str(TANKS_DIR / "estimation.csv"))
+    path = tmp_path / "tanks.toml"
+    path.write_text(result.text)
+    outcome = acceptance.settles(path)
+    assert outcome.passed, outcome.table()
+    verification, _ = verify(sdpgen.load_model(path))
+    assert verification.passed  # the written file passes sdpgen verify unchanged
