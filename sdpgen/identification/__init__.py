@@ -1,6 +1,8 @@
 """Identification: from logged plant data to an SDP model file.
 
-The stage before the spec in the pipeline (data -> identify -> spec): a CSV
+In the user's pipeline it comes before the spec (data -> identify -> spec);
+in the import layers it sits above sim, since it writes, reads back and
+simulates model files. A CSV
 log is read (``data``), each SDP is estimated as a random walk or integrated
 random walk along its sorted scheduling variable by backfitting with a
 Kalman filter and fixed-interval smoother (``estimate``), a structure search

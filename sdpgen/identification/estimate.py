@@ -28,8 +28,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import cho_solve_banded, cholesky_banded
-from scipy.optimize import minimize_scalar
 
 __all__ = ["Structure", "SdpCurve", "StageA", "regression", "smooth", "backfit", "KINDS"]
 
@@ -143,6 +141,7 @@ class _Smooth:
 
 def smooth(z: np.ndarray, h: np.ndarray, nvr: float, order: int, penalty: np.ndarray | None = None) -> _Smooth:
     """The FIS estimate of p along the given (sorted) order, and the concentrated -2 ln L."""
+    from scipy.linalg import cho_solve_banded, cholesky_banded  # scipy loads when identifying, not with sdpgen
     N = len(z)
     if penalty is None:
         penalty = _penalty(N, order)
@@ -159,6 +158,7 @@ def smooth(z: np.ndarray, h: np.ndarray, nvr: float, order: int, penalty: np.nda
 
 
 def _ml_nvr(z: np.ndarray, h: np.ndarray, order: int, penalty: np.ndarray) -> float:
+    from scipy.optimize import minimize_scalar
     result = minimize_scalar(
         lambda q: smooth(z, h, 10.0 ** q, order, penalty).nll,
         bounds=LOG10_NVR_BOUNDS, method="bounded", options={"xatol": 0.05, "maxiter": 40},

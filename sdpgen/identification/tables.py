@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .estimate import SdpCurve, StageA, Structure, _series
 
@@ -187,6 +186,7 @@ def _b_bounds(sdps: list[TableSdp], sizes: list[int]) -> tuple[np.ndarray, np.nd
 def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
            max_knots: int = MAX_KNOTS, knots: int | None = None) -> StageB:
     """Tables from the stage (a) curves, then least-squares on the simulation error."""
+    from scipy.optimize import least_squares  # scipy loads when identifying, not with sdpgen
     signals = signals or {}
     structure = stage_a.structure
     L = structure.start
