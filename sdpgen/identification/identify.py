@@ -2,11 +2,11 @@
 
 Stage (a) (:mod:`.estimate`) on the structures of the search (:mod:`.search`);
 stage (b) (:mod:`.tables`) on the best-ranked structure of each n (up to
-FINAL_CANDIDATES = 4); the
-one written is the one with the smallest simulation-error BIC,
-N ln(mean squared simulation error) + P ln N with P the number of table values
-and constants (control design needs a model that simulates well, and stage (a)
-ranks with unrefined tables). Nothing the user wrote is evaluated as code:
+FINAL_CANDIDATES = 4), fitted on the first 2/3 of the record; the one written
+simulates the held-out last third best, with parsimony: the smallest n within
+10 % of the best held-out simulation RMSE (or within 1 % of std(y)), refitted
+on the whole record (control design needs a model that simulates well, and
+stage (a) ranks with unrefined tables). Nothing the user wrote is evaluated as code:
 ``--sdp`` values go through the model file's expression parser.
 """
 
