@@ -1,5 +1,8 @@
 """The pipeline end to end: spec -> design -> (fixed point) -> codegen -> compile.
 
+The fixed-point stage's scaling run is driven here through the closed loops
+of :mod:`sdpgen.sim`, so that no stage imports one after it.
+
 With ``real = "fixed"`` a fixed-point stage sits between design and codegen
 (:mod:`sdpgen.fixedpoint`: integer program, scaling run, plans). Each function
 composes the stages; none reads or writes files except through
@@ -17,7 +20,8 @@ from typing import Any, Sequence
 from .codegen import GeneratedSources, generate_fixed_sources, generate_sources
 from .compile import Controller, FixedController, compile_controller
 from .design import Design, design_controller, symbolic_model
-from .fixedpoint import FixedProgram, FixedTwin, fixed_program
+from .fixedpoint import FixedProgram, FixedTwin, lower_design, plan_program, scaling_run
+from .sim import Plant, closed_loop, diverged_runs, perturbed_closed_loops
 from .spec import Spec, with_real
 
 __all__ = ["design_spec", "fixed_spec", "fixed_twin", "generate", "build"]
@@ -45,7 +49,26 @@ def fixed_spec(spec: Spec, runs: Sequence[tuple[Any, Any]] = ()) -> FixedProgram
     ``runs`` are extra (plant, reference) closed loops the Q formats must also
     cover, besides the model file's verification run (e.g. Monte Carlo plants).
     """
-    return fixed_program(spec, design_spec(spec), runs)
+    lowered = lower_design(design_spec(spec))
+    return plan_program(spec, lowered, _scaled(spec, lowered, runs))
+
+
+def _scaled(spec: Spec, lowered: Any, runs: Sequence[tuple[Any, Any]]) -> Any:
+    """The scaling run driven through every closed loop its Q formats must cover: the model
+    file's verification run, then ``runs``, then ``[codegen.fixed]``'s Monte Carlo plants
+    (a perturbed run that diverged, or met a non-finite value, is left out)."""
+    run = scaling_run(spec, lowered)
+    closed_loop(run, Plant.from_model(spec))
+    for plant, reference in runs:
+        closed_loop(run, plant, reference)
+    options = spec.codegen.fixed
+    if options.montecarlo_runs:
+        perturbed = [scaling_run(spec, lowered, strict=False) for _ in range(options.montecarlo_runs)]
+        y, _ = perturbed_closed_loops(spec, perturbed, options.montecarlo_spread, options.montecarlo_noise, options.montecarlo_seed)
+        for other, diverged in zip(perturbed, diverged_runs(spec, y)):
+            if not (diverged or other.failed):
+                run.absorb(other)
+    return run
 
 
 def fixed_twin(controller: FixedController) -> FixedTwin:

@@ -27,7 +27,7 @@ from types import ModuleType
 from typing import Any
 
 from ..codegen import GeneratedSources
-from ..sim import ControllerBase
+from ..contract import ControllerBase
 from ..errors import BuildError
 from ..spec import Spec
 

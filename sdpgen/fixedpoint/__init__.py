@@ -14,8 +14,9 @@ Modules, in import order (each imports only those above it):
   one-argument functions (tabulated);
 * :mod:`.machine` -- the controller's state machine (gains, hold, law,
   commit) shared by the scaling run and the twin;
-* :mod:`.scaling` -- :func:`scale_program` runs the IR in double arithmetic in
-  closed loop against the model file's plant and records every node's range;
+* :mod:`.scaling` -- :func:`scaling_run`: a controller that runs the IR in
+  double arithmetic and records every node's range while the pipeline drives
+  it through closed loops against the model file's plant;
 * :mod:`.arithmetic` -- the integer semantics of the C helpers (shifts,
   saturation, division, table interpolation);
 * :mod:`.tables` -- :class:`FixedTable`: a one-argument function tabulated
@@ -34,8 +35,10 @@ The C of :mod:`sdpgen.codegen.fixed` (through
 with its own rule per plan type, so they compute the same integers; that
 the two independent rules agree is the bit-exactness check.
 
-In the import order this stage follows :mod:`sdpgen.sim` (its scaling run is
-a closed-loop simulation) and precedes :mod:`sdpgen.codegen.fixed`.
+In the import order this stage follows the design and precedes
+:mod:`sdpgen.codegen.fixed`; it simulates nothing itself: the scaling run is
+a controller (:class:`~sdpgen.contract.ControllerBase`) that the pipeline
+drives through the closed loops of :mod:`sdpgen.sim`.
 
 Arithmetic: a value of ``word`` bits with ``f`` fraction bits stands for
 ``integer * 2**-f``; results saturate to +-(2**(word-1) - 1) (symmetric, so
@@ -47,13 +50,13 @@ from ..contract import SATURATED
 from .formats import frac_bits, to_integer, to_real
 from .intervals import interval_ranges, interval_widening_bits
 from .ir import Node, lower_design
-from .plans import FixedProgram, FixedTable, fixed_program, plan_program
-from .scaling import scale_program
+from .plans import FixedProgram, FixedTable, plan_program
+from .scaling import scaling_run
 from .twin import FixedTwin, RangeReport, headroom_report, value_name, watching_twin
 
 __all__ = [
     "Node", "FixedTable", "FixedProgram", "FixedTwin",
-    "lower_design", "scale_program", "plan_program", "fixed_program",
+    "lower_design", "scaling_run", "plan_program",
     "to_integer", "to_real", "frac_bits", "interval_ranges", "interval_widening_bits",
     "watching_twin", "headroom_report", "value_name", "RangeReport", "SATURATED",
 ]

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..contract import GAINS_HELD
-from ..sim import ControllerBase
+from ..contract import GAINS_HELD, ControllerBase
 from .ir import Lowered
 
 __all__: list[str] = []

@@ -15,17 +15,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence, Union
+from typing import Callable, Union
 
 from ..design import Design
 from ..errors import DesignError
 from .formats import frac_bits, to_integer
-from .ir import Lowered, Node, _slot, lower_design
-from .scaling import _ScalingRun, scale_program
+from .ir import Lowered, Node, _slot
+from .scaling import _ScalingRun
 from .tables import FixedTable, _make_table
 
 __all__ = [
-    "FixedTable", "FixedProgram", "plan_program", "fixed_program", "Plan",
+    "FixedTable", "FixedProgram", "plan_program", "Plan",
     "LoadPlan", "ConstPlan", "FusedPlan", "NegatePlan", "AbsPlan", "SumTerm", "SumPlan",
     "ProductPlan", "QuotientPlan", "Aligned", "MinMaxPlan", "LookupPlan",
 ]
@@ -193,7 +193,7 @@ def plan_program(model, lowered: Lowered, run: _ScalingRun) -> FixedProgram:
     lowered : Lowered
         The IR, from :func:`~sdpgen.fixedpoint.lower_design`.
     run : scaling run
-        From :func:`~sdpgen.fixedpoint.scale_program`: every node's observed range.
+        A scaling run (:func:`~sdpgen.fixedpoint.scaling_run`) driven through the closed loops: every node's observed range.
 
     Returns
     -------
@@ -527,23 +527,3 @@ _PLAN_RULES: dict[str, Callable[[_Planning, int, Node], Plan]] = {
     "max": _plan_min_max,
     "function": _plan_function,
 }
-
-
-def fixed_program(model, design: Design, runs: Sequence[tuple[Any, Any]] = ()) -> FixedProgram:
-    """Lower, scale and plan ``design``: the whole fixed-point stage.
-
-    Parameters
-    ----------
-    model : Spec
-    design : Design
-    runs : sequence of (plant, reference)
-        Extra closed loops whose ranges the formats must also cover (see
-        :func:`~sdpgen.fixedpoint.scale_program`).
-
-    Returns
-    -------
-    FixedProgram
-    """
-    lowered = lower_design(design)
-    run = scale_program(model, lowered, runs)
-    return plan_program(model, lowered, run)

@@ -8,7 +8,7 @@ it records times the headroom.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Sequence
+from typing import Callable
 
 import numpy as np
 
@@ -16,11 +16,10 @@ from ..design import Design
 from ..errors import DesignError
 from ..expr import table_lookup
 from ..expr.functions import TABULATED_FUNCTIONS
-from ..sim import Plant, closed_loop, diverged_runs, perturbed_closed_loops
 from .ir import Lowered, Node
 from .machine import _Machine
 
-__all__ = ["scale_program"]
+__all__ = ["scaling_run"]
 
 _FUNCTIONS = TABULATED_FUNCTIONS
 
@@ -166,31 +165,13 @@ def _describe_function(node: Node) -> str:
     return f"{node.function}(x)"
 
 
-def scale_program(model, lowered: Lowered, runs: Sequence[tuple[Any, Any]] = ()) -> _ScalingRun:
-    """Run the IR in double arithmetic over the model file's verification run, then ``runs``.
+def scaling_run(spec, lowered: Lowered, strict: bool = True) -> _ScalingRun:
+    """A controller that runs the IR in double arithmetic and records every node's range.
 
-    Parameters
-    ----------
-    model : Spec
-    lowered : Lowered
-    runs : sequence of (plant, reference)
-        More closed loops to observe ranges over (e.g. Monte Carlo plants from
-        :meth:`sdpgen.Plant.from_function`); ``reference`` as for
-        :func:`sdpgen.closed_loop` (None: the model file's).
-
-    Returns
-    -------
-    The run, whose recorder holds every node's (min, max) over all runs.
+    Drive it through closed loops (the pipeline does: the model file's
+    verification run, extra runs, Monte Carlo plants; :meth:`absorb` merges
+    another run's ranges), then hand it to :func:`~sdpgen.fixedpoint.plan_program`.
+    With ``strict`` a non-finite value raises a DesignError; otherwise the run
+    is marked ``failed`` (a perturbed plant that diverged).
     """
-    run = _ScalingRun(model, lowered)
-    closed_loop(run, Plant.from_model(model))
-    for plant, reference in runs:
-        closed_loop(run, plant, reference)
-    options = model.codegen.fixed
-    if options.montecarlo_runs:
-        perturbed = [_ScalingRun(model, lowered, strict=False) for _ in range(options.montecarlo_runs)]
-        y, _ = perturbed_closed_loops(model, perturbed, options.montecarlo_spread, options.montecarlo_noise, options.montecarlo_seed)
-        for other, diverged in zip(perturbed, diverged_runs(model, y)):
-            if not (diverged or other.failed):
-                run.absorb(other)
-    return run
+    return _ScalingRun(spec, lowered, strict)

@@ -9,7 +9,7 @@ controller, ``loop`` one closed loop recorded as a :class:`Trace`, and
 """
 
 from .batch import diverged_runs, perturbed_closed_loops
-from .controller import ControllerBase
+from ..contract import ControllerBase
 from .loop import Trace, closed_loop
 from .plants import FunctionPlant, ModelPlant, PastValues, Plant, PlantProtocol
 from .profiles import (

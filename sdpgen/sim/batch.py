@@ -11,7 +11,7 @@ from .. import expr as ex
 from ..design.assignment import characteristic_polynomial
 from ..expr.functions import FUNCTIONS
 from ..spec import Spec
-from .controller import ControllerBase
+from ..contract import ControllerBase
 from .profiles import design_response, diverged_samples, reference_signal
 
 __all__ = ["perturbed_closed_loops", "diverged_runs"]

@@ -11,7 +11,7 @@ import numpy as np
 from ..design.assignment import characteristic_polynomial
 from ..spec import Spec
 from ..writer import write_csv
-from .controller import ControllerBase
+from ..contract import ControllerBase
 from .plants import PlantProtocol
 from .profiles import as_reference, design_response, profile_value, sdp_series, signal_profiles
 

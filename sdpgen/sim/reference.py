@@ -23,7 +23,7 @@ from ..contract import U_LIMIT as STATUS_U_LIMIT
 from ..design.assignment import characteristic_polynomial, sigma_system
 from ..expr import compile_numeric, signals_in
 from ..spec import Spec
-from .controller import ControllerBase
+from ..contract import ControllerBase
 
 __all__ = ["ReferenceController", "reference_controller"]
 

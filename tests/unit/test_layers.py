@@ -17,18 +17,18 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[2] / "sdpgen"
 
-# Bottom to top: the pipeline (data ->) spec -> design -> sim -> fixed point ->
-# codegen -> compile -> verify, with the analysis and the user-facing entry points on top.
+# Bottom to top, in the pipeline's order: spec -> design -> (fixed point) -> codegen ->
+# compile -> sim -> verify, with the analysis, identification and entry points on top.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),
     ("contract", "writer"),
     ("expr",),
     ("spec",),
     ("design",),
-    ("sim", "linear"),
-    ("fixedpoint",),
+    ("fixedpoint", "linear"),
     ("codegen",),
     ("compile",),
+    ("sim",),
     ("pipeline",),
     ("verify", "analysis", "identification", "testing"),
     ("pytest_plugin", "cli"),
