@@ -1,12 +1,14 @@
 """sdpgen: nonlinear SDP/PIP pole assignment compiled to C99 controllers.
 
-The pipeline, one subpackage per stage: :mod:`~sdpgen.expr` (expressions)
--> :mod:`~sdpgen.spec` (model file) -> :mod:`~sdpgen.design` (symbolic model,
-algebraic pole assignment) -> :mod:`~sdpgen.sim` (plants, reference
-controller, closed loops) -> :mod:`~sdpgen.fixedpoint` (integer program) ->
+The pipeline, one subpackage per stage: (:mod:`~sdpgen.identification`:
+logged data ->) :mod:`~sdpgen.expr` (expressions) -> :mod:`~sdpgen.spec`
+(model file) -> :mod:`~sdpgen.design` (symbolic model, algebraic pole
+assignment) -> :mod:`~sdpgen.fixedpoint` (integer program) ->
 :mod:`~sdpgen.codegen` (C text) -> :mod:`~sdpgen.compile` (cffi) ->
+:mod:`~sdpgen.sim` (plants, reference controller, closed loops) ->
 :mod:`~sdpgen.verify` (Theorem 2); :mod:`~sdpgen.analysis` on top.
-:mod:`~sdpgen.contract` is the firmware contract every stage reads.
+:mod:`~sdpgen.contract` is the firmware contract every stage reads, with
+``ControllerBase``, the interface every controller offers.
 
 The public API for closed-loop testing in Python::
 
