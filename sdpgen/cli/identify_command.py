@@ -8,7 +8,7 @@ import sys
 
 from ..errors import UsageError
 from ..identification.identify import identify, parse_poles, parse_sdp
-from ..writer import write_text
+from ..writer import figure_format, write_text
 from .codes import EXIT_OK
 
 __all__ = ["add_identify"]
@@ -49,8 +49,7 @@ def run_identify(arguments: argparse.Namespace, spec: object = None) -> int:
     sdp = dict(parse_sdp(text, signal_names) for text in arguments.sdp)
     poles = parse_poles(arguments.poles) if arguments.poles else None
     if arguments.plot:
-        from ..identification.plots_sdp import _format
-        _format(arguments.plot)  # refused before any work
+        figure_format(arguments.plot)  # refused before any work
     log = read_log(arguments.data, signal_names)
     result = identify(log.u, log.y, signals=log.signals, n=arguments.n, delay=arguments.delay, sdp=sdp,
                       name=arguments.name, poles=poles, source=log.source, kind=arguments.kind)

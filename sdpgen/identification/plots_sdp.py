@@ -3,28 +3,16 @@ refined table of stage (b) over it (matplotlib, Agg backend; bytes through the w
 
 from __future__ import annotations
 
-import io
 from typing import Any
 
-
-from ..errors import OutputError
-from ..writer import write_bytes
+from ..writer import figure_format, write_figure
 
 __all__ = ["plot_identified_sdps"]
-
-_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
-
-
-def _format(path: str) -> str:
-    suffix = "." + str(path).rsplit(".", 1)[-1].lower() if "." in str(path) else ""
-    if suffix not in _FORMATS:
-        raise OutputError(f"{path}: unsupported figure format (expected .png, .pdf or .svg, got {suffix!r})")
-    return _FORMATS[suffix]
 
 
 def plot_identified_sdps(identification: Any, path: str) -> None:
     """One panel per SDP: the smoothed curve, its band and the table (a constant as a line)."""
-    kind = _format(path)
+    figure_format(path)  # refuse an unknown suffix before drawing
     import matplotlib
 
     matplotlib.use("Agg")
@@ -51,8 +39,7 @@ def plot_identified_sdps(identification: Any, path: str) -> None:
         axis.grid(alpha=0.3)
         axis.legend(fontsize=7)
     figure.tight_layout()
-    buffer = io.BytesIO()
-    metadata = {"CreationDate": None} if kind == "pdf" else {"Date": None} if kind == "svg" else {}
-    figure.savefig(buffer, format=kind, dpi=110, metadata=metadata)
-    plt.close(figure)
-    write_bytes(path, buffer.getvalue())
+    try:
+        write_figure(figure, path)
+    finally:
+        plt.close(figure)
