@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import shutil
 import tempfile
 import uuid
 from pathlib import Path
@@ -13,7 +14,8 @@ import numpy as np
 
 from .errors import OutputError
 
-__all__ = ["SourceFiles", "write_sources", "write_csv", "write_text", "write_bytes", "figure_format", "write_figure", "FIGURE_FORMATS"]
+__all__ = ["SourceFiles", "write_sources", "write_csv", "write_text", "write_bytes", "figure_format", "write_figure", "FIGURE_FORMATS",
+           "write_project", "write_new_files"]
 
 #: The figure formats a plot's file suffix may name.
 FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
@@ -28,11 +30,15 @@ class SourceFiles(Protocol):
     source: str
 
 
-def _file_mode() -> int:
-    """What a plain open() would give: 0o666 less the umask (mkstemp makes 0o600)."""
+def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
-    return 0o666 & ~mask
+    return mask
+
+
+def _file_mode() -> int:
+    """What a plain open() would give: 0o666 less the umask (mkstemp makes 0o600)."""
+    return 0o666 & ~_umask()
 
 
 def write_sources(sources: SourceFiles, directory: str | Path) -> tuple[Path, Path]:
@@ -193,3 +199,69 @@ def write_figure(figure: Any, path: str | Path) -> Path:
     buffer = io.BytesIO()
     figure.savefig(buffer, format=kind, dpi=110, metadata=metadata)
     return write_bytes(path, buffer.getvalue())
+
+
+def write_project(directory: str | Path, files: dict[str, bytes]) -> list[Path]:
+    """Create ``directory`` holding ``files`` (relative name -> content), all of them or nothing.
+
+    The files are written into a new folder of a unique name beside
+    ``directory``, which is then renamed into place: ``directory`` either
+    appears complete or not at all. An existing empty directory is replaced;
+    a non-empty one, or a file of that name, is refused.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The written files, in the order given.
+
+    Raises
+    ------
+    OutputError
+        If ``directory`` exists and is not an empty directory, or it cannot be written.
+    """
+    target = Path(directory)
+    if target.exists() and not (target.is_dir() and not any(target.iterdir())):
+        what = "a directory that is not empty" if target.is_dir() else "a file"
+        raise OutputError(f"{target}: cannot create the project (expected a new or empty directory, got {what})")
+    parent = target.parent if str(target.parent) else Path(".")
+    staging = None
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.new.", dir=parent))
+        for name, data in files.items():
+            path = staging / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+            os.chmod(path, _file_mode())
+        os.chmod(staging, 0o777 & ~_umask())  # mkdtemp makes 0o700; a plain mkdir would not
+        os.replace(staging, target)  # atomic; replaces an empty directory, fails on a non-empty one
+        staging = None
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot create the project ({exc.strerror or exc})") from None
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+    return [target / name for name in files]
+
+
+def write_new_files(directory: str | Path, files: dict[str, bytes]) -> list[Path]:
+    """Write ``files`` (relative name -> content) into ``directory`` (created if missing), never over an existing file.
+
+    Every target is checked before the first is written; each file is
+    written atomically.
+
+    Raises
+    ------
+    OutputError
+        If a target exists already, or a file cannot be written.
+    """
+    folder = Path(directory)
+    existing = [folder / name for name in files if (folder / name).exists() or (folder / name).is_symlink()]
+    if existing:
+        raise OutputError(f"{existing[0]}: cannot write the file (expected a new file, got one that exists; choose another -o directory)")
+    try:
+        for name in files:
+            (folder / name).parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{folder}: cannot create the output directory ({exc.strerror or exc})") from None
+    return [write_bytes(folder / name, data) for name, data in files.items()]

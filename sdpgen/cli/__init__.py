@@ -27,12 +27,14 @@ from .codes import EXIT_BAD_INPUT, EXIT_BUILD_FAILED, EXIT_INTERNAL_ERROR, EXIT_
 from .controller_commands import add_generate, add_show, add_verify
 from .identification_commands import add_validate
 from .identify_command import add_identify
+from .project_commands import add_cmake_dir, add_examples, add_init
 
 __all__ = ["main", "console", "EXIT_OK", "EXIT_OUT_OF_TOLERANCE", "EXIT_BAD_INPUT", "EXIT_BUILD_FAILED", "EXIT_INTERNAL_ERROR"]
 
 #: The subcommands, in the order ``sdpgen --help`` lists them.
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     add_generate, add_verify, add_show, add_simulate, add_linearize, add_montecarlo, add_scan, add_identify, add_validate,
+    add_init, add_examples, add_cmake_dir,
 )
 
 

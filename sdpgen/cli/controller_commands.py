@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from ..design import explain, symbolic_model
 from ..pipeline import generate
 from ..spec import REAL_TYPES, Spec, with_real
+from ..spec.tables import table_files
 from ..verify import report_text, verify
 from ..writer import write_sources
 from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
@@ -23,10 +25,20 @@ def add_generate(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
     parser.add_argument("-o", "--output", metavar="DIR", default="generated", help="output directory (default: generated/)")
     parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
+    parser.add_argument(
+        "--list-files", action="store_true",
+        help="write nothing; print the header and source it would write, then the model file and the CSV table files it reads, one absolute path per line (for build systems)",
+    )
     parser.set_defaults(run=run_generate)
 
 
 def run_generate(arguments: argparse.Namespace, spec: Spec) -> int:
+    if arguments.list_files:
+        output = Path(arguments.output).resolve()
+        # NAME.h and NAME.c: the generator's file names (docs/c-api.md)
+        for path in (output / f"{spec.name}.h", output / f"{spec.name}.c", Path(spec.source).resolve(), *table_files(spec)):
+            print(path)
+        return EXIT_OK
     sources = generate(with_real(spec, arguments.real))
     header, source = write_sources(sources, arguments.output)
     print(f"wrote {header} and {source}")

@@ -7,11 +7,42 @@ import math
 from pathlib import Path
 
 from ..errors import SpecError, located
-from ..expr.parse import SHORT, excerpt, short
+from ..expr.parse import SHORT, excerpt, parse_expression, short
 from .files import FileRefused, contained_path, read_limited
-from .schema import MAX_TABLE_FILE
+from .schema import MAX_TABLE_FILE, Spec
 
-__all__ = ["read_table_file"]
+__all__ = ["read_table_file", "table_files"]
+
+
+def table_files(spec: Spec) -> tuple[Path, ...]:
+    """The CSV files the tables of a loaded model read, in the order they appear, each once.
+
+    What a build that regenerates the C must depend on besides the model
+    file itself (``sdpgen generate --list-files``, the CMake module). The
+    expressions of ``[model]`` and ``[plant]`` are parsed again with a
+    reader that records each file; a spec that did not come from a file
+    reads none.
+    """
+    found: list[Path] = []
+
+    def recorder(field_name: str):
+        def read(file: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+            data = read_table_file(spec.source, field_name, file)
+            path = contained_path(Path(spec.source).parent, file).resolve()
+            if path not in found:
+                found.append(path)
+            return data
+
+        return read
+
+    for label, section in (("model", spec.model), ("plant", spec.plant)):
+        if section is None:
+            continue
+        texts = [(f"{label}.a[{i}]", text) for i, text in enumerate(section.a_text)] + [(f"{label}.b", section.b_text)]
+        for field_name, text in texts:
+            if "table" in text:  # a number, or an expression without a table, reads nothing
+                parse_expression(text, spec.source, field_name, ("y", "u") + section.signals, read_table=recorder(field_name))
+    return tuple(found)
 
 def read_table_file(source: str, field_name: str, file: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Two columns (x, v) from a CSV file relative to the model file.
