@@ -6,11 +6,15 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXAMPLES := $(wildcard examples/*.toml)
 # Debian packages the tests need: compilers and checkers for the generated C,
-# the Cortex-M cross toolchain and the emulator for the target run.
-DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind
-TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind
+# the Cortex-M cross toolchain and the emulator for the target run, CMake for
+# the starter project and the CMake module.
+DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind cmake
+TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind cmake
+# The Python API reference (make docs): the public modules, into the build folder (not checked in).
+DOCS_DIR := build/docs/api
+DOCS_MODULES := sdpgen sdpgen.pytest_plugin
 
-.PHONY: demo test test-fast generate firmware figures bench toolchains clean venv
+.PHONY: demo test test-fast generate firmware figures bench docs toolchains clean venv
 
 venv: $(STAMP)
 
@@ -58,6 +62,12 @@ bench: $(STAMP) toolchains
 # Cortex-M builds of the examples and their size report.
 firmware: $(STAMP) toolchains
 	$(BIN)/python examples/firmware/report.py --output docs/firmware.md
+
+# The Python API reference from the docstrings (pdoc, numpydoc); any warning is an error.
+docs: $(STAMP)
+	rm -rf $(DOCS_DIR)
+	$(BIN)/python -W error -m pdoc --docformat numpy --no-show-source -o $(DOCS_DIR) $(DOCS_MODULES)
+	@echo "wrote $(DOCS_DIR)/index.html"
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache .hypothesis
