@@ -18,10 +18,12 @@ DOCS_MODULES := sdpgen sdpgen.pytest_plugin
 
 venv: $(STAMP)
 
+# The install prints nothing: setuptools' notice on every editable install with
+# mapped package folders (templates/ -> sdpgen.templates) is silenced, nothing else.
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
 # The main job on the paper's example: show the solution, generate, verify.
