@@ -2,8 +2,8 @@
 
 The starter project, the example model files and the CMake module ship in
 the wheel as package data (``sdpgen.starter``, ``sdpgen.examples``,
-``sdpgen.cmake``, from the repository's ``starter/``, ``examples/`` and
-``cmake/``); these commands read them from there, never from a checkout.
+``sdpgen.cmake``, from the repository's ``templates/starter/``, ``examples/`` and
+``templates/cmake/``); these commands read them from there, never from a checkout.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from .codes import EXIT_OK
 
 __all__ = ["add_init", "add_examples", "add_cmake_dir", "data_folder", "starter_files"]
 
-#: The starter's files: template in ``starter/`` -> path in the new project ({name} is the model name).
+#: The starter's files: template in ``templates/starter/`` -> path in the new project ({name} is the model name).
 STARTER = {
     "model.toml.j2": "{name}.toml",
     "test_model.py.j2": "tests/test_{name}.py",
@@ -36,12 +36,16 @@ STARTER = {
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
+#: Where each data package lives in the repository (pyproject.toml's package-dir).
+_REPOSITORY_FOLDERS = {"starter": "templates/starter", "cmake": "templates/cmake", "examples": "examples"}
+
 
 def data_folder(kind: str) -> Path:
     """The folder of the package data ``sdpgen.KIND`` (``starter``, ``examples``, ``cmake``).
 
-    Installed, it is inside the package; in a source checkout without an
-    install it is the repository folder of the same name.
+    Installed, it is inside the package; in a source checkout (or an editable
+    install, whose finder does not resolve these data-only packages) it is the
+    repository folder pyproject.toml maps it from.
     """
     try:
         found = importlib.util.find_spec(f"sdpgen.{kind}")
@@ -49,7 +53,7 @@ def data_folder(kind: str) -> Path:
         found = None
     if found is not None and found.submodule_search_locations:
         return Path(list(found.submodule_search_locations)[0])
-    return Path(__file__).resolve().parents[2] / kind
+    return Path(__file__).resolve().parents[2] / _REPOSITORY_FOLDERS[kind]
 
 
 def starter_files(name: str) -> dict[str, bytes]:

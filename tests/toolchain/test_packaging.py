@@ -23,7 +23,7 @@ import pytest
 from tests.conftest import EXAMPLES, GENERATED, ROOT, require
 
 #: What the wheel is built from (a copy, so the work tree stays clean).
-SOURCES = ("pyproject.toml", "README.md", "LICENSE", "sdpgen", "templates", "examples", "starter", "cmake")
+SOURCES = ("pyproject.toml", "README.md", "LICENSE", "sdpgen", "templates", "examples")
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ def test_the_wheel_ships_templates_starter_cmake_and_examples(installed):
     names = set(zipfile.ZipFile(installed.wheel).namelist())
     for template in ("controller.h.j2", "controller.c.j2", "cffi_cdef.h.j2"):
         assert f"sdpgen/templates/{template}" in names
-    assert {f"sdpgen/starter/{path.name}" for path in (ROOT / "starter").iterdir()} <= names
+    assert {f"sdpgen/starter/{path.name}" for path in (ROOT / "templates" / "starter").iterdir()} <= names
     assert {"sdpgen/cmake/sdpgen.cmake", "sdpgen/cmake/arm-none-eabi.cmake"} <= names
     assert {f"sdpgen/examples/{path.name}" for path in EXAMPLES.glob("*.toml")} <= names
     assert "sdpgen/examples/identified_a1.csv" in names

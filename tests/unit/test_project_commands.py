@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from sdpgen.cli.project_commands import data_folder
 from sdpgen.spec import load_spec
 from sdpgen.spec.tables import table_files
 from tests.conftest import EXAMPLES, ROOT
@@ -132,6 +133,7 @@ def test_table_files_of_model_and_plant_each_once(tmp_path):
 
 def test_the_starter_and_cmake_data_ship_in_the_wheel():
     setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    for package, folder in (("sdpgen.starter", "starter"), ("sdpgen.cmake", "cmake"), ("sdpgen.examples", "examples")):
+    for package, folder in (("sdpgen.starter", "templates/starter"), ("sdpgen.cmake", "templates/cmake"), ("sdpgen.examples", "examples")):
         assert package in setuptools["packages"] and setuptools["package-dir"][package] == folder
+        assert data_folder(package.split(".")[1]) == ROOT / folder  # the checkout's fallback agrees
     assert setuptools["package-data"]["sdpgen.examples"] == ["*.toml", "*.csv"]
