@@ -222,14 +222,16 @@ def excitation_warnings(trace: Trace) -> tuple[str, ...]:
     r, steps = trace.r, len(trace.r)
     if steps == 0:
         return ("the run has no samples: nothing is tested",)
-    previous = np.concatenate([[0.0], r[:-1]])
+    spec = trace.spec
+    y0 = spec.start[0]  # the controller starts at rest with r = y0 (zero history: 0)
+    previous = np.concatenate([[y0], r[:-1]])
     changes = np.flatnonzero(r != previous)
     if len(changes) == 0:
+        start = "the zero history" if spec.operating_point is None else "the operating point"
         return (
-            f"the reference never changes inside the run (r = 0 from the zero history through sample {steps - 1}): "
+            f"the reference never changes inside the run (r = {y0:g} from {start} through sample {steps - 1}): "
             "nothing is excited and nothing is tested; make [simulation] steps longer than the first reference step",
         )
-    spec = trace.spec
     last = int(changes[-1])
     radius = max((abs(complex(pole)) for pole in spec.design.poles), default=0.0)
     order = len(spec.design.poles) + spec.model.delay
@@ -308,7 +310,10 @@ def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
 def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification, Trace]:
     """Build the controller, run it in closed loop against the model as plant, judge the run.
 
-    The reference controller is replayed on the C run's own history.
+    The reference controller is replayed on the C run's own history. With an
+    ``[operating_point]`` plant and controller start at rest there, and y is
+    judged against the design response about it (y - y0 against
+    D(1)/D(z^-1) (r - y0) delayed tau: Theorem 2 about the point).
     """
     controller = build(spec, workdir=workdir)
     trace = closed_loop(controller, Plant.from_model(spec))
@@ -321,7 +326,7 @@ def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification,
 def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
     """The integer C against its bit-exact Python twin on the C run's own history.
 
-    Both replay the run from zero history; u and the status flags must agree
+    Both replay the run from ``NAME_init``'s state; u and the status flags must agree
     exactly (u_bound is 0). The twin also measures each variable's headroom.
     """
     spec = controller.spec

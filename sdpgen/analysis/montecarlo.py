@@ -108,7 +108,7 @@ def monte_carlo(
     r = reference_signal(spec.simulation.reference, steps)
     controllers = [controller_factory() for _ in range(runs)]
     y, _ = perturbed_closed_loops(spec, controllers, spread, noise, seed, progress)
-    y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r)
+    y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r, spec.start[0])
     with np.errstate(all="ignore"):
         error = r[None, :] - y
         diverged = diverged_runs(spec, y)

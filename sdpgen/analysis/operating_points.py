@@ -37,7 +37,9 @@ def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequenc
             raise ValueError(f"scan: {label} must hold finite operating points, got {list(grid)!r}"[:200])
     tau = spec.model.delay
     b_tau = sdp_series(spec, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
-    b_zero = ex.compile_numeric(spec.model.b)(lambda name, lag: 0.0)
+    y0, u0, values = spec.start  # the start: the operating point, else zero history
+    start = dict(zip(spec.model.signals, values))
+    b_zero = ex.compile_numeric(spec.model.b)(lambda name, lag: y0 if name == "y" else (u0 if name == "u" else start[name]))
     margin = max(10.0 * spec.codegen.b_min, 0.1 * abs(b_zero))
     magnitude = np.abs(b_tau)
     finite = np.where(np.isfinite(magnitude), magnitude, np.inf)

@@ -12,10 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..contract import FIXED_STATUS_FLAGS
-from ..fixedpoint import FixedProgram, interval_widening_bits
+from ..fixedpoint import FixedProgram, interval_widening_bits, start_integers
 from .fixed_printer import FixedPrinter, literal, power_literal
 from .render import GeneratedSources, render
-from .routine import Limits, Routine, Statement, design_summary, shared_fields
+from .routine import Limits, Routine, Statement, design_summary, shared_fields, start_of
 
 __all__ = ["FixedFormat", "FixedTable", "Helpers", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
 
@@ -171,6 +171,15 @@ def _summary(program: FixedProgram) -> tuple[str, ...]:
     return tuple(summary)
 
 
+def _start(program: FixedProgram):
+    """NAME_init's operating point as integer literals; zero history sets no signal (the sample is zeroed)."""
+    y0, u0, values = start_integers(program)
+    if program.design.model.operating_point is None:
+        return start_of(program.design, "0", "0", ())
+    word = program.word
+    return start_of(program.design, literal(y0, word), literal(u0, word), tuple((i, literal(v, word)) for i, v in enumerate(values)))
+
+
 def fixed_routine(program: FixedProgram) -> FixedRoutine:
     """The typed data of the integer C of ``program``.
 
@@ -227,6 +236,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         assignable=f"{magnitude} >= {literal(program.b_min, word)}",
         limits=_limits(program),
         zero="0",
+        start=_start(program),
         word=word,
         int_type=f"int{word}_t",
         wide_type=f"int{2 * word}_t",

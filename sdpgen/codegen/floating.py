@@ -23,7 +23,7 @@ from ..errors import DesignError
 from ..expr import format_expression
 from .printer import CPrinter
 from .render import GeneratedSources, render
-from .routine import Limits, Routine, Statement, comment_safe, design_summary, shared_fields
+from .routine import Limits, Routine, Statement, comment_safe, design_summary, shared_fields, start_of
 
 __all__ = ["Table", "GainArray", "FloatRoutine", "controller_routine", "gains_locals", "generate_sources", "render_routine"]
 
@@ -203,12 +203,19 @@ def controller_routine(design: Design) -> FloatRoutine:
         assignable=f"!{model.name}_isnan(sample->gains.divisor) && {abs_divisor} >= {literal(options.b_min)}",
         limits=Limits(limit(options.du_max), limit(options.u_max), limit(options.u_min)),
         zero=literal(0.0),
+        start=_start(design, literal),
         real_type=model.real,
         tables=tuple(_table(model, index, table) for index, table in enumerate(model.tables)),
         gain_arrays=(GainArray("fbar", n),) + ((GainArray("bg", tau - 1),) if tau > 1 else ()),
         prediction=CPrinter(model.real, signal_names, _table_names(model)).doprint(design.prediction),
         increment=CPrinter(model.real, law_names).doprint(design.increment),
     )
+
+
+def _start(design: Design, literal) -> object:
+    """NAME_init's operating point as literals: every signal is set (zero history: all zeros)."""
+    y0, u0, values = design.model.start
+    return start_of(design, literal(y0), literal(u0), tuple((index, literal(value)) for index, value in enumerate(values)))
 
 
 def _table_names(model) -> dict[str, str]:

@@ -19,7 +19,7 @@ from ..expr import format_expression
 from .printer import CPrinter
 
 __all__ = [
-    "Field", "Statement", "FlagMacro", "Signal", "History", "SdpRows", "Fill", "Limits", "Routine",
+    "Field", "Statement", "FlagMacro", "Signal", "History", "SdpRows", "Fill", "Limits", "Start", "Routine", "start_of",
     "flag_macros", "comment_safe", "controller_fields", "design_summary", "commit_histories", "fill_histories", "shared_fields",
 ]
 
@@ -104,6 +104,30 @@ class Limits:
 
 
 @dataclass(frozen=True)
+class Start:
+    """NAME_init: the state it settles at, zero history or the model file's ``[operating_point]``."""
+
+    y: str  # printed y0
+    u: str  # printed u0
+    signals: tuple[tuple[int, str], ...]  # (index, printed value) of sample.signal[] set before settling
+    name: str  # "zero history" or "the operating point", for the header's comments
+    summary: str  # the header's sentence: what NAME_init sets
+
+
+def start_of(design: Design, y: str, u: str, signals: tuple[tuple[int, str], ...]) -> Start:
+    """The :class:`Start` of ``design`` from its printed y0, u0 and signal values."""
+    if design.model.operating_point is None:
+        return Start(y, u, signals, "zero history", "Zero history: the state after an infinite run at y = u = r = 0")
+    y0, u0, values = design.model.start
+    names = [name for name, _ in design.signal_history]
+    held = "".join(f", {name} = {value!r}" for name, value in zip(names, values))
+    return Start(
+        y, u, signals, "the operating point",
+        f"The operating point: the state after an infinite run at y = {y0!r}, u = {u0!r}, r = {y0!r}{held}",
+    )
+
+
+@dataclass(frozen=True)
 class Routine:
     """What the shared skeleton lays out: both builds' routines extend this."""
 
@@ -125,6 +149,7 @@ class Routine:
     assignable: str  # C condition: the pole assignment is usable this sample
     limits: Limits
     zero: str  # the literal 0 of the value type
+    start: Start  # NAME_init's operating point (zero history without [operating_point])
 
     @property
     def macro_prefix(self) -> str:

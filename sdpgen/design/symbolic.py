@@ -168,6 +168,14 @@ class SymbolicModel:
     signals: tuple[str, ...]  # declared measured signals, after y and r in NAME_step
     future_outputs: str  # "error", "design" or "model": how y lags < tau are predicted
     source: str  # model file, for messages
+    operating_point: tuple[float, float, tuple[float, ...]] | None = None  # [operating_point] y0, u0, signals (None: zero history)
+
+    @property
+    def start(self) -> tuple[float, float, tuple[float, ...]]:
+        """(y0, u0, signal values) NAME_init settles at: the operating point, else zeros."""
+        if self.operating_point is None:
+            return 0.0, 0.0, tuple(0.0 for _ in self.signals)
+        return self.operating_point
 
     @property
     def real(self) -> str:
@@ -230,5 +238,6 @@ def symbolic_model(spec: Spec) -> SymbolicModel:
         signals=spec.model.signals,
         future_outputs=spec.design.future_outputs,
         source=spec.source,
+        operating_point=None if spec.operating_point is None else spec.start,
     )
 

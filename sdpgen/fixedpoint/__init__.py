@@ -52,11 +52,12 @@ from .intervals import interval_ranges, interval_widening_bits
 from .ir import Node, lower_design
 from .plans import FixedProgram, FixedTable, plan_program
 from .scaling import scaling_run
-from .twin import FixedTwin, RangeReport, headroom_report, value_name, watching_twin
+from .twin import FixedTwin, RangeReport, headroom_report, start_integers, value_name, watching_twin
 
 __all__ = [
     "Node", "FixedTable", "FixedProgram", "FixedTwin",
     "lower_design", "scaling_run", "plan_program",
     "to_integer", "to_real", "frac_bits", "interval_ranges", "interval_widening_bits",
     "watching_twin", "headroom_report", "value_name", "RangeReport", "SATURATED",
+    "start_integers",
 ]

@@ -88,7 +88,8 @@ class _ScalingRun(_Machine):
         return abs(divisor) >= self.model.codegen.b_min
 
     def reset(self) -> None:
-        self.init_at(0.0, 0.0, *([0.0] * len(self.lowered.design.signal_history)))
+        y0, u0, signals = self.lowered.design.model.start
+        self.init_at(y0, u0, *signals)
 
     def init_at(self, y0: float, u0: float, *signals: float) -> None:
         signals = tuple(self._input(f"signal{i}", value) for i, value in enumerate(signals))

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from ..contract import RATE_LIMIT, SATURATED, U_LIMIT
+from ..errors import DesignError
 from .arithmetic import _divide, _down, _interpolate, _narrow, _scale
 from .formats import to_integer, to_real
 from .ir import Node, _slot
@@ -24,7 +25,32 @@ from .plans import (
     SumPlan,
 )
 
-__all__ = ["FixedTwin", "RangeReport", "watching_twin", "headroom_report", "value_name"]
+__all__ = ["FixedTwin", "RangeReport", "watching_twin", "headroom_report", "value_name", "start_integers"]
+
+
+def start_integers(program: FixedProgram) -> tuple[int, int, tuple[int, ...]]:
+    """NAME_init's y0, u0 and signal values as the integers of their Q formats (zeros without an operating point).
+
+    Raises
+    ------
+    DesignError
+        If an operating-point value does not fit its format (explicit ``[codegen.fixed]`` ranges that exclude it).
+    """
+    model = program.design.model
+    y0, u0, values = model.start
+    slots = [("y", "y", y0), ("u", "u", u0)] + [(f"signal{i}", name, value) for i, ((name, _), value) in
+                                                enumerate(zip(program.design.signal_history, values))]
+    integers = []
+    for slot, name, value in slots:
+        integer = to_integer(value, program.slot_frac(slot), program.word)
+        if abs(integer) >= program.limit and value != 0.0:
+            reach = math.ldexp(program.limit, -program.slot_frac(slot))
+            raise DesignError(
+                f"{model.source}: operating_point.{name}: the operating point does not fit {name}'s {program.word}-bit "
+                f"fixed-point format (expected |{name}| < {reach:g}, got {value!r}); widen [codegen.fixed] range_{name}"
+            )
+        integers.append(integer)
+    return integers[0], integers[1], tuple(integers[2:])
 
 
 class FixedTwin(_Machine):
@@ -76,7 +102,8 @@ class FixedTwin(_Machine):
 
     # the C functions -----------------------------------------------------
     def reset(self) -> None:
-        self.init_at_integer(0, 0, *([0] * len(self.lowered.design.signal_history)))
+        y0, u0, signals = start_integers(self.program)
+        self.init_at_integer(y0, u0, *signals)
 
     def init_at_integer(self, y0: int, u0: int, *signals: int) -> None:
         """``NAME_init_at`` on integers."""

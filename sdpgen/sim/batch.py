@@ -97,6 +97,8 @@ def perturbed_closed_loops(
     noise_samples = rng.normal(0.0, noise, (runs, steps)) if noise > 0 else np.zeros((runs, steps))
     for controller in controllers:
         controller.reset()
+    y0, u0, values = spec.start
+    before = {"y": y0, "u": u0, **dict(zip(spec.model.signals, values))}  # at rest at the operating point
     y = np.zeros((runs, steps))
     u = np.zeros((runs, steps))
     ticks = max(1, steps // 20)
@@ -105,7 +107,7 @@ def perturbed_closed_loops(
         def lookup(name: str, lag: int, k: int = k) -> np.ndarray:
             index = k - lag
             if index < 0:
-                return np.zeros(runs)
+                return np.full(runs, before[name])
             if name == "y":
                 return y[:, index]
             if name == "u":
@@ -134,5 +136,5 @@ def diverged_runs(spec: Spec, y: np.ndarray, u: np.ndarray | None = None) -> np.
     y (or u, when given) not finite, or more than DIVERGENCE_FACTOR max(1, max|r|) from the design response."""
     steps = y.shape[1]
     r = reference_signal(spec.simulation.reference, steps)
-    y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r)
+    y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r, spec.start[0])
     return np.any(diverged_samples(y, u, y_design[None, :], r), axis=1)

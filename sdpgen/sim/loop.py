@@ -66,7 +66,10 @@ def closed_loop(
     """Run ``controller`` against ``plant`` in closed loop.
 
     Each sample k: ``y = plant.measure(k)``, ``u = controller.step(y, r_k)``,
-    ``plant.apply(k, u)``. Both are reset first. The controller's ``status``
+    ``plant.apply(k, u)``. Both are reset first (a controller and a
+    :meth:`Plant.from_model` plant of a model file with an ``[operating_point]``
+    then start at rest there, and ``y_design`` is the design response about
+    it: y0 + D(1)/D(z^-1) (r - y0)_{k-tau}). The controller's ``status``
     after each step is recorded too (0 for a controller without one).
 
     Parameters
@@ -116,7 +119,7 @@ def closed_loop(
         r=r,
         y=y,
         u=u,
-        y_design=design_response(d, spec.model.delay, r),
+        y_design=design_response(d, spec.model.delay, r, spec.start[0]),
         sdp_names=tuple(f"a{m}" for m in range(1, spec.model.n + 1)) + ("b",),
         sdp_values=sdp_series(spec, y, u, signals=measured),
         signals=measured,

@@ -14,14 +14,15 @@ __all__ = ["PlantProtocol", "PastValues", "Plant", "ModelPlant", "FunctionPlant"
 
 
 class _History:
-    """Signal values by absolute sample index; zero before the start."""
+    """Signal values by absolute sample index; before the start the values at rest (zero history: 0)."""
 
-    def __init__(self) -> None:
+    def __init__(self, before: dict[str, float] | None = None) -> None:
         self.values: dict[str, list[float]] = {"y": [], "u": []}
+        self.before = before or {}
 
     def at(self, name: str, index: int) -> float:
         if index < 0:
-            return 0.0
+            return self.before.get(name, 0.0)
         return self.values[name][index]
 
 
@@ -84,7 +85,9 @@ class Plant:
     def from_model(model: Spec, signals: dict[str, Any] | None = None) -> "ModelPlant":
         """The model file's plant: its ``[plant]`` section if it has one, else its SDP model
         (zero mismatch). Measured signals follow ``signals`` (name -> [sample, value]
-        pairs or array), by default the file's ``[simulation] signals``."""
+        pairs or array), by default the file's ``[simulation] signals``. It starts at rest
+        at the ``[operating_point]`` when the file has one (y, u and the signals before
+        sample 0 at their values there), else from zero history."""
         return ModelPlant(model, signals)
 
     @staticmethod
@@ -109,7 +112,9 @@ class ModelPlant(Plant):
         self.reset()
 
     def reset(self) -> None:
-        self._history = _History()
+        """At rest at the model file's operating point (y0, u0 and the signals' values before sample 0), else zero history."""
+        y0, u0, values = self.spec.start
+        self._history = _History({"y": y0, "u": u0, **dict(zip(self.spec.model.signals, values))})
 
     def measure(self, k: int) -> float:
         history = self._history
@@ -119,7 +124,7 @@ class ModelPlant(Plant):
         def lookup(name: str, lag: int) -> float:
             if name in ("y", "u"):
                 return history.at(name, k - lag)
-            return profile_value(self._profiles[name], k - lag) if k - lag >= 0 else 0.0
+            return profile_value(self._profiles[name], k - lag) if k - lag >= 0 else history.at(name, k - lag)
 
         y = -sum(f(lookup) * history.at("y", k - m) for m, f in enumerate(self._a, start=1))
         y += self._b(lookup) * history.at("u", k - self.section.delay)

@@ -58,9 +58,11 @@ def signal_profiles(spec: Spec, signals: dict[str, Any] | None) -> dict[str, Any
     return profiles
 
 
-def design_response(d: Sequence[float], delay: int, r: np.ndarray) -> np.ndarray:
-    """y_d = D(1)/D(z^-1) r_{k-delay}, from zero initial conditions (eq. 13)."""
+def design_response(d: Sequence[float], delay: int, r: np.ndarray, start: float = 0.0) -> np.ndarray:
+    """y_d = D(1)/D(z^-1) r_{k-delay}, from zero initial conditions (eq. 13); about an operating
+    point y0 = ``start`` (at rest there before sample 0): y0 + D(1)/D(z^-1) (r - y0)_{k-delay}."""
     gain = 1.0 + sum(d)
+    r = np.asarray(r, dtype=float) - start if start != 0.0 else r
     y = np.zeros(len(r))
     for k in range(len(r)):
         acc = gain * r[k - delay] if k >= delay else 0.0
@@ -68,7 +70,7 @@ def design_response(d: Sequence[float], delay: int, r: np.ndarray) -> np.ndarray
             if k - i >= 0:
                 acc -= coefficient * y[k - i]
         y[k] = acc
-    return y
+    return y + start if start != 0.0 else y
 
 
 def divergence_limit(r: np.ndarray) -> float:
@@ -114,12 +116,14 @@ def sdp_series(
     """Every SDP of ``model`` along a recorded run, evaluated at chi_{k+shift}.
 
     Returns an array of shape (len(y), n + 1): a_1 .. a_n, then b. Signals
-    before sample 0 are zero; a value that would need a signal after the
-    record is NaN.
+    before sample 0 hold their values at the operating point (zero without
+    one); a value that would need a signal after the record is NaN.
     """
     functions = [compile_numeric(tree) for tree in spec.model.a + (spec.model.b,)]
     y_values, u_values = list(map(float, y)), list(map(float, u))
     series = {"y": y_values, "u": u_values}
+    y0, u0, values = spec.start
+    before = {"y": y0, "u": u0, **dict(zip(spec.model.signals, values))}
     for name, values in (signals or {}).items():
         series[name] = list(map(float, values))
     result = np.empty((len(y_values), len(functions)))
@@ -128,7 +132,7 @@ def sdp_series(
         def lookup(name: str, lag: int) -> float:
             index = k + shift - lag
             if index < 0:
-                return 0.0
+                return before[name]
             return series[name][index] if index < len(series[name]) else math.nan
 
         result[k] = [f(lookup) for f in functions]

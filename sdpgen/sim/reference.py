@@ -62,7 +62,9 @@ class ReferenceController(ControllerBase):
     # ---- state
 
     def reset(self) -> None:
-        self._settle(0.0, 0.0, tuple(0.0 for _ in self.signals))
+        """``NAME_init``: the state after an infinite run at the model file's operating point (else zero history)."""
+        y0, u0, signals = self.spec.start
+        self._settle(y0, u0, signals)
 
     def init_at(self, y0: float, u0: float, *signals: float) -> None:
         """The state after an infinite run at y = y0, u = u0, r = y0 (bumpless start)."""

@@ -7,6 +7,7 @@ into TOML text.
 """
 
 from .load import load_spec, spec_from_mapping
+from .operating_point import equilibrium_input
 from .schema import (
     FIXED_WORDS,
     FORMAT_VERSIONS,
@@ -19,6 +20,7 @@ from .schema import (
     DesignSection,
     FixedSection,
     ModelSection,
+    OperatingPointSection,
     SimulationSection,
     Spec,
     with_real,
@@ -28,5 +30,6 @@ from .write import model_file_text
 __all__ = [
     "REAL_TYPES", "FIXED_WORDS", "ROUNDING_MODES", "FUTURE_OUTPUTS", "FORMAT_VERSIONS", "MAX_STEPS", "MAX_MONTECARLO_RUNS",
     "ModelSection", "DesignSection", "CodegenSection", "FixedSection", "SimulationSection", "Spec",
-    "load_spec", "spec_from_mapping", "with_real", "model_file_text",
+    "OperatingPointSection", "load_spec", "spec_from_mapping", "with_real", "model_file_text",
+    "equilibrium_input",
 ]

@@ -11,7 +11,10 @@ maths, in a fixed order, stopping at the first failure:
 5. controller causal: y lags >= delay, u lags >= delay + 1 (:func:`_check_causal`);
 6. poles: count n + delay, finite, inside the unit circle, conjugate pairs (:func:`_check_poles`);
 7. assignable at start: b with all signals zero finite and non-zero, the
-   a_m finite there too, so that zero history is defined (:func:`_check_start`).
+   a_m finite there too, so that zero history is defined (:func:`_check_start`);
+   with an ``[operating_point]`` the same at that point instead, after its
+   equilibrium input is solved or checked
+   (:func:`sdpgen.spec.operating_point.resolve_operating_point`).
 
 Every failure is a :class:`~sdpgen.errors.SpecError` with a one-line message
 ``FILE: FIELD: what is wrong (expected ..., got ...)``.
@@ -27,7 +30,8 @@ from typing import Any
 from ..errors import SpecError, located
 from ..expr import Expr, compile_numeric, format_expression, number_expression, parse_expression, signals_in
 from .files import FileRefused, read_limited
-from .schema import MAX_MODEL_FILE, DesignSection, ModelSection, Spec
+from .operating_point import at_rest, resolve_operating_point
+from .schema import MAX_MODEL_FILE, DesignSection, ModelSection, OperatingPointSection, Spec
 from .sections import RawParameters, RawSpec, read_sections
 from .tables import read_table_file
 
@@ -100,7 +104,15 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
     _check_explicit(source, parameters + ([] if plant is None else _parameters(plant, "plant")))
     _check_causal(source, parameters, model.delay, raw.future_outputs)
     _check_poles(raw)
-    _check_start(source, model)
+    point = None
+    if raw.operating_point is None:
+        _check_start(source, model)
+    else:
+        given = raw.operating_point
+        if given.u is not None:  # SDPs defined there before the equilibrium check
+            _check_start(source, model, OperatingPointSection(given.y, given.u, given.signals))
+        point = resolve_operating_point(source, model, given, raw.codegen, plant is not None)
+        _check_start(source, model, point)
     return Spec(
         name=raw.name,
         model=model,
@@ -110,6 +122,7 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
         simulation=raw.simulation,
         format=raw.format,
         source=source,
+        operating_point=point,
     )
 
 
@@ -198,19 +211,25 @@ def _check_poles(raw: RawSpec) -> None:
         unmatched.remove(partner)
 
 
-def _check_start(source: str, model: ModelSection) -> None:
+def _check_start(source: str, model: ModelSection, point: OperatingPointSection | None = None) -> None:
     """Phase 7: assignable at start (b with all signals zero finite and non-zero) and zero history
-    well defined (every a_m finite with all signals zero)."""
-    b_at_zero = compile_numeric(model.b)(_zero_signals)
+    well defined (every a_m finite with all signals zero); with an operating point, the same there."""
+    if point is None:
+        lookup, state, start = _zero_signals, "with all signals zero", "zero history"
+    else:
+        lookup = at_rest(point.y, point.u, dict(point.signals))
+        values = ", ".join(f"{name} = {value!r}" for name, value in (("y", point.y), ("u", point.u)) + point.signals)
+        state, start = f"at the operating point {values}", "the operating point"
+    b_at_zero = compile_numeric(model.b)(lookup)
     if not math.isfinite(b_at_zero) or b_at_zero == 0.0:
         raise SpecError(located(source, "model.b", (
-            f"not pole-assignable at start (expected b_tau finite and non-zero with all signals zero, got {b_at_zero!r})"
+            f"not pole-assignable at start (expected b_tau finite and non-zero {state}, got {b_at_zero!r})"
         )))
     for index, tree in enumerate(model.a):
-        a_at_zero = compile_numeric(tree)(_zero_signals)
+        a_at_zero = compile_numeric(tree)(lookup)
         if not math.isfinite(a_at_zero):
             raise SpecError(located(source, f"model.a[{index}]", (
-                f"zero history is not defined (expected a finite value with all signals zero, got {a_at_zero!r})"
+                f"{start} is not defined (expected a finite value {state}, got {a_at_zero!r})"
             )))
 
 

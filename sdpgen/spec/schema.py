@@ -18,6 +18,7 @@ __all__ = [
     "FORMAT_VERSIONS", "MAX_STEPS", "MAX_MONTECARLO_RUNS", "MAX_MODEL_FILE", "MAX_TABLE_FILE",
     "MAX_DATA_FILE",
     "ModelSection", "DesignSection", "FixedSection", "CodegenSection", "SimulationSection", "Spec", "with_real",
+    "OperatingPointSection",
 ]
 
 REAL_TYPES = ("double", "float", "fixed")
@@ -96,6 +97,16 @@ class SimulationSection:
 
 
 @dataclass(frozen=True)
+class OperatingPointSection:
+    """``[operating_point]``: where ``NAME_init`` starts the controller (the state after an infinite run there)."""
+
+    y: float  # y0, finite: every stored y and the last command r
+    u: float  # u0, finite: as written, or the model's equilibrium input at y0 (and the signals)
+    signals: tuple[tuple[str, float], ...] = ()  # (name, value) per declared signal, in declared order (default 0.0)
+    u_given: bool = True  # False when u0 was solved from the model (u not written)
+
+
+@dataclass(frozen=True)
 class Spec:
     """A validated model file."""
 
@@ -107,6 +118,15 @@ class Spec:
     plant: ModelSection | None = None  # [plant]: a different model simulated as the plant (mismatch studies)
     format: int = 1  # model-file format version; 1 is the only one so far
     source: str = "<memory>"  # where the spec came from, for messages
+    operating_point: OperatingPointSection | None = None  # [operating_point]: NAME_init's state (None: zero history)
+
+    @property
+    def start(self) -> tuple[float, float, tuple[float, ...]]:
+        """(y0, u0, signal values) of the state ``NAME_init`` sets: the operating point, else zeros."""
+        point = self.operating_point
+        if point is None:
+            return 0.0, 0.0, tuple(0.0 for _ in self.model.signals)
+        return point.y, point.u, tuple(value for _, value in point.signals)
 
 
 def with_real(spec: Spec, real: str | None) -> Spec:

@@ -19,7 +19,7 @@ from .schema import (
     ROUNDING_MODES, CodegenSection, FixedSection, SimulationSection,
 )
 
-__all__ = ["RawParameters", "RawSpec", "read_sections"]
+__all__ = ["RawParameters", "RawOperatingPoint", "RawSpec", "read_sections", "default_reference"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,15 @@ class RawParameters:
     delay: int
     a: tuple[Any, ...]  # expression strings or numbers
     b: Any
+
+
+@dataclass(frozen=True)
+class RawOperatingPoint:
+    """``[operating_point]`` after phase 2: finite numbers; u is None when it is to be solved (phase 7)."""
+
+    y: float
+    u: float | None
+    signals: tuple[tuple[str, float], ...]  # every declared signal, in order (0.0 when not written)
 
 
 @dataclass(frozen=True)
@@ -46,11 +55,12 @@ class RawSpec:
     design: Reader  # kept for phase 6's located errors
     codegen: CodegenSection
     simulation: SimulationSection
+    operating_point: RawOperatingPoint | None = None
 
 
 def read_sections(data: dict[str, Any], source: str) -> RawSpec:
     """Phase 2: keys and types of the whole file, in the file's section order."""
-    top = Reader(source, data, "", ("format", "name", "model", "design", "codegen", "simulation", "plant"))
+    top = Reader(source, data, "", ("format", "name", "model", "design", "codegen", "simulation", "plant", "operating_point"))
     version = top.get("format", f"one of {', '.join(map(str, FORMAT_VERSIONS))}", lambda v: is_int(v) and v in FORMAT_VERSIONS, 1)
     name = top.get("name", "a string: the C prefix and file stem", lambda v: isinstance(v, str))
     check_name(source, name)
@@ -67,10 +77,31 @@ def read_sections(data: dict[str, Any], source: str) -> RawSpec:
     future = design.get("future_outputs", f"one of {', '.join(map(repr, FUTURE_OUTPUTS))}", lambda v: v in FUTURE_OUTPUTS, "error")
     poles = tuple(_parse_pole(source, f"design.poles[{i}]", p) for i, p in enumerate(poles_raw))
 
+    point = _read_operating_point(top, signals)
     return RawSpec(
         format=version, name=name, model=parameters, signals=signals, plant=plant, poles=poles, future_outputs=future,
-        design=design, codegen=_read_codegen(top, signals), simulation=_read_simulation(top, signals),
+        design=design, codegen=_read_codegen(top, signals), simulation=_read_simulation(top, signals, point),
+        operating_point=point,
     )
+
+
+def _read_operating_point(top: Reader, signals: tuple[str, ...]) -> RawOperatingPoint | None:
+    """``[operating_point]``: y (required), u (optional: solved in phase 7) and each declared signal (default 0)."""
+    if "operating_point" not in top.table:
+        return None
+    point = Reader(top.source, top.table["operating_point"], "operating_point", ("y", "u") + signals)
+    finite = lambda v: is_number(v) and is_finite(v)  # noqa: E731
+    y = point.get("y", "a finite number: the output y0 the controller starts at rest at", finite)
+    u = point.get("u", "a finite number: the input u0 holding y0 (omit it to solve it from the model)", finite, None)
+    values = tuple((signal, float(point.get(signal, f"a finite number: the value of {signal} at rest", finite, 0.0))) for signal in signals)
+    return RawOperatingPoint(float(y), None if u is None else float(u), values)
+
+
+def default_reference(y0: float, steps: int) -> tuple[tuple[int, float], ...]:
+    """The verification run's reference about an operating point y0: at rest at y0, a step up by
+    10 % of |y0| (1 when y0 = 0) at sample 10, and one down to as far below y0 halfway through the rest."""
+    step = 0.1 * abs(y0) if y0 != 0.0 else 1.0
+    return ((0, y0), (10, y0 + step), (10 + max(1, (steps - 10) // 2), y0 - step))
 
 
 def _read_parameters(reader: Reader) -> RawParameters:
@@ -119,13 +150,18 @@ def _read_codegen(top: Reader, signals: tuple[str, ...]) -> CodegenSection:
     )
 
 
-def _read_simulation(top: Reader, signals: tuple[str, ...]) -> SimulationSection:
+def _read_simulation(top: Reader, signals: tuple[str, ...], point: RawOperatingPoint | None = None) -> SimulationSection:
     simulation = Reader(top.source, top.get("simulation", "a [simulation] table", lambda v: True, {}), "simulation", ("steps", "reference", "signals"))
     steps = simulation.get("steps", f"an integer in 1..{MAX_STEPS}", lambda v: is_int(v) and 1 <= v <= MAX_STEPS, SimulationSection.steps)
-    reference = _read_reference(simulation, SimulationSection.reference)
+    reference = _read_reference(simulation, SimulationSection.reference if point is None else default_reference(point.y, steps))
     profiles = Reader(top.source, simulation.get("signals", "a table of signal profiles", lambda v: True, {}), "simulation.signals", signals)
+    at_rest = dict(point.signals) if point is not None else {}
     signal_profiles = tuple(
-        (signal_name, _read_profile(profiles, profiles.table[signal_name], signal_name) if signal_name in profiles.table else ((0, 0.0),))
+        (
+            signal_name,
+            _read_profile(profiles, profiles.table[signal_name], signal_name)
+            if signal_name in profiles.table else ((0, at_rest.get(signal_name, 0.0)),),
+        )
         for signal_name in signals
     )
     return SimulationSection(steps=steps, reference=reference, signals=signal_profiles)

@@ -67,6 +67,10 @@ def model_file_text(spec: Spec) -> str:
         profiles = ", ".join(f"{name} = [" + ", ".join(f"[{k}, {v!r}]" for k, v in profile) + "]" for name, profile in simulation.signals)
         lines.append(f"signals = {{ {profiles} }}")
     lines.append("")
+    point = spec.operating_point
+    if point is not None:  # u only as written: a solved u0 is solved again on reading
+        lines += ["[operating_point]", f"y = {point.y!r}"] + ([f"u = {point.u!r}"] if point.u_given else [])
+        lines += [f"{_toml_string(name)} = {value!r}" for name, value in point.signals] + [""]
     if spec.plant is not None:
         lines += section("plant", spec.plant)
     return "\n".join(lines)
