@@ -119,7 +119,8 @@ class ControllerBase(ABC):
 
     @abstractmethod
     def reset(self) -> None:
-        """Return to zero history (the state after an infinite run at y = u = r = 0)."""
+        """``NAME_init``: zero history (the state after an infinite run at y = u = r = 0), or with an
+        ``[operating_point]`` the state after an infinite run at rest there (r = y0)."""
 
     @abstractmethod
     def init_at(self, y0: float, u0: float, *signals: float) -> None:
@@ -192,7 +193,7 @@ class ControllerBase(ABC):
         signals: dict[str, Sequence[float]] | None = None,
         with_status: bool = False,
     ) -> Any:
-        """Controller outputs on recorded data, from zero history.
+        """Controller outputs on recorded data, from ``NAME_init``'s state (:meth:`reset`).
 
         Each u_k is computed from the recorded history (y_0..y_k, r_k and the
         applied u_0..u_{k-1}), never from the controller's own earlier outputs:

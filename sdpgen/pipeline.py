@@ -72,7 +72,7 @@ def _scaled(spec: Spec, lowered: Any, runs: Sequence[tuple[Any, Any]]) -> Any:
 
 
 def fixed_twin(controller: FixedController) -> FixedTwin:
-    """The bit-exact Python twin of a compiled fixed-point controller (zero history).
+    """The bit-exact Python twin of a compiled fixed-point controller (in ``NAME_init``'s state).
 
     Parameters
     ----------

@@ -73,4 +73,9 @@ def add_show(commands: argparse._SubParsersAction) -> None:
 
 def run_show(arguments: argparse.Namespace, spec: Spec) -> int:
     sys.stdout.write(explain(symbolic_model(spec), spec.design.poles))
+    point = spec.operating_point
+    if point is not None:
+        held = "".join(f", {name} = {value!r}" for name, value in point.signals)
+        how = "as written" if point.u_given else "the equilibrium input, solved from the model"
+        sys.stdout.write(f"\nOperating point ({spec.name}_init starts at rest there): y = {point.y!r}, u = {point.u!r} ({how}){held}\n")
     return EXIT_OK

@@ -88,7 +88,7 @@ class Controller(ControllerBase):
         self.reset()
 
     def clone(self) -> "Controller":
-        """Another controller of the same compiled model, with its own state (zero history)."""
+        """Another controller of the same compiled model, with its own state (``NAME_init``'s)."""
         return Controller(self.spec, self.compiled)
 
     @property
@@ -97,7 +97,7 @@ class Controller(ControllerBase):
         return self.compiled.real
 
     def reset(self) -> None:
-        """``NAME_init``: zero history."""
+        """``NAME_init``: zero history, or at rest at the model file's ``[operating_point]``."""
         self._init(self._state)
 
     def init_at(self, y0: float, u0: float, *signals: float) -> None:
@@ -143,7 +143,7 @@ class FixedController(Controller):
         super().__init__(model, compiled)
 
     def clone(self) -> "FixedController":
-        """Another controller of the same compiled model, with its own state (zero history)."""
+        """Another controller of the same compiled model, with its own state (``NAME_init``'s)."""
         return FixedController(self.spec, self.compiled, self.program)
 
     def _integers(self, signals: tuple[float, ...]) -> list[int]:

@@ -39,12 +39,14 @@ class PlantProtocol(Protocol):
 class PastValues:
     """Past samples of one signal, most recent first: ``past[j]`` is x_{k-1-j}.
 
-    Indexing before the start of the run gives 0.0 (zero history). ``len``
-    is the number of samples recorded so far. Slices give numpy arrays.
+    Indexing before the start of the run gives ``before``: 0.0 (zero history)
+    or the value at rest at an operating point. ``len`` is the number of
+    samples recorded so far. Slices give numpy arrays.
     """
 
-    def __init__(self, values: list[float]):
+    def __init__(self, values: list[float], before: float = 0.0):
         self._values = values
+        self._before = before
 
     def __len__(self) -> int:
         return len(self._values)
@@ -56,7 +58,7 @@ class PastValues:
         if index < 0:
             raise IndexError(f"past values are indexed 0 (most recent) upwards, got {index}")
         position = len(self._values) - 1 - index
-        return self._values[position] if position >= 0 else 0.0
+        return self._values[position] if position >= 0 else self._before
 
     def __repr__(self) -> str:
         return f"PastValues({list(reversed(self._values))!r})"
@@ -91,13 +93,16 @@ class Plant:
         return ModelPlant(model, signals)
 
     @staticmethod
-    def from_function(function: Callable[[int, PastValues, PastValues], float]) -> "FunctionPlant":
+    def from_function(
+        function: Callable[[int, PastValues, PastValues], float], *, y0: float = 0.0, u0: float = 0.0,
+    ) -> "FunctionPlant":
         """A plant from ``f(k, y_past, u_past) -> y_k``.
 
         ``y_past[j]`` is y_{k-1-j} and ``u_past[j]`` is u_{k-1-j} (most recent
-        first, 0.0 before the start); see :class:`PastValues`.
+        first; before the start ``y0`` and ``u0``: 0.0, zero history, unless
+        the plant starts at rest at an operating point); see :class:`PastValues`.
         """
-        return FunctionPlant(function)
+        return FunctionPlant(function, y0=y0, u0=u0)
 
 
 class ModelPlant(Plant):
@@ -138,8 +143,9 @@ class ModelPlant(Plant):
 class FunctionPlant(Plant):
     """A plant given by ``f(k, y_past, u_past) -> y_k``."""
 
-    def __init__(self, function: Callable[[int, PastValues, PastValues], float]):
+    def __init__(self, function: Callable[[int, PastValues, PastValues], float], *, y0: float = 0.0, u0: float = 0.0):
         self.function = function
+        self.before = (float(y0), float(u0))  # y and u before sample 0
         self.reset()
 
     def reset(self) -> None:
@@ -147,7 +153,7 @@ class FunctionPlant(Plant):
         self._u: list[float] = []
 
     def measure(self, k: int) -> float:
-        y = float(self.function(k, PastValues(self._y), PastValues(self._u)))
+        y = float(self.function(k, PastValues(self._y, self.before[0]), PastValues(self._u, self.before[1])))
         self._y.append(y)
         return y
 

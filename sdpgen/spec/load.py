@@ -109,8 +109,10 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
         _check_start(source, model)
     else:
         given = raw.operating_point
-        if given.u is not None:  # SDPs defined there before the equilibrium check
-            _check_start(source, model, OperatingPointSection(given.y, given.u, given.signals))
+        # the SDPs defined there before the equilibrium solve or check (u0 unknown yet: NaN, where no SDP uses u)
+        u_free = not any(signal.name == "u" for tree in model.a + (model.b,) for signal in signals_in(tree))
+        if given.u is not None or u_free:
+            _check_start(source, model, OperatingPointSection(given.y, math.nan if given.u is None else given.u, given.signals))
         point = resolve_operating_point(source, model, given, raw.codegen, plant is not None)
         _check_start(source, model, point)
     return Spec(
@@ -218,18 +220,21 @@ def _check_start(source: str, model: ModelSection, point: OperatingPointSection 
         lookup, state, start = _zero_signals, "with all signals zero", "zero history"
     else:
         lookup = at_rest(point.y, point.u, dict(point.signals))
-        values = ", ".join(f"{name} = {value!r}" for name, value in (("y", point.y), ("u", point.u)) + point.signals)
+        shown = (("y", point.y),) + ((("u", point.u),) if not math.isnan(point.u) else ()) + point.signals
+        values = ", ".join(f"{name} = {value!r}" for name, value in shown)
         state, start = f"at the operating point {values}", "the operating point"
     b_at_zero = compile_numeric(model.b)(lookup)
     if not math.isfinite(b_at_zero) or b_at_zero == 0.0:
         raise SpecError(located(source, "model.b", (
             f"not pole-assignable at start (expected b_tau finite and non-zero {state}, got {b_at_zero!r})"
+            + ("; give an [operating_point] to start the controller at rest elsewhere" if point is None else "")
         )))
     for index, tree in enumerate(model.a):
         a_at_zero = compile_numeric(tree)(lookup)
         if not math.isfinite(a_at_zero):
             raise SpecError(located(source, f"model.a[{index}]", (
                 f"{start} is not defined (expected a finite value {state}, got {a_at_zero!r})"
+                + ("; give an [operating_point] to start the controller at rest elsewhere" if point is None else "")
             )))
 
 

@@ -30,8 +30,11 @@ def _inputs(spec, y0):
     try:
         u0 = equilibrium_input(spec, y0)
     except DesignError:
-        return inputs
-    return ([u0] if math.isfinite(u0) else []) + inputs
+        u0 = math.nan
+    inputs = ([u0] if math.isfinite(u0) else []) + inputs
+    # outside the input limits the clamp binds: no steady state there to hold
+    low, high = spec.codegen.u_min, spec.codegen.u_max
+    return [u for u in inputs if (low is None or u >= low) and (high is None or u <= high)]
 
 
 def _check(controller, tolerance, rounded):
