@@ -50,7 +50,7 @@ def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequenc
     warnings = []
     if near:
         warnings.append(
-            f"|b_tau| below {margin:.3g} (10 b_min or 10 % of |b| at zero) at {len(near)} samples, first at k = {near[0]}: "
+            f"|b_tau| below {margin:.3g} (10 b_min or 10 % of |b| at {'zero' if spec.operating_point is None else 'the operating point'}) at {len(near)} samples, first at k = {near[0]}: "
             "pole assignability nearly fails; gains are held below b_min"
         )
     if not np.all(np.isfinite(trace.u)):
