@@ -186,3 +186,44 @@ def test_the_example_without_its_section_is_refused(tank, tmp_path):
     path.write_text(without)
     with pytest.raises(sdpgen.SpecError, match=r"model.a\[0\]: zero history is not defined .*give an \[operating_point\]"):
         sdpgen.load_model(path)
+
+
+PREDICTED = """
+name = "predicted_tank"
+
+[model]
+n = 1
+delay = 2
+a = ["-1 + 0.1/sqrt(y[k-1])"]
+b = 0.2
+
+[design]
+poles = [0.3, 0.3, 0.5]
+future_outputs = "{mode}"
+
+[operating_point]
+y = 4.0
+"""
+
+
+@pytest.mark.parametrize("real", ("double", "fixed"))
+@pytest.mark.parametrize("mode", ("design", "model"))
+def test_predicted_outputs_start_at_the_point(mode, real, tmp_path):
+    """y lags shorter than the delay: the predictions (and the design response the C stores) start at y0 too."""
+    path = tmp_path / "predicted_tank.toml"
+    path.write_text(PREDICTED.format(mode=mode))
+    spec = sdpgen.load_model(path)
+    assert spec.operating_point.u == pytest.approx(0.1 * math.sqrt(4.0) / 0.2, rel=1e-14)
+    verification, trace = verify(with_real(spec, real))
+    assert verification.passed, report_text(verification)
+    # at rest until the step (fixed point: u0 quantised to u's format, so an integrating plant creeps)
+    assert np.max(np.abs(trace.y[:12] - 4.0)) <= (1e-12 if real == "double" else 1e-7)
+
+
+def test_fixed_point_outside_its_format_is_refused(tmp_path):
+    text = (EXAMPLES / "tank_sqrt.toml").read_text() + '\n[codegen.fixed]\nrange_y = [0.25, 0.5]\nrange_r = [0.25, 0.5]\n'
+    path = tmp_path / "tank_sqrt.toml"
+    path.write_text(text.replace("[codegen]\n", '[codegen]\nreal = "fixed"\n'))
+    spec = sdpgen.load_model(path)
+    with pytest.raises(sdpgen.DesignError, match=r"operating_point.y: the operating point does not fit y's 32-bit fixed-point format \(expected \|y\| < 1, got 1.0\)"):
+        sdpgen.pipeline.generate(spec)
