@@ -16,9 +16,9 @@ from sdpgen.sim import Plant, reference_controller
 SOURCE = "op.toml"
 
 
-def model(body: str, point: str | None = "y = 1.0", extra: str = "") -> dict:
+def model(body: str, point: str | None = "y = 1.0", extra: str = "", poles: int = 2) -> dict:
     """A model file: ``body`` is the [model] table's lines, ``point`` the [operating_point] lines (None: no section)."""
-    text = f'name = "op"\n[model]\n{body}\n[design]\npoles = [0.5, 0.5]\n{extra}\n'
+    text = f'name = "op"\n[model]\n{body}\n[design]\npoles = {[0.5] * poles}\n{extra}\n'
     if point is not None:
         text += f"[operating_point]\n{point}\n"
     return tomllib.loads(text)
@@ -124,7 +124,7 @@ def test_nonlinear_equilibrium_with_a_known_root():
 
 def test_nonlinear_equilibrium_found_over_many_decades():
     body = 'n = 2\ndelay = 2\na = ["-1.2", "0.3"]\nb = "0.01*exp(0.001*u[k-3])"'
-    spec = load(model(body, "y = 5.0", extra="[design]\n") if False else model(body, "y = 5.0").copy() | {"design": {"poles": [0.5] * 4}})
+    spec = load(model(body, "y = 5.0", poles=4))
     u0 = spec.operating_point.u
     # residual of the model at rest: y0 = 1.2 y0 - 0.3 y0 + b u0
     assert 0.1 * 5.0 == pytest.approx(0.01 * math.exp(0.001 * u0) * u0, rel=1e-12)
