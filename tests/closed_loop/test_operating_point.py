@@ -13,6 +13,8 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import sdpgen
 from sdpgen.expr import compile_numeric
@@ -227,3 +229,45 @@ def test_fixed_point_outside_its_format_is_refused(tmp_path):
     spec = sdpgen.load_model(path)
     with pytest.raises(sdpgen.DesignError, match=r"operating_point.y: the operating point does not fit y's 32-bit fixed-point format \(expected \|y\| < 1, got 1.0\)"):
         sdpgen.pipeline.generate(spec)
+
+
+@st.composite
+def singular_models(draw):
+    """Random models singular at zero (an a_m with c/sqrt(y[k-L])), b depending on u (u0 solved numerically)."""
+    n = draw(st.integers(1, 3))
+    delay = draw(st.integers(1, 3))
+    coefficient = st.floats(-0.9, 0.9, allow_nan=False).map(lambda v: round(v, 3))
+    a = []
+    for m in range(n):
+        lag = draw(st.integers(delay, delay + 2))
+        a.append(f"{draw(coefficient)} + {abs(draw(coefficient)) + 0.01}/sqrt(y[k-{lag}])")
+    b0 = draw(st.floats(0.3, 2.0).map(lambda v: round(v, 3)))
+    b1 = round(b0 * draw(st.floats(-0.6, 0.6)), 3)  # |b1| < b0/1.2: b u0 is monotone in u0, one equilibrium
+    poles = draw(st.lists(st.floats(0.0, 0.8).map(lambda v: round(v, 3)), min_size=n + delay, max_size=n + delay))
+    y0 = draw(st.floats(0.5, 5.0).map(lambda v: round(v, 3)))
+    return {
+        "name": "random_op",
+        "model": {"n": n, "delay": delay, "a": a, "b": f"{b0} + {b1}*tanh(u[k-{delay + 1}])"},
+        "design": {"poles": poles},
+        "operating_point": {"y": y0},
+        "simulation": {"steps": 120},
+    }
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mapping=singular_models())
+def test_random_singular_models_follow_the_design_about_their_point(mapping):
+    """Theorem 2 about the point for models never seen: the reference controller against the exact plant."""
+    spec = sdpgen.spec.spec_from_mapping(mapping, "random_op.toml")
+    y0 = spec.operating_point.y
+    trace = sdpgen.closed_loop(sdpgen.reference_controller(spec), sdpgen.Plant.from_model(spec))
+    sdpgen.testing.assert_follows_design(trace, atol=1e-8 * max(1.0, y0))
+    assert trace.y[0] == pytest.approx(y0, rel=1e-12) and trace.u[0] == pytest.approx(spec.operating_point.u, rel=1e-9)
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mapping=singular_models())
+def test_random_singular_models_verify_through_the_c(mapping):
+    """The generated C from NAME_init at the point passes verify on models never seen."""
+    verification, _ = verify(sdpgen.spec.spec_from_mapping(mapping, "random_op.toml"))
+    assert verification.passed, report_text(verification)
