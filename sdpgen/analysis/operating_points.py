@@ -37,7 +37,9 @@ def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequenc
             raise ValueError(f"scan: {label} must hold finite operating points, got {list(grid)!r}"[:200])
     tau = spec.model.delay
     b_tau = sdp_series(spec, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
-    b_zero = ex.compile_numeric(spec.model.b)(lambda name, lag: 0.0)
+    y0, u0, values = spec.start  # the start: the operating point, else zero history
+    start = dict(zip(spec.model.signals, values))
+    b_zero = ex.compile_numeric(spec.model.b)(lambda name, lag: y0 if name == "y" else (u0 if name == "u" else start[name]))
     margin = max(10.0 * spec.codegen.b_min, 0.1 * abs(b_zero))
     magnitude = np.abs(b_tau)
     finite = np.where(np.isfinite(magnitude), magnitude, np.inf)
@@ -48,7 +50,7 @@ def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequenc
     warnings = []
     if near:
         warnings.append(
-            f"|b_tau| below {margin:.3g} (10 b_min or 10 % of |b| at zero) at {len(near)} samples, first at k = {near[0]}: "
+            f"|b_tau| below {margin:.3g} (10 b_min or 10 % of |b| at {'zero' if spec.operating_point is None else 'the operating point'}) at {len(near)} samples, first at k = {near[0]}: "
             "pole assignability nearly fails; gains are held below b_min"
         )
     if not np.all(np.isfinite(trace.u)):
