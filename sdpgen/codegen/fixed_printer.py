@@ -20,6 +20,7 @@ from ..fixedpoint.plans import (
     NegatePlan,
     ProductPlan,
     QuotientPlan,
+    SignPlan,
     SumPlan,
 )
 from .floating import Statement
@@ -142,6 +143,12 @@ def _abs(printer: FixedPrinter, plan: AbsPlan) -> str:
     return f"({operand} < 0 ? ({printer.integer})-{operand} : {operand})"
 
 
+def _sign(printer: FixedPrinter, plan: SignPlan) -> str:
+    operand, one = printer.operand(plan.operand), literal(plan.one, printer.program.word)
+    zero = literal(0, printer.program.word)
+    return f"({printer.integer})(({operand} > {zero}) ? {one} : (({operand} < {zero}) ? -{one} : {zero}))"
+
+
 def _sum(printer: FixedPrinter, plan: SumPlan) -> str:
     total = ""
     for term in plan.terms:
@@ -206,6 +213,7 @@ def _lookup(printer: FixedPrinter, plan: LookupPlan) -> str:
 _RULES: dict[type, Callable[[FixedPrinter, Any], str]] = {
     NegatePlan: _negate,
     AbsPlan: _abs,
+    SignPlan: _sign,
     SumPlan: _sum,
     ProductPlan: _product,
     QuotientPlan: _quotient,

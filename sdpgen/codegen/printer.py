@@ -96,6 +96,13 @@ class CPrinter(C99CodePrinter):
         except KeyError:
             raise KeyError(f"no C name for symbol {expr.name!r}") from None
 
+    def _print_sign(self, expr: sp.Expr) -> str:
+        # sign(0) = 0 and NaN in, NaN out: the argument itself is the result
+        # when it is neither > 0 nor < 0 (+-0 or NaN). Two comparisons, no call.
+        x = f"({self._print(expr.args[0])})"
+        zero, one = self.literal(0.0), self.literal(1.0)
+        return f"(({x} > {zero}) ? {one} : (({x} < {zero}) ? -{one} : {x}))"
+
     def _print_Pow(self, expr: sp.Pow) -> str:
         exponent = expr.exp
         if exponent.is_Integer and 1 <= abs(int(exponent)) <= _MAX_UNROLLED_POWER:

@@ -96,6 +96,15 @@ def _c_fmax(*values: float) -> float:
     return result
 
 
+def _sign(a: float) -> float:
+    # sign(0) = 0 (and -0.0 for -0.0); NaN in, NaN out, as the C form and np.sign
+    if a > 0.0:
+        return 1.0
+    if a < 0.0:
+        return -1.0
+    return a
+
+
 def _unary(name: str, strict: Callable[..., float], vector: Callable[..., Any], sympy: str | None = None,
            c_semantics: Callable[..., float] | None = None) -> Function:
     return Function(name, 1, 1, strict, c_semantics or _c_function(strict), vector, sympy or name, True)
@@ -121,6 +130,8 @@ _REGISTRY = (
     Function("abs", 1, 1, math.fabs, math.fabs, np.abs, "Abs", False),
     Function("min", 2, None, min, _c_fmin, lambda *v: np.fmin.reduce(np.broadcast_arrays(*v)), "Min", False),
     Function("max", 2, None, max, _c_fmax, lambda *v: np.fmax.reduce(np.broadcast_arrays(*v)), "Max", False),
+    # sign (Coulomb friction): -1, 0 or 1, exact in integers: a node kind of its own in fixed point
+    Function("sign", 1, 1, _sign, _sign, np.sign, "sign", False),
 )
 
 #: Every function by the name a model file writes.

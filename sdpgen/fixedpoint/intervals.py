@@ -59,6 +59,11 @@ def _abs(program: FixedProgram, index: int, node: Node, operands: list[Interval]
     return (0.0 if low <= 0.0 <= high else min(abs(low), abs(high)), max(abs(low), abs(high)))
 
 
+def _sign(program: FixedProgram, index: int, node: Node, operands: list[Interval]) -> Interval:
+    low, high = operands[0]  # sign does not decrease: the interval's ends map to the result's
+    return (float((low > 0.0) - (low < 0.0)), float((high > 0.0) - (high < 0.0)))
+
+
 def _min_max(program: FixedProgram, index: int, node: Node, operands: list[Interval]) -> Interval:
     pick = min if node.kind == "min" else max
     return (pick(low for low, _ in operands), pick(high for _, high in operands))
@@ -78,6 +83,7 @@ _INTERVAL_RULES: dict[str, Callable[[FixedProgram, int, Node, list[Interval]], I
     "quotient": _quotient,
     "negate": lambda program, index, node, operands: (-operands[0][1], -operands[0][0]),
     "abs": _abs,
+    "sign": _sign,
     "min": _min_max,
     "max": _min_max,
     "function": _function,

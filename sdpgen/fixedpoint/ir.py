@@ -2,7 +2,7 @@
 
 :func:`lower_design` turns the design into a flat, hash-consed list of
 :class:`Node`: loads of the state, constants, sums, products, quotients,
-negation, abs/min/max and one-argument functions (tabulated later).
+negation, abs/min/max/sign and one-argument functions (tabulated later).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ class Node:
     """One elementary operation; operands are indices of earlier nodes.
 
     ``kind`` is one of load, const, sum, product, quotient, negate, abs, min,
-    max, function. A load names a storage place (``ref``); a const holds
+    max, sign, function. A load names a storage place (``ref``); a const holds
     ``value``; a function holds its name (``function``, e.g. "atan",
     "table0", "power") and a constant parameter in ``value`` (the exponent).
     """
@@ -148,6 +148,8 @@ class _Lowering:
             raise self.fail(expression, "a power with a variable exponent")
         if isinstance(expression, sp.Abs):
             return self.add(Node("abs", (self.lower(expression.args[0]),)))
+        if isinstance(expression, sp.sign):
+            return self.add(Node("sign", (self.lower(expression.args[0]),)))
         if isinstance(expression, (sp.Min, sp.Max)):
             kind = "min" if isinstance(expression, sp.Min) else "max"
             return self.add(Node(kind, tuple(self.lower(argument) for argument in expression.args)))

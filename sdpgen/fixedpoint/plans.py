@@ -27,7 +27,7 @@ from .tables import FixedTable, _make_table
 __all__ = [
     "FixedTable", "FixedProgram", "plan_program", "Plan",
     "LoadPlan", "ConstPlan", "FusedPlan", "NegatePlan", "AbsPlan", "SumTerm", "SumPlan",
-    "ProductPlan", "QuotientPlan", "Aligned", "MinMaxPlan", "LookupPlan",
+    "ProductPlan", "QuotientPlan", "Aligned", "MinMaxPlan", "LookupPlan", "SignPlan",
 ]
 
 
@@ -67,6 +67,14 @@ class AbsPlan:
     """``|operand|`` in the operand's format."""
 
     operand: int
+
+
+@dataclass(frozen=True)
+class SignPlan:
+    """``sign(operand)``: ``one``, 0 or ``-one`` (``one`` is 1 in the node's format, exact)."""
+
+    operand: int
+    one: int  # 1.0 in the node's format: 2**frac
 
 
 @dataclass(frozen=True)
@@ -139,7 +147,7 @@ class LookupPlan:
     table: int  # index into FixedProgram.tables (the node's own index)
 
 
-Plan = Union[LoadPlan, ConstPlan, FusedPlan, NegatePlan, AbsPlan, SumPlan, ProductPlan, QuotientPlan, MinMaxPlan, LookupPlan]
+Plan = Union[LoadPlan, ConstPlan, FusedPlan, NegatePlan, AbsPlan, SignPlan, SumPlan, ProductPlan, QuotientPlan, MinMaxPlan, LookupPlan]
 
 
 @dataclass(frozen=True)
@@ -345,6 +353,10 @@ def _format_operand(formats: _Formats, index: int, node: Node) -> int | None:
     return formats.known.get(node.operands[0])
 
 
+def _format_sign(formats: _Formats, index: int, node: Node) -> int | None:
+    return frac_bits(1.0, formats.word)  # -1, 0, 1: the finest format that holds 1 exactly
+
+
 def _format_function(formats: _Formats, index: int, node: Node) -> int | None:
     argument = node.operands[0]
     if argument not in formats.known:
@@ -366,6 +378,7 @@ _FORMAT_RULES: dict[str, Callable[[_Formats, int, Node], int | None]] = {
     "const": _format_const,
     "negate": _format_operand,
     "abs": _format_operand,
+    "sign": _format_sign,
     "function": _format_function,
     "sum": _format_observed,
     "product": _format_observed,
@@ -469,6 +482,10 @@ def _plan_abs(planning: _Planning, index: int, node: Node) -> Plan:
     return AbsPlan(node.operands[0])
 
 
+def _plan_sign(planning: _Planning, index: int, node: Node) -> Plan:
+    return SignPlan(node.operands[0], 1 << planning.fracs[index])
+
+
 def _plan_sum(planning: _Planning, index: int, node: Node) -> Plan:
     fracs, word = planning.fracs, planning.word
     terms = []  # (operand, factor, sign, frac of the exact term, bound)
@@ -520,6 +537,7 @@ _PLAN_RULES: dict[str, Callable[[_Planning, int, Node], Plan]] = {
     "const": _plan_const,
     "negate": _plan_negate,
     "abs": _plan_abs,
+    "sign": _plan_sign,
     "sum": _plan_sum,
     "product": _plan_product,
     "quotient": _plan_quotient,

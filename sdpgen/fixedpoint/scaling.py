@@ -151,6 +151,7 @@ _DOUBLE_RULES: dict[str, Callable[[Design, Node, list[float]], float]] = {
     "quotient": _double_quotient,
     "negate": lambda design, node, operands: -operands[0],
     "abs": lambda design, node, operands: abs(operands[0]),
+    "sign": lambda design, node, operands: float((operands[0] > 0.0) - (operands[0] < 0.0)),
     "min": lambda design, node, operands: min(operands),
     "max": lambda design, node, operands: max(operands),
     "function": _double_function,

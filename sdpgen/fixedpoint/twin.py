@@ -21,6 +21,7 @@ from .plans import (
     NegatePlan,
     ProductPlan,
     QuotientPlan,
+    SignPlan,
     SumPlan,
 )
 
@@ -167,6 +168,11 @@ def _abs(twin: FixedTwin, plan: AbsPlan, values: dict) -> int:
     return abs(values[plan.operand])
 
 
+def _sign(twin: FixedTwin, plan: SignPlan, values: dict) -> int:
+    value = values[plan.operand]
+    return plan.one if value > 0 else -plan.one if value < 0 else 0
+
+
 def _sum(twin: FixedTwin, plan: SumPlan, values: dict) -> int:
     program = twin.program
     rounding = program.rounding
@@ -213,6 +219,7 @@ _RULES: dict[type, Callable[[FixedTwin, Any, dict], int]] = {
     FusedPlan: _fused,
     NegatePlan: _negate,
     AbsPlan: _abs,
+    SignPlan: _sign,
     SumPlan: _sum,
     ProductPlan: _product,
     QuotientPlan: _quotient,

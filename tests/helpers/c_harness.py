@@ -10,7 +10,7 @@ from sdpgen.pipeline import generate
 from sdpgen.spec import spec_from_mapping, with_real
 
 from tests.conftest import EXAMPLES
-from tests.helpers.models import B_CROSSING, SEVERAL_FUNCTIONS
+from tests.helpers.models import B_CROSSING, COULOMB, SEVERAL_FUNCTIONS
 
 
 def models():
@@ -18,6 +18,7 @@ def models():
     yield sdpgen.load_model(EXAMPLES / "paper_deadbeat.toml")
     yield spec_from_mapping(B_CROSSING)
     yield spec_from_mapping(SEVERAL_FUNCTIONS)
+    yield spec_from_mapping(COULOMB)  # sign(): comparisons in every build
     # lookup tables, predicted outputs and a measured signal
     for name in ("identified_tables", "short_lag_prediction", "scheduled_fan"):
         yield sdpgen.load_model(EXAMPLES / f"{name}.toml")

@@ -63,6 +63,15 @@ SEVERAL_FUNCTIONS = {
 }
 
 
+# Coulomb friction: sign() in an a-parameter and in b, crossing zero both ways in the run
+COULOMB = {
+    "name": "coulomb",
+    "model": {"n": 2, "delay": 1, "a": ["-1.2 + 0.05*sign(y[k-1])", "0.3"], "b": "0.5 + 0.1*sign(y[k-1] - 0.5)"},
+    "design": {"poles": [0.5, 0.4, 0.3]},
+    "simulation": {"steps": 150, "reference": [[0, 0.0], [10, 1.0], [60, -0.8], [110, 0.3]]},
+}
+
+
 MIXED = {
     "name": "mixed_model",
     "model": {

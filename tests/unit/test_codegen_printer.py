@@ -61,8 +61,8 @@ def test_the_printer_refuses_functions_outside_the_registry():
     x = sp.Symbol("x", real=True)
     printer = CPrinter("double", {x: "x"}, {"table0": "m_table0"})
     assert sorted(printer.doprint(sp.Function("table0")(x) + sp.atan(x)).split(" + ")) == ["atan(x)", "m_table0(x)"]
-    with pytest.raises(PrintMethodNotImplementedError, match="sign is not in the function registry"):
-        printer.doprint(sp.sign(x))
+    with pytest.raises(PrintMethodNotImplementedError, match="floor is not in the function registry"):
+        printer.doprint(sp.floor(x))
 
 
 @pytest.mark.parametrize("name", sorted(__import__("sdpgen.expr.functions", fromlist=["FUNCTIONS"]).FUNCTIONS))
