@@ -42,27 +42,48 @@ def spread(text: str) -> float:
     return value
 
 
+GRID_FORM = "y=START:STOP:COUNT,u=START:STOP:COUNT with finite numbers and COUNT in 1..1000, e.g. y=-1:2:4,u=-5:1:3"
+
+
 def grid(text: str | None) -> tuple[list[float], list[float]]:
+    """``--grid y=A:B:N,u=C:D:M``: the y and u points; every error shows the whole expected form."""
     if not text:
         return [], []
-    values = operating_point(text, "--grid")
+
+    def bad(problem: str) -> UsageError:
+        return UsageError(f"--grid: {problem} (expected {GRID_FORM}, got {text!r})")
+
+    values: dict[str, str] = {}
+    for part in text.split(","):
+        key, _, value = part.partition("=")
+        key = key.strip()
+        if not value:
+            raise bad(f"{part.strip()!r} is not name=START:STOP:COUNT")
+        if key not in ("y", "u") or key in values:
+            raise bad(f"unknown or repeated axis {key!r}")
+        values[key] = value.strip()
     axes = []
     for key in ("y", "u"):
         if key not in values:
-            raise UsageError(f"--grid: expected y=A:B:N,u=C:D:M, got {text!r}")
+            raise bad(f"axis {key} missing")
         parts = values[key].split(":")
         if len(parts) != 3:
-            raise UsageError(f"--grid: {key} needs start:stop:count, got {values[key]!r}")
-        start, stop = number(parts[0], "--grid"), number(parts[1], "--grid")
+            raise bad(f"{key} needs START:STOP:COUNT, got {values[key]!r}")
+        try:
+            start, stop = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise bad(f"{key}: START and STOP must be numbers, got {parts[0]!r} and {parts[1]!r}") from None
+        if not (math.isfinite(start) and math.isfinite(stop)):
+            raise bad(f"{key}: START and STOP must be finite, got {parts[0]!r} and {parts[1]!r}")
         try:
             count = int(parts[2])
         except ValueError:
-            raise UsageError(f"--grid: count must be an integer, got {parts[2]!r}") from None
+            raise bad(f"{key}: COUNT must be an integer, got {parts[2]!r}") from None
         if not 1 <= count <= 1000:
-            raise UsageError(f"--grid: count must be 1 .. 1000, got {count}")
+            raise bad(f"{key}: COUNT must be in 1..1000, got {count}")
         with np.errstate(all="ignore"):  # a span beyond the doubles overflows: refused below
             points = np.linspace(start, stop, count)
         if not np.all(np.isfinite(points)):
-            raise UsageError(f"--grid: {key} = {values[key]!r} has points that are not finite (expected a span within the doubles)")
+            raise bad(f"{key} = {values[key]!r} has points that are not finite (a span within the doubles)")
         axes.append(list(points))
     return axes[0], axes[1]

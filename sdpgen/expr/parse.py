@@ -203,6 +203,8 @@ class _Builder:
             op = _UNARY_OPS[type(node.op)]
             folded = None if value is None else (-value if op == "-" else value)
             return Unary(op, operand), folded
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.BitXor):
+            raise _Refused("'^' is not a power: use ** for powers (expected e.g. y[k-1]**2, got '^')")
         if isinstance(node, ast.BinOp) and type(node.op) in _CHAIN_LEVEL:
             return self._chain(node)
         if isinstance(node, ast.BinOp) and type(node.op) in _BINARY_OPS:
@@ -327,6 +329,11 @@ class _Builder:
         return Table(arg, x, v)
 
     def _signal(self, node: ast.Subscript) -> Signal:
+        if isinstance(node.value, ast.Name) and node.value.id not in self.signals and node.value.id not in FUNCTION_ARITY:
+            raise _Refused(
+                f"unknown signal '{short(node.value.id)}': declare measured signals in [model] signals "
+                f"(expected one of {', '.join(self.signals)}, got {short(node.value.id)!r})"
+            )
         if not isinstance(node.value, ast.Name) or node.value.id not in self.signals:
             raise _Refused(f"only signals {', '.join(self.signals)} may be indexed")
         name = node.value.id

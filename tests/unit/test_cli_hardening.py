@@ -72,6 +72,25 @@ def test_scan_refuses_a_grid_with_non_finite_points(grid):
     assert_one_line_error(result, 2, "--grid: ", "not finite")
 
 
+@pytest.mark.parametrize(
+    "grid, problem",
+    [
+        ("y=0:1", "y needs START:STOP:COUNT, got '0:1'"),
+        ("y=0:1:2", "axis u missing"),
+        ("y=0:1:2,u=0:1:2,z=0:1:2", "unknown or repeated axis 'z'"),
+        ("y=0:1:2,y=0:1:2", "unknown or repeated axis 'y'"),
+        ("y", "'y' is not name=START:STOP:COUNT"),
+        ("y=a:1:2,u=0:1:2", "y: START and STOP must be numbers"),
+        ("y=0:1:2,u=0:nan:2", "u: START and STOP must be finite"),
+        ("y=0:1:x,u=0:1:2", "y: COUNT must be an integer, got 'x'"),
+        ("y=0:1:2,u=0:1:1001", "u: COUNT must be in 1..1000, got 1001"),
+    ],
+)
+def test_scan_grid_errors_show_the_whole_expected_form(grid, problem):
+    result = run_sdpgen("scan", str(EXAMPLES / "paper_example.toml"), "--grid", grid)
+    assert_one_line_error(result, 2, f"--grid: {problem}", "(expected y=START:STOP:COUNT,u=START:STOP:COUNT ", f"got {grid!r})")
+
+
 def test_scan_api_refuses_non_finite_grid_points():
     from sdpgen.analysis import scan
 
