@@ -76,13 +76,13 @@ static void higher_order_gains(const higher_order_state *s, higher_order_real y,
     /* b at chi[k+4]: 0.8 + 0.2*tanh(u[k-6]) shifted by 4 */
     const higher_order_real b_k4 = 0.20000000000000001*tanh(s->u[1]) + 0.80000000000000004;
     /* pole assignment: the algebraic solution (no matrix inversion) */
-    const higher_order_real gbar1 = -a1_k4 - 2.5999999999999996;
+    const higher_order_real gbar1 = -a1_k4 - 2.6000000000000001;
     const higher_order_real t0 = -a2_k4;
-    const higher_order_real gbar2 = a1_k4 - gbar1*(s->sdp[0][0] - 1) + t0 + 5.7100000000000009;
-    const higher_order_real gbar3 = -a3_k4 - gbar1*(-s->sdp[0][0] + s->sdp[1][0]) - gbar2*(s->sdp[0][1] - 1) - t0 - 5.2200000000000006;
+    const higher_order_real gbar2 = a1_k4 - gbar1*(s->sdp[0][0] - 1) + t0 + 5.71;
+    const higher_order_real gbar3 = -a3_k4 - gbar1*(-s->sdp[0][0] + s->sdp[1][0]) - gbar2*(s->sdp[0][1] - 1) - t0 - 5.2199999999999998;
     const higher_order_real fbar3 = -s->sdp[3][2]*gbar3 - 0.0020249999999999999;
     const higher_order_real fbar2 = -s->sdp[3][1]*gbar2 + fbar3 + gbar3*(-s->sdp[2][2] + s->sdp[3][2]) + 0.03483;
-    const higher_order_real fbar1 = -s->sdp[3][0]*gbar1 + fbar2 + gbar2*(-s->sdp[2][1] + s->sdp[3][1]) + gbar3*(-s->sdp[1][2] + s->sdp[2][2]) - 0.26104499999999997;
+    const higher_order_real fbar1 = -s->sdp[3][0]*gbar1 + fbar2 + gbar2*(-s->sdp[2][1] + s->sdp[3][1]) + gbar3*(-s->sdp[1][2] + s->sdp[2][2]) - 0.26104500000000003;
     const higher_order_real fbar0 = -a4_k4 + fbar1 + gbar1*(-s->sdp[2][0] + s->sdp[3][0]) + gbar2*(-s->sdp[1][1] + s->sdp[2][1]) + gbar3*(-s->sdp[0][2] + s->sdp[1][2]) + 1.11852;
     const higher_order_real bg1 = s->sdp[4][0]*gbar1;
     const higher_order_real bg2 = s->sdp[4][1]*gbar2;
@@ -241,7 +241,7 @@ higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, 
     status = higher_order_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
-    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.0088200000000007162*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.bg[2]*(-s->u[2] + s->u[3]) + s->u[3]*(-sample.gains.bg[2] + s->previous.bg[2])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2])) + (sample.gains.fbar[3]*(-s->y[2] + s->y[3]) + s->y[3]*(-sample.gains.fbar[3] + s->previous.fbar[3]))) / sample.gains.divisor;
+    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.0088200000000002721*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.bg[2]*(-s->u[2] + s->u[3]) + s->u[3]*(-sample.gains.bg[2] + s->previous.bg[2])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2])) + (sample.gains.fbar[3]*(-s->y[2] + s->y[3]) + s->y[3]*(-sample.gains.fbar[3] + s->previous.fbar[3]))) / sample.gains.divisor;
     trusted = higher_order_isfinite(u) && higher_order_isfinite(sample.gains.divisor) && !(status & HIGHER_ORDER_STATUS_GAINS_HELD);
     if (!higher_order_isfinite(u)) {
         u = s->u[0];

@@ -8,8 +8,8 @@
  *   a3 = 0.1*exp(-y[k-4]**2)
  *   a4 = -0.05 + 0.02*atan(u[k-5])
  *   b = 0.8 + 0.2*tanh(u[k-6])
- * Design polynomial D(z^-1) = 1 + (-3.5999999999999996) z^-1 + (5.7100000000000009) z^-2 + (-5.2200000000000006) z^-3 + (3.0091000000000001) z^-4 + (-1.11852) z^-5 + (0.26104499999999997) z^-6 + (-0.03483) z^-7 + (0.0020249999999999999) z^-8
- * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-4], D(1) = 0.0088200000000007162
+ * Design polynomial D(z^-1) = 1 + (-3.6) z^-1 + (5.71) z^-2 + (-5.22) z^-3 + (3.0091) z^-4 + (-1.11852) z^-5 + (0.261045) z^-6 + (-0.03483) z^-7 + (0.002025) z^-8
+ * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-4], D(1) = 0.008820000000000272
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  *
  * Usage (one state per controller instance; the functions are reentrant):
@@ -24,7 +24,8 @@
 extern "C" {
 #endif
 
-#define higher_order_SDPGEN_VERSION "0.1.0"
+#define HIGHER_ORDER_SDPGEN_VERSION "0.1.0"
+#define higher_order_SDPGEN_VERSION HIGHER_ORDER_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of higher_order_status(): what the last step did (not sticky). */
 #define HIGHER_ORDER_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */

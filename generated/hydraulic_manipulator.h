@@ -5,8 +5,8 @@
  * Model (n = 1, delay = 2): y[k] = -sum a_m y[k-m] + b u[k-2] with
  *   a1 = -1.0
  *   b = 0.05*(1 + 0.5*exp(-u[k-3]**2))*(1 + 0.2*tanh(y[k-2]))
- * Design polynomial D(z^-1) = 1 + (-1.7) z^-1 + (0.95999999999999996) z^-2 + (-0.17999999999999999) z^-3
- * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-2], D(1) = 0.080000000000000071
+ * Design polynomial D(z^-1) = 1 + (-1.7) z^-1 + (0.96) z^-2 + (-0.18) z^-3
+ * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-2], D(1) = 0.08000000000000007
  * Input limits: u_min = -20.0, u_max = 20.0; gains held when |b_tau| < b_min = 1e-06
  *
  * Usage (one state per controller instance; the functions are reentrant):
@@ -21,7 +21,8 @@
 extern "C" {
 #endif
 
-#define hydraulic_manipulator_SDPGEN_VERSION "0.1.0"
+#define HYDRAULIC_MANIPULATOR_SDPGEN_VERSION "0.1.0"
+#define hydraulic_manipulator_SDPGEN_VERSION HYDRAULIC_MANIPULATOR_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of hydraulic_manipulator_status(): what the last step did (not sticky). */
 #define HYDRAULIC_MANIPULATOR_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */
@@ -41,7 +42,7 @@ typedef struct hydraulic_manipulator_gain_set {
 
 /* All controller memory; owned by the caller. No value in it is ever non-finite. */
 typedef struct hydraulic_manipulator_state {
-    hydraulic_manipulator_real y[1]; /* past outputs y[k-1] .. y[k-1] */
+    hydraulic_manipulator_real y[1]; /* past outputs y[k-1] */
     hydraulic_manipulator_real u[2]; /* past applied inputs u[k-1] .. u[k-2] */
     hydraulic_manipulator_real sdp[1][2]; /* rows b at chi[k+2] of the last 2 samples, newest first */
     hydraulic_manipulator_gain_set previous; /* the previous sample's gains (the held ones while held) */

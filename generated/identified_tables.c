@@ -157,7 +157,7 @@ static void identified_tables_gains(const identified_tables_state *s, identified
     const identified_tables_real b_k2 = identified_tables_table2(s->y[0]);
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const identified_tables_real gbar1 = -a1_k2 - 0.80000000000000004;
-    const identified_tables_real fbar1 = -s->sdp[1][0]*gbar1 - 0.05000000000000001;
+    const identified_tables_real fbar1 = -s->sdp[1][0]*gbar1 - 0.050000000000000003;
     const identified_tables_real fbar0 = -a2_k2 + fbar1 + gbar1*(-s->sdp[0][0] + s->sdp[1][0]) + 0.40000000000000002;
     const identified_tables_real bg1 = s->sdp[2][0]*gbar1;
     /* results */

@@ -6,8 +6,8 @@
  *   a1 = table(y[k-2], 8 points on [-2.0, 3.0])
  *   a2 = 0.08 + 0.04*table(u[k-3], 5 points on [-2.0, 2.0])
  *   b = table(y[k-3], 6 points on [-2.0, 3.0])
- * Design polynomial D(z^-1) = 1 + (-1.8) z^-1 + (1.25) z^-2 + (-0.40000000000000002) z^-3 + (0.05000000000000001) z^-4
- * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-2], D(1) = 0.099999999999999978
+ * Design polynomial D(z^-1) = 1 + (-1.8) z^-1 + (1.25) z^-2 + (-0.4) z^-3 + (0.05) z^-4
+ * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-2], D(1) = 0.09999999999999998
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  *
  * Usage (one state per controller instance; the functions are reentrant):
@@ -22,7 +22,8 @@
 extern "C" {
 #endif
 
-#define identified_tables_SDPGEN_VERSION "0.1.0"
+#define IDENTIFIED_TABLES_SDPGEN_VERSION "0.1.0"
+#define identified_tables_SDPGEN_VERSION IDENTIFIED_TABLES_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of identified_tables_status(): what the last step did (not sticky). */
 #define IDENTIFIED_TABLES_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */

@@ -23,7 +23,8 @@
 extern "C" {
 #endif
 
-#define paper_deadbeat_SDPGEN_VERSION "0.1.0"
+#define PAPER_DEADBEAT_SDPGEN_VERSION "0.1.0"
+#define paper_deadbeat_SDPGEN_VERSION PAPER_DEADBEAT_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of paper_deadbeat_status(): what the last step did (not sticky). */
 #define PAPER_DEADBEAT_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */

@@ -76,7 +76,7 @@ static void paper_example_gains(const paper_example_state *s, paper_example_real
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const paper_example_real gbar1 = -a1_k3 - 1.7999999999999998;
     const paper_example_real gbar2 = a1_k3 - a2_k3 - gbar1*(s->sdp[0][0] - 1) + 3.2999999999999998;
-    const paper_example_real fbar2 = -s->sdp[2][1]*gbar2 - 0.0080360000000000015;
+    const paper_example_real fbar2 = -s->sdp[2][1]*gbar2 - 0.0080359999999999997;
     const paper_example_real fbar1 = -s->sdp[2][0]*gbar1 + fbar2 + gbar2*(-s->sdp[1][1] + s->sdp[2][1]) + 0.12292;
     const paper_example_real fbar0 = -a3_k3 + fbar1 + gbar1*(-s->sdp[1][0] + s->sdp[2][0]) + gbar2*(-s->sdp[0][1] + s->sdp[1][1]) - 0.71850000000000003;
     const paper_example_real bg1 = s->sdp[3][0]*gbar1;

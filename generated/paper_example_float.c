@@ -76,7 +76,7 @@ static void paper_example_float_gains(const paper_example_float_state *s, paper_
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const paper_example_float_real gbar1 = -a1_k3 - 1.7999999999999998f;
     const paper_example_float_real gbar2 = a1_k3 - a2_k3 - gbar1*(s->sdp[0][0] - 1) + 3.2999999999999998f;
-    const paper_example_float_real fbar2 = -s->sdp[2][1]*gbar2 - 0.0080360000000000015f;
+    const paper_example_float_real fbar2 = -s->sdp[2][1]*gbar2 - 0.0080359999999999997f;
     const paper_example_float_real fbar1 = -s->sdp[2][0]*gbar1 + fbar2 + gbar2*(-s->sdp[1][1] + s->sdp[2][1]) + 0.12292f;
     const paper_example_float_real fbar0 = -a3_k3 + fbar1 + gbar1*(-s->sdp[1][0] + s->sdp[2][0]) + gbar2*(-s->sdp[0][1] + s->sdp[1][1]) - 0.71850000000000003f;
     const paper_example_float_real bg1 = s->sdp[3][0]*gbar1;

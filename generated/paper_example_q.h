@@ -7,7 +7,7 @@
  *   a2 = 0.3*y[k-4]*u[k-5]
  *   a3 = -1.2*y[k-5] - 0.8
  *   b = 0.1*atan(u[k-4]) + 2.5
- * Design polynomial D(z^-1) = 1 + (-2.7999999999999998) z^-1 + (3.2999999999999998) z^-2 + (-2.0800000000000001) z^-3 + (0.71850000000000003) z^-4 + (-0.12292) z^-5 + (0.0080360000000000015) z^-6
+ * Design polynomial D(z^-1) = 1 + (-2.8) z^-1 + (3.3) z^-2 + (-2.08) z^-3 + (0.7185) z^-4 + (-0.12292) z^-5 + (0.008036) z^-6
  * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-3], D(1) = 0.02361599999999997
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  * Fixed point: 32-bit values, 64-bit intermediates, rounding nearest, formats from the verification run's ranges x headroom 2 (or [codegen.fixed] ranges)
@@ -46,7 +46,8 @@
 extern "C" {
 #endif
 
-#define paper_example_q_SDPGEN_VERSION "0.1.0"
+#define PAPER_EXAMPLE_Q_SDPGEN_VERSION "0.1.0"
+#define paper_example_q_SDPGEN_VERSION PAPER_EXAMPLE_Q_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of paper_example_q_status(): what the last step did (not sticky). INPUT_FAULT
  * and NUMERIC_FAULT belong to the floating-point build; an integer has no NaN. */

@@ -5,7 +5,7 @@
  * Model (n = 1, delay = 2): y[k] = -sum a_m y[k-m] + b u[k-2] with
  *   a1 = -0.8 + 0.1*tanh(y[k-2])
  *   b = 0.6 - 0.2*tanh(w[k-2]) + 0.1*exp(-u[k-3]**2)
- * Design polynomial D(z^-1) = 1 + (-1.3999999999999999) z^-1 + (0.65000000000000002) z^-2 + (-0.10000000000000001) z^-3
+ * Design polynomial D(z^-1) = 1 + (-1.4) z^-1 + (0.65) z^-2 + (-0.1) z^-3
  * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-2], D(1) = 0.15000000000000013
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  *
@@ -21,7 +21,8 @@
 extern "C" {
 #endif
 
-#define scheduled_fan_SDPGEN_VERSION "0.1.0"
+#define SCHEDULED_FAN_SDPGEN_VERSION "0.1.0"
+#define scheduled_fan_SDPGEN_VERSION SCHEDULED_FAN_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of scheduled_fan_status(): what the last step did (not sticky). */
 #define SCHEDULED_FAN_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */
@@ -41,7 +42,7 @@ typedef struct scheduled_fan_gain_set {
 
 /* All controller memory; owned by the caller. No value in it is ever non-finite. */
 typedef struct scheduled_fan_state {
-    scheduled_fan_real y[1]; /* past outputs y[k-1] .. y[k-1] */
+    scheduled_fan_real y[1]; /* past outputs y[k-1] */
     scheduled_fan_real u[2]; /* past applied inputs u[k-1] .. u[k-2] */
     scheduled_fan_real signal_w[1]; /* past values of the measured signal w, newest first */
     scheduled_fan_real sdp[2][2]; /* rows a1 at chi[k+2], b at chi[k+2] of the last 2 samples, newest first */

@@ -81,9 +81,9 @@ static void short_lag_prediction_gains(const short_lag_prediction_state *s, shor
     const short_lag_prediction_real b_k3 = 0.20000000000000001*sin(yhat2) + 1;
     /* pole assignment: the algebraic solution (no matrix inversion) */
     const short_lag_prediction_real gbar1 = -a1_k3 - 0.5;
-    const short_lag_prediction_real gbar2 = a1_k3 - a2_k3 - gbar1*(a1_k2 - 1) + 0.85000000000000009;
-    const short_lag_prediction_real fbar1 = -s->sdp[1][0]*gbar2 + 0.0012000000000000003;
-    const short_lag_prediction_real fbar0 = -a2_k2*gbar1 + fbar1 + gbar2*(-a1_k1 + s->sdp[1][0]) - 0.027400000000000004;
+    const short_lag_prediction_real gbar2 = a1_k3 - a2_k3 - gbar1*(a1_k2 - 1) + 0.84999999999999998;
+    const short_lag_prediction_real fbar1 = -s->sdp[1][0]*gbar2 + 0.0011999999999999999;
+    const short_lag_prediction_real fbar0 = -a2_k2*gbar1 + fbar1 + gbar2*(-a1_k1 + s->sdp[1][0]) - 0.027400000000000001;
     const short_lag_prediction_real bg1 = b_k2*gbar1;
     const short_lag_prediction_real bg2 = b_k1*gbar2;
     /* results */

@@ -6,7 +6,7 @@
  *   a1 = -0.6 + 0.2*tanh(y[k-1])
  *   a2 = 0.1*y[k-2]*sin(u[k-4])
  *   b = 1 + 0.2*sin(y[k-1])
- * Design polynomial D(z^-1) = 1 + (-1.5) z^-1 + (0.85000000000000009) z^-2 + (-0.22500000000000006) z^-3 + (0.027400000000000004) z^-4 + (-0.0012000000000000003) z^-5
+ * Design polynomial D(z^-1) = 1 + (-1.5) z^-1 + (0.85) z^-2 + (-0.225) z^-3 + (0.0274) z^-4 + (-0.0012) z^-5
  * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-3], D(1) = 0.1512
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  *
@@ -22,7 +22,8 @@
 extern "C" {
 #endif
 
-#define short_lag_prediction_SDPGEN_VERSION "0.1.0"
+#define SHORT_LAG_PREDICTION_SDPGEN_VERSION "0.1.0"
+#define short_lag_prediction_SDPGEN_VERSION SHORT_LAG_PREDICTION_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of short_lag_prediction_status(): what the last step did (not sticky). */
 #define SHORT_LAG_PREDICTION_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */

@@ -198,7 +198,7 @@ ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_
     status = ventilation_fan_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
-    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.12000000000000011*(r - y) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
+    u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.11999999999999988*(r - y) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
     trusted = ventilation_fan_isfinite(u) && ventilation_fan_isfinite(sample.gains.divisor) && !(status & VENTILATION_FAN_STATUS_GAINS_HELD);
     if (!ventilation_fan_isfinite(u)) {
         u = s->u[0];

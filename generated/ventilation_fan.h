@@ -5,8 +5,8 @@
  * Model (n = 1, delay = 1): y[k] = -sum a_m y[k-m] + b u[k-1] with
  *   a1 = -0.9 + 0.3*y[k-1]/(1 + y[k-1]**2)
  *   b = 0.4 + 0.2*exp(-0.5*u[k-2]**2)
- * Design polynomial D(z^-1) = 1 + (-1.2999999999999998) z^-1 + (0.41999999999999998) z^-2
- * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-1], D(1) = 0.12000000000000011
+ * Design polynomial D(z^-1) = 1 + (-1.3) z^-1 + (0.42) z^-2
+ * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-1], D(1) = 0.11999999999999988
  * Input limits: none; gains held when |b_tau| < b_min = 1e-06
  *
  * Usage (one state per controller instance; the functions are reentrant):
@@ -21,7 +21,8 @@
 extern "C" {
 #endif
 
-#define ventilation_fan_SDPGEN_VERSION "0.1.0"
+#define VENTILATION_FAN_SDPGEN_VERSION "0.1.0"
+#define ventilation_fan_SDPGEN_VERSION VENTILATION_FAN_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of ventilation_fan_status(): what the last step did (not sticky). */
 #define VENTILATION_FAN_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */
@@ -40,8 +41,8 @@ typedef struct ventilation_fan_gain_set {
 
 /* All controller memory; owned by the caller. No value in it is ever non-finite. */
 typedef struct ventilation_fan_state {
-    ventilation_fan_real y[1]; /* past outputs y[k-1] .. y[k-1] */
-    ventilation_fan_real u[1]; /* past applied inputs u[k-1] .. u[k-1] */
+    ventilation_fan_real y[1]; /* past outputs y[k-1] */
+    ventilation_fan_real u[1]; /* past applied inputs u[k-1] */
     ventilation_fan_real sdp[2][1]; /* rows a1 at chi[k+1], b at chi[k+1] of the last 1 samples, newest first */
     ventilation_fan_gain_set previous; /* the previous sample's gains (the held ones while held) */
     ventilation_fan_real r; /* last valid command */

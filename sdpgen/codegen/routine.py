@@ -16,11 +16,10 @@ from typing import Callable
 from .. import __version__
 from ..design import Design
 from ..expr import format_expression
-from .printer import CPrinter
 
 __all__ = [
     "Field", "Statement", "FlagMacro", "Signal", "History", "SdpRows", "Fill", "Limits", "Routine",
-    "flag_macros", "comment_safe", "controller_fields", "design_summary", "commit_histories", "fill_histories", "shared_fields",
+    "flag_macros", "comment_safe", "lag_range", "shortest", "controller_fields", "design_summary", "commit_histories", "fill_histories", "shared_fields",
 ]
 
 
@@ -132,6 +131,12 @@ class Routine:
         return self.name.upper()
 
     @property
+    def version_alias(self) -> str | None:
+        """The version macro's earlier name, ``name_SDPGEN_VERSION``, kept as an alias (None when it is the same)."""
+        alias = f"{self.name}_SDPGEN_VERSION"
+        return None if alias == f"{self.macro_prefix}_SDPGEN_VERSION" else alias
+
+    @property
     def guard(self) -> str:
         """The header's include guard."""
         return f"{self.macro_prefix}_H"
@@ -202,8 +207,8 @@ def controller_fields(design: Design, value_type: str, gain_notes: tuple[str, st
     rows = ", ".join(f"{stored.sdp.label} at chi[k+{stored.shift}]" for stored in design.sdps)
     signals = design.signal_history
     state = [
-        Field(f"{value_type} y[{design.y_history}]", f"past outputs y[k-1] .. y[k-{design.y_history}]"),
-        Field(f"{value_type} u[{design.u_history}]", f"past applied inputs u[k-1] .. u[k-{design.u_history}]"),
+        Field(f"{value_type} y[{design.y_history}]", f"past outputs {lag_range('y', -1, -design.y_history)}"),
+        Field(f"{value_type} u[{design.u_history}]", f"past applied inputs {lag_range('u', -1, -design.u_history)}"),
     ]
     state += [Field(f"{value_type} signal_{name}[{size}]", f"past values of the measured signal {name}, newest first") for name, size in signals]
     sample = []
@@ -213,7 +218,7 @@ def controller_fields(design: Design, value_type: str, gain_notes: tuple[str, st
     if signals:
         sample.append(Field(f"{value_type} signal[{len(signals)}]", "this sample's " + ", ".join(name for name, _ in signals)))
     if design.design_filter is not None:
-        state.append(Field(f"{value_type} yd[{design.total_order}]", f"design response y_d[k+{tau - 2}] .. y_d[k+{tau - 1 - design.total_order}]"))
+        state.append(Field(f"{value_type} yd[{design.total_order}]", f"design response {lag_range('y_d', tau - 2, tau - 1 - design.total_order)}"))
         sample.append(Field(f"{value_type} yd", f"design response y_d[k+{tau - 1}]"))
     state += [
         Field(f"{model.name}_gain_set previous", "the previous sample's gains (the held ones while held)"),
@@ -224,17 +229,43 @@ def controller_fields(design: Design, value_type: str, gain_notes: tuple[str, st
     return gains, state, sample
 
 
+def lag_range(signal: str, newest: int, oldest: int) -> str:
+    """``y[k-1] .. y[k-3]`` for samples k+newest .. k+oldest; one sample alone: ``y[k-1]``.
+
+    Parameters
+    ----------
+    signal : str
+        The name before the brackets.
+    newest, oldest : int
+        Offsets from k (negative: the past).
+    """
+
+    def at(offset: int) -> str:
+        return f"{signal}[k{offset:+d}]" if offset else f"{signal}[k]"
+
+    return at(newest) if newest == oldest else f"{at(newest)} .. {at(oldest)}"
+
+
+def shortest(value: float) -> str:
+    """A number for a comment: the shortest text that reads back as the same double (``repr``), no suffix.
+
+    Parameters
+    ----------
+    value : float
+    """
+    return repr(float(value))
+
+
 def design_summary(design: Design) -> list[str]:
     """Header comment lines: the model, the design polynomial, Theorem 2, the input limits."""
     model = design.model
     options = model.codegen
     tau = model.delay
-    literal = CPrinter(model.real, {}).literal
     summary = [f"Model (n = {model.n}, delay = {tau}): y[k] = -sum a_m y[k-m] + b u[k-{tau}] with"]
     for sdp in model.parameters:
         summary.append(f"  {sdp.label} = {comment_safe(format_expression(sdp.tree))}")
-    summary.append("Design polynomial D(z^-1) = 1 + " + " + ".join(f"({literal(c)}) z^-{i + 1}" for i, c in enumerate(design.d)))
-    summary.append(f"Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-{tau}], D(1) = {literal(1.0 + sum(design.d))}")
+    summary.append("Design polynomial D(z^-1) = 1 + " + " + ".join(f"({shortest(c)}) z^-{i + 1}" for i, c in enumerate(design.d)))
+    summary.append(f"Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-{tau}], D(1) = {shortest(1.0 + sum(design.d))}")
     limits_text = ", ".join(
         f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None
     )

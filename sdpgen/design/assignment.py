@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any, Callable, Sequence
 
 import sympy as sp
@@ -69,24 +70,41 @@ def characteristic_polynomial(poles: Sequence[complex]) -> tuple[float, ...]:
     """Coefficients d_1 .. d_N of D(z^-1) = prod (1 - p_i z^-1).
 
     Complex poles must come in conjugate pairs; each pair is multiplied in as
-    the real quadratic 1 - 2 Re(p) z^-1 + |p|^2 z^-2, so the result is real and
+    the real quadratic 1 - 2 Re(p) z^-1 + |p|^2 z^-2, so the result is real.
+    The product is exact, in rational arithmetic on the poles as written (the
+    shortest decimal of each double, ``repr``), and each coefficient is
+    rounded to a double once: the poles 0.2, 0.2, 0.5±0.4j, 0.7, 0.7 give
+    d_6 = 0.008036, not the 0.008036000000000001 of a double recurrence,
     the same on every machine.
     """
-    coefficients = [1.0]
+    coefficients, denominator = [1], 1  # integers over one common denominator: exact and fast
 
-    def multiply(factor: list[float]) -> None:
-        product = [0.0] * (len(coefficients) + len(factor) - 1)
+    def multiply(factor: list[Fraction]) -> None:
+        nonlocal denominator
+        scale = math.lcm(*(f.denominator for f in factor))
+        integers = [int(f * scale) for f in factor]
+        product = [0] * (len(coefficients) + len(integers) - 1)
         for i, c in enumerate(coefficients):
-            for j, f in enumerate(factor):
+            for j, f in enumerate(integers):
                 product[i + j] += c * f
         coefficients[:] = product
+        denominator *= scale
 
     for pole in poles:
+        real, imag = Fraction(repr(pole.real)), Fraction(repr(pole.imag))
         if pole.imag == 0.0:
-            multiply([1.0, -pole.real])
+            multiply([Fraction(1), -real])
         elif pole.imag > 0.0:
-            multiply([1.0, -2.0 * pole.real, pole.real * pole.real + pole.imag * pole.imag])
-    return tuple(coefficients[1:])
+            multiply([Fraction(1), -2 * real, real * real + imag * imag])
+    return tuple(_to_double(c, denominator) for c in coefficients[1:])
+
+
+def _to_double(numerator: int, denominator: int) -> float:
+    """numerator / denominator correctly rounded; beyond the doubles a signed infinity (refused later)."""
+    try:
+        return numerator / denominator  # int / int is correctly rounded
+    except OverflowError:
+        return math.inf if numerator > 0 else -math.inf
 
 
 def pole_assignment(

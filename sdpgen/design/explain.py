@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sympy as sp
+from sympy.printing.str import StrPrinter
 
 from .assignment import characteristic_polynomial, pole_assignment
 from .symbolic import SymbolicModel, shift
@@ -10,8 +11,20 @@ from .symbolic import SymbolicModel, shift
 __all__ = ["explain"]
 
 
+class _ShortestPrinter(StrPrinter):
+    """SymPy's text with every Float as the shortest text of its double (``repr``): -0.95, not -0.950000000000000."""
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return repr(float(expr))
+
+
+def shortest_text(value: sp.Expr) -> str:
+    """``value`` as ``sympy.sstr`` writes it, but with floats in their shortest round-trip form."""
+    return _ShortestPrinter({"order": None}).doprint(value)
+
+
 def _line(target: str, value: sp.Expr) -> str:
-    return f"  {target} = {sp.sstr(value)}"
+    return f"  {target} = {shortest_text(value)}"
 
 
 def explain(model: SymbolicModel, poles: tuple[complex, ...]) -> str:
@@ -27,7 +40,7 @@ def explain(model: SymbolicModel, poles: tuple[complex, ...]) -> str:
     ]
     for sdp in model.parameters:
         symbol = f"a_{sdp.label[1:]}" if sdp.label.startswith("a") else "b"
-        lines.append(f"  {symbol}{{chi_k}} = {sp.sstr(sdp.expression)}")
+        lines.append(f"  {symbol}{{chi_k}} = {shortest_text(sdp.expression)}")
 
     lines += ["", "Algebraic solution (a_m(s) = a_m{chi_{k+s}}, b(s) = b{chi_{k+s}}; like eq. 16):"]
     symbolic = pole_assignment(
@@ -45,7 +58,7 @@ def explain(model: SymbolicModel, poles: tuple[complex, ...]) -> str:
         d_symbols,
     )
     lines += [_line(a.target.name, a.value) for a in substituted.assignments]
-    lines.append(f"  b(tau) = b{{chi_(k+{tau})}} = {sp.sstr(substituted.divisor)}")
+    lines.append(f"  b(tau) = b{{chi_(k+{tau})}} = {shortest_text(substituted.divisor)}")
     if model.future_outputs != "error":
         source = "the design response y_d" if model.future_outputs == "design" else "the SDP model's prediction"
         lines.append(f"  (y[k+j], j >= 1, are not measured yet: future_outputs = {model.future_outputs!r} uses {source})")

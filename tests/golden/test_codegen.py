@@ -47,7 +47,9 @@ def test_output_is_identical_across_hash_seeds(tmp_path):
 
 def test_no_timestamp_and_version_stamp_is_the_package_version():
     sources = generate(load_model(EXAMPLES / "paper_example.toml"))
-    assert f'#define paper_example_SDPGEN_VERSION "{sdpgen.__version__}"' in sources.header
+    assert f'#define PAPER_EXAMPLE_SDPGEN_VERSION "{sdpgen.__version__}"\n' in sources.header
+    # the earlier lower-case name stays, as an alias of the upper-case macro
+    assert "#define paper_example_SDPGEN_VERSION PAPER_EXAMPLE_SDPGEN_VERSION " in sources.header
     assert not re.search(r"20\d\d-\d\d-\d\d|\d\d:\d\d:\d\d", sources.header + sources.source)
 
 

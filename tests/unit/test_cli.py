@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import os
 from pathlib import Path
 
@@ -83,6 +85,18 @@ def test_show_prints_the_algebraic_solution():
     assert "gbar1 = d_1 - 0.2*y[k] + 1.7" in result.stdout
     assert "k_I = D(1) / b(3)" in result.stdout
     assert "b(tau) = b{chi_(k+3)} = 0.1*atan(u[k-1]) + 2.5" in result.stdout
+
+
+def test_show_prints_numbers_in_their_shortest_round_trip_form(tmp_path):
+    result = sdpgen("show", str(EXAMPLES / "paper_example.toml"))
+    assert "  d_6 = 0.008036\n" in result.stdout and "  d_1 = -2.8\n" in result.stdout
+    model = tmp_path / "m.toml"
+    model.write_text('name = "m"\n[model]\nn = 1\ndelay = 1\na = ["-0.95"]\nb = "0.5 + 0.25*tanh(y[k-1])"\n[design]\npoles = [0.5, 0.25]\n')
+    result = sdpgen("show", str(model))
+    assert result.returncode == 0, result.stderr
+    assert "a_1{chi_k} = -0.95\n" in result.stdout
+    assert "b{chi_k} = 0.25*tanh(y[k-1]) + 0.5\n" in result.stdout
+    assert not re.search(r"\d\.\d*0000000", result.stdout)  # no SymPy 15-digit padding anywhere
 
 
 @pytest.mark.parametrize("command", [[], ["generate"], ["verify"], ["show"]])

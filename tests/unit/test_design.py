@@ -257,3 +257,21 @@ def test_characteristic_polynomial():
         sp.Symbol("z"),
     ).all_coeffs()[::-1][1:]
     assert d == pytest.approx([float(c) for c in expected], rel=1e-13, abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    "poles",
+    [[0.2, 0.2, 0.5 + 0.4j, 0.5 - 0.4j, 0.7, 0.7], [0.3, 0.3, 0.4, 0.5, 0.6], [0.65, 0.35 + 0.1j, 0.35 - 0.1j, -0.2, 1e-9], [0.9] * 12],
+)
+def test_characteristic_polynomial_is_exact_then_rounded_once(poles):
+    # the poles as written (repr), multiplied out exactly, each coefficient rounded to the nearest double
+    z = sp.Symbol("z")
+    product = sp.Integer(1)
+    for pole in poles:
+        product *= 1 - (sp.Rational(repr(pole.real)) + sp.I * sp.Rational(repr(pole.imag)) if isinstance(pole, complex) else sp.Rational(repr(pole))) * z
+    exact = sp.Poly(sp.expand(product), z).all_coeffs()[::-1][1:]
+    assert characteristic_polynomial(poles) == tuple(float(sp.re(c)) for c in exact)
+
+
+def test_characteristic_polynomial_of_the_paper_example_reads_as_written():
+    assert characteristic_polynomial([0.2, 0.2, 0.5 + 0.4j, 0.5 - 0.4j, 0.7, 0.7]) == (-2.8, 3.3, -2.08, 0.7185, -0.12292, 0.008036)
