@@ -8,6 +8,8 @@
  * Design polynomial D(z^-1) = 1 + (-1.7) z^-1 + (0.96) z^-2 + (-0.18) z^-3
  * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-2], D(1) = 0.08000000000000007
  * Input limits: u_min = -20.0, u_max = 20.0; gains held when |b_tau| < b_min = 1e-06
+ * Sample time: 0.01 s (HYDRAULIC_MANIPULATOR_SAMPLE_TIME)
+ * Units: y in rad, u in V
  *
  * Usage (one state per controller instance; the functions are reentrant):
  *     hydraulic_manipulator_state s;
@@ -23,6 +25,7 @@ extern "C" {
 
 #define HYDRAULIC_MANIPULATOR_SDPGEN_VERSION "0.1.0"
 #define hydraulic_manipulator_SDPGEN_VERSION HYDRAULIC_MANIPULATOR_SDPGEN_VERSION /* the earlier name, kept as an alias */
+#define HYDRAULIC_MANIPULATOR_SAMPLE_TIME 0.01 /* seconds per sample: sample_time in the model file */
 
 /* Flags of hydraulic_manipulator_status(): what the last step did (not sticky). */
 #define HYDRAULIC_MANIPULATOR_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -130,6 +131,7 @@ class Verification:
     failures: tuple[Failure, ...] = ()  # every violated bound, divergence first
     flag_counts: tuple[tuple[str, int], ...] = ()  # samples with each status flag set, in the contract's order
     warnings: tuple[str, ...] = ()  # why the run may test little (see excitation_warnings)
+    sample_time: float | None = None  # seconds per sample from the model file (None: not given)
 
     @property
     def relative_y_error(self) -> float:
@@ -194,6 +196,7 @@ class Verification:
             "warnings": list(self.warnings),
             "verdict": self.verdict,
             "passed": self.passed,
+            "sample_time": self.sample_time,
         }
 
 
@@ -295,6 +298,7 @@ def _judge(trace: Trace, u_error: np.ndarray, fixed: dict | None = None, saturat
         failures=tuple(failures),
         flag_counts=_flag_counts(status, real),
         warnings=excitation_warnings(trace),
+        sample_time=spec.sample_time,
         **extra,
     )
 
@@ -305,15 +309,21 @@ def verify_trace(trace: Trace, u_reference: np.ndarray) -> Verification:
     return _judge(trace, _error(trace.u, u_reference))
 
 
-def verify(spec: Spec, workdir: str | Path | None = None) -> tuple[Verification, Trace]:
+def verify(spec: Spec, workdir: str | Path | None = None, progress: Callable[..., None] | None = None) -> tuple[Verification, Trace]:
     """Build the controller, run it in closed loop against the model as plant, judge the run.
 
     The reference controller is replayed on the C run's own history.
+    ``progress(stage, done=0, total=0)``, when given, hears of each stage
+    and of the closed loop's samples (``sdpgen verify`` shows it on a terminal).
     """
+    report = progress or (lambda stage, done=0, total=0: None)
+    report("building the controller")
     controller = build(spec, workdir=workdir)
-    trace = closed_loop(controller, Plant.from_model(spec))
+    trace = closed_loop(controller, Plant.from_model(spec), progress=lambda done, total: report("closed loop", done, total))
     if isinstance(controller, FixedController):
+        report("replaying the run on the bit-exact twin")
         return _verify_fixed(controller, trace), trace
+    report("replaying the run on the reference controller")
     u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u, signals=trace.signals)
     return verify_trace(trace, u_reference), trace
 
@@ -360,6 +370,7 @@ def report_text(verification: Verification) -> str:
     )
     return (
         f"{verification.name} ({verification.real}, {verification.steps} samples): {verification.verdict}\n"
+        + _sample_time_text(verification)
         + deviation
         + f"  max |u_C - u_Py| = {verification.max_u_error:.3e}   (bound {verification.u_bound:.3e})\n"
         f"  min |b_tau|      = {verification.min_abs_b:.6g}\n"
@@ -368,6 +379,13 @@ def report_text(verification: Verification) -> str:
         + (f"  status flags     = {counts}\n" if counts else "")
         + "".join(failure.text() for failure in verification.failures)
     )
+
+
+def _sample_time_text(verification: Verification) -> str:
+    if verification.sample_time is None:
+        return ""
+    duration = verification.steps * verification.sample_time
+    return f"  sample time      = {verification.sample_time!r} s   ({verification.steps} samples = {duration:.6g} s)\n"
 
 
 def _fixed_report_text(verification: Verification) -> str:

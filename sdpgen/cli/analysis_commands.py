@@ -49,14 +49,20 @@ def run_simulate(arguments: argparse.Namespace, spec: Spec) -> int:
     for other in arguments.compare:
         compared = with_real(load_spec(other), arguments.real)
         traces.append((compared.name, closed_loop(build(compared), Plant.from_model(compared))))
+    written = []
     if arguments.plot:
         plot_response(traces, arguments.plot, f"{spec.name}: closed loop through the generated C")
+        written.append(arguments.plot)
     if arguments.sdp_plot:
         plot_sdps(trace, arguments.sdp_plot, f"{spec.name}: state dependent parameters")
+        written.append(arguments.sdp_plot)
     if arguments.csv:
-        trace.to_csv(arguments.csv)
+        written.append(str(trace.to_csv(arguments.csv)))
     deviation = float(np.max(np.abs(trace.y - trace.y_design)))
-    print(f"{spec.name}: {len(trace.k)} samples, max |y - y_d| = {deviation:.3e}, max |u| = {float(np.max(np.abs(trace.u))):.6g}")
+    duration = "" if spec.sample_time is None else f" ({len(trace.k) * spec.sample_time:.6g} s at {spec.sample_time!r} s)"
+    print(f"{spec.name}: {len(trace.k)} samples{duration}, max |y - y_d| = {deviation:.3e}, max |u| = {float(np.max(np.abs(trace.u))):.6g}")
+    for path in written:
+        print(f"wrote {path}")
     return EXIT_OK
 
 
@@ -119,12 +125,14 @@ def run_montecarlo(arguments: argparse.Namespace, spec: Spec) -> int:
     result = monte_carlo(spec, nominal.clone, arguments.runs, spread(arguments.param_spread), arguments.noise, arguments.seed, progress=sys.stderr)
     summary = result.summary()
     if arguments.plot:
-        plot_envelope(result, arguments.plot, f"{spec.name}: Monte Carlo envelope")
+        plot_envelope(result, arguments.plot, f"{spec.name}: Monte Carlo envelope", spec=spec)
     if arguments.json:
         print(json.dumps({key: (value if math.isfinite(value) else None) for key, value in summary.items()}, sort_keys=True))
     else:
         for key, value in summary.items():
             print(f"  {key:26s} {value:.6g}")
+    if arguments.plot:  # with --json on stderr, so that stdout stays one JSON object
+        print(f"wrote {arguments.plot}", file=sys.stderr if arguments.json else sys.stdout)
     return EXIT_OK
 
 

@@ -12,6 +12,7 @@ from ..spec import REAL_TYPES, Spec, with_real
 from ..verify import report_text, verify
 from ..writer import write_sources
 from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
+from .progress import Progress
 
 __all__ = ["add_generate", "add_verify", "add_show", "REAL_HELP"]
 
@@ -52,7 +53,11 @@ def add_verify(commands: argparse._SubParsersAction) -> None:
 
 
 def run_verify(arguments: argparse.Namespace, spec: Spec) -> int:
-    verification, _ = verify(with_real(spec, arguments.real))
+    progress = Progress(sys.stderr)  # silent unless stderr is a terminal and the run takes over 2 s
+    try:
+        verification, _ = verify(with_real(spec, arguments.real), progress=progress)
+    finally:
+        progress.close()
     for warning in verification.warnings:  # the run may test little; the exit code stays the verdict's
         print(f"sdpgen: warning: {warning}", file=sys.stderr)
     if arguments.json:

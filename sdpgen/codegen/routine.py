@@ -124,6 +124,7 @@ class Routine:
     assignable: str  # C condition: the pole assignment is usable this sample
     limits: Limits
     zero: str  # the literal 0 of the value type
+    sample_time: str | None  # NAME_SAMPLE_TIME: seconds per sample in shortest round-trip form (None: not given)
 
     @property
     def macro_prefix(self) -> str:
@@ -270,6 +271,10 @@ def design_summary(design: Design) -> list[str]:
         f"{key} = {value!r}" for key, value in (("u_min", options.u_min), ("u_max", options.u_max), ("du_max", options.du_max)) if value is not None
     )
     summary.append(f"Input limits: {limits_text or 'none'}; gains held when |b_tau| < b_min = {options.b_min!r}")
+    if model.sample_time is not None:
+        summary.append(f"Sample time: {shortest(model.sample_time)} s ({model.name.upper()}_SAMPLE_TIME)")
+    if model.units:
+        summary.append("Units: " + ", ".join(f"{name} in {comment_safe(unit)}" for name, unit in model.units))
     return summary
 
 
@@ -328,4 +333,5 @@ def shared_fields(
         sdp_rows=sdp_rows,
         design_response=design_response,
         fills=fill_histories(design, design_value),
+        sample_time=None if model.sample_time is None else shortest(model.sample_time),
     )

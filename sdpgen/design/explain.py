@@ -34,6 +34,7 @@ def explain(model: SymbolicModel, poles: tuple[complex, ...]) -> str:
     d_symbols = [sp.Symbol(f"d_{i}") for i in range(1, total + 1)]
     lines = [
         f"{model.name}: n = {n}, delay = {tau}, N = n + delay = {total}",
+        *_timing_lines(model),
         "",
         "Model:",
         "  y[k] = " + " ".join(f"- a_{m}{{chi_k}}*y[k-{m}]" for m in range(1, n + 1)) + f" + b{{chi_k}}*u[k-{tau}]",
@@ -80,6 +81,14 @@ def explain(model: SymbolicModel, poles: tuple[complex, ...]) -> str:
         lines.append(f"      - sum_i (bg_i,k u[k-i] - bg_i,k-1 u[k-1-i])              i = 1 .. {tau - 1}")
     lines.append("      + D(1) (r[k] - y[k])")
     return "\n".join(lines) + "\n"
+
+
+def _timing_lines(model: SymbolicModel) -> list[str]:
+    """The sample time and the units, when the model file gives them."""
+    lines = [] if model.sample_time is None else [f"sample time = {model.sample_time!r} s"]
+    if model.units:
+        lines.append("units: " + ", ".join(f"{name} in {unit}" for name, unit in model.units))
+    return lines
 
 
 def _gains_from_bar(n: int, tau: int, b_name: str) -> list[str]:

@@ -168,6 +168,8 @@ class SymbolicModel:
     signals: tuple[str, ...]  # declared measured signals, after y and r in NAME_step
     future_outputs: str  # "error", "design" or "model": how y lags < tau are predicted
     source: str  # model file, for messages
+    sample_time: float | None = None  # seconds per sample (None: not given)
+    units: tuple[tuple[str, str], ...] = ()  # (signal, unit) from [units]
 
     @property
     def real(self) -> str:
@@ -230,5 +232,7 @@ def symbolic_model(spec: Spec) -> SymbolicModel:
         signals=spec.model.signals,
         future_outputs=spec.design.future_outputs,
         source=spec.source,
+        sample_time=spec.sample_time,
+        units=spec.units,
     )
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -62,6 +62,7 @@ def closed_loop(
     reference: Any = None,
     steps: int | None = None,
     signals: dict[str, Any] | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Trace:
     """Run ``controller`` against ``plant`` in closed loop.
 
@@ -86,6 +87,8 @@ def closed_loop(
         passed to the controller each sample. Default: the model file's
         ``[simulation] signals``. (A plant made by :meth:`Plant.from_model`
         follows its own profiles, the same by default.)
+    progress : callable, optional
+        ``progress(done, total)``, called every 1024 samples and at the end.
 
     Returns
     -------
@@ -109,6 +112,8 @@ def closed_loop(
         u[k] = controller.step(y[k], r[k], *(column[k] for column in columns))
         status[k] = int(getattr(controller, "status", 0))
         plant.apply(k, u[k])
+        if progress is not None and (k % 1024 == 1023 or k == count - 1):
+            progress(k + 1, count)
     d = characteristic_polynomial(spec.design.poles)
     return Trace(
         model=spec,

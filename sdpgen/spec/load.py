@@ -110,6 +110,8 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
         simulation=raw.simulation,
         format=raw.format,
         source=source,
+        sample_time=raw.sample_time,
+        units=raw.units,
     )
 
 

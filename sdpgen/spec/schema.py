@@ -16,7 +16,7 @@ from ..expr import Expr
 __all__ = [
     "REAL_TYPES", "FIXED_WORDS", "ROUNDING_MODES", "MIN_TABLE_SIZE", "MAX_TABLE_SIZE", "FUTURE_OUTPUTS",
     "FORMAT_VERSIONS", "MAX_STEPS", "MAX_MONTECARLO_RUNS", "MAX_MODEL_FILE", "MAX_TABLE_FILE",
-    "MAX_DATA_FILE",
+    "MAX_DATA_FILE", "MAX_UNIT",
     "ModelSection", "DesignSection", "FixedSection", "CodegenSection", "SimulationSection", "Spec", "with_real",
 ]
 
@@ -31,6 +31,7 @@ MAX_MONTECARLO_RUNS = 10_000
 MAX_MODEL_FILE = 1 << 20  # bytes: a model file is at most 1 MiB
 MAX_TABLE_FILE = 4 << 20  # bytes: a table file is at most 4 MiB
 MAX_DATA_FILE = 64 << 20  # bytes: a data file (a CSV log for identify and validate) is at most 64 MiB
+MAX_UNIT = 32  # characters of a [units] entry
 
 
 @dataclass(frozen=True)
@@ -107,6 +108,12 @@ class Spec:
     plant: ModelSection | None = None  # [plant]: a different model simulated as the plant (mismatch studies)
     format: int = 1  # model-file format version; 1 is the only one so far
     source: str = "<memory>"  # where the spec came from, for messages
+    sample_time: float | None = None  # seconds per sample, finite and > 0 (None: not given, plots in samples)
+    units: tuple[tuple[str, str], ...] = ()  # [units]: (signal, unit) for y, u and declared signals, in that order
+
+    def unit_of(self, signal: str) -> str:
+        """The unit of ``signal`` ("y", "u", "r" takes y's, or a declared signal), "" if not given."""
+        return dict(self.units).get("y" if signal == "r" else signal, "")
 
 
 def with_real(spec: Spec, real: str | None) -> Spec:

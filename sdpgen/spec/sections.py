@@ -15,7 +15,7 @@ from ..errors import SpecError, located
 from .names import check_name, check_signal_names
 from .reader import Reader, describe, is_expression, is_finite, is_int, is_number
 from .schema import (
-    FIXED_WORDS, FORMAT_VERSIONS, FUTURE_OUTPUTS, MAX_MONTECARLO_RUNS, MAX_STEPS, MAX_TABLE_SIZE, MIN_TABLE_SIZE, REAL_TYPES,
+    FIXED_WORDS, FORMAT_VERSIONS, FUTURE_OUTPUTS, MAX_MONTECARLO_RUNS, MAX_STEPS, MAX_TABLE_SIZE, MAX_UNIT, MIN_TABLE_SIZE, REAL_TYPES,
     ROUNDING_MODES, CodegenSection, FixedSection, SimulationSection,
 )
 
@@ -46,11 +46,13 @@ class RawSpec:
     design: Reader  # kept for phase 6's located errors
     codegen: CodegenSection
     simulation: SimulationSection
+    sample_time: float | None = None  # top-level sample_time, seconds
+    units: tuple[tuple[str, str], ...] = ()  # [units], in the order y, u, declared signals
 
 
 def read_sections(data: dict[str, Any], source: str) -> RawSpec:
     """Phase 2: keys and types of the whole file, in the file's section order."""
-    top = Reader(source, data, "", ("format", "name", "model", "design", "codegen", "simulation", "plant"))
+    top = Reader(source, data, "", ("format", "name", "model", "design", "codegen", "simulation", "plant", "sample_time", "units"))
     version = top.get("format", f"one of {', '.join(map(str, FORMAT_VERSIONS))}", lambda v: is_int(v) and v in FORMAT_VERSIONS, 1)
     name = top.get("name", "a string: the C prefix and file stem", lambda v: isinstance(v, str))
     check_name(source, name)
@@ -70,7 +72,23 @@ def read_sections(data: dict[str, Any], source: str) -> RawSpec:
     return RawSpec(
         format=version, name=name, model=parameters, signals=signals, plant=plant, poles=poles, future_outputs=future,
         design=design, codegen=_read_codegen(top, signals), simulation=_read_simulation(top, signals),
+        sample_time=_read_sample_time(top), units=_read_units(top, signals),
     )
+
+
+def _read_sample_time(top: Reader) -> float | None:
+    """Top-level ``sample_time``: seconds per sample, finite and > 0 (optional)."""
+    value = top.get("sample_time", "a finite number of seconds > 0", lambda v: is_number(v) and is_finite(v) and v > 0, None)
+    return None if value is None else float(value)
+
+
+def _read_units(top: Reader, signals: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    """``[units]``: a short text per signal (y, u, declared signals); unknown names are errors."""
+    names = ("y", "u") + signals
+    units = Reader(top.source, top.get("units", "a [units] table", lambda v: True, {}), "units", names)
+    printable = lambda v: isinstance(v, str) and 0 < len(v) <= MAX_UNIT and v.isprintable() and "*/" not in v  # noqa: E731
+    expected = f"a unit as a string of 1..{MAX_UNIT} printable characters, e.g. \"V\""
+    return tuple((name, units.get(name, expected, printable)) for name in names if name in units.table)
 
 
 def _read_parameters(reader: Reader) -> RawParameters:

@@ -44,7 +44,10 @@ def model_file_text(spec: Spec) -> str:
         return lines + [""]
 
     options = spec.codegen
-    lines = [f"# written by sdpgen linearize from {spec.source}", "format = 1", f"name = {_toml_string(spec.name)}", ""]
+    lines = [f"# written by sdpgen linearize from {spec.source}", "format = 1", f"name = {_toml_string(spec.name)}"]
+    if spec.sample_time is not None:
+        lines.append(f"sample_time = {spec.sample_time!r}")
+    lines.append("")
     lines += section("model", spec.model)
     lines += ["[design]", "poles = [" + ", ".join(_pole_text(pole) for pole in spec.design.poles) + "]"]
     if spec.design.future_outputs != "error":
@@ -69,4 +72,6 @@ def model_file_text(spec: Spec) -> str:
     lines.append("")
     if spec.plant is not None:
         lines += section("plant", spec.plant)
+    if spec.units:
+        lines += ["[units]"] + [f"{name} = {_toml_string(unit)}" for name, unit in spec.units] + [""]
     return "\n".join(lines)

@@ -30,6 +30,7 @@ def test_simulate_writes_plots_and_csv(tmp_path):
         "--compare", str(EXAMPLES / "paper_deadbeat.toml"), "--sdp-plot", str(tmp_path / "fig6.png"), "--csv", str(tmp_path / "run.csv"),
     )
     assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[1:] == [f"wrote {tmp_path / name}" for name in ("fig5.png", "fig6.png", "run.csv")]
     for name in ("fig5.png", "fig6.png"):
         data = (tmp_path / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
@@ -53,7 +54,8 @@ def test_response_plot_has_the_papers_axes_and_lines(tmp_path):
     assert widths[0] > widths[1]  # thick first design, thin compared one
     assert np.array_equal(lower.get_lines()[0].get_ydata(), slow.u)
     sdp_figure = plot_sdps(slow, str(tmp_path / "s.png"))
-    assert [line.get_label() for line in sdp_figure.axes[0].get_lines()] == ["a_1{chi_k}", "a_2{chi_k}", "a_3{chi_k}", "b_tau{chi_k}"]
+    assert [[line.get_label() for line in axes.get_lines()] for axes in sdp_figure.axes] == [
+        ["a_1{chi_k}"], ["a_2{chi_k}"], ["a_3{chi_k}"], ["b_tau{chi_k}"]]  # small multiples: one axis each
 
 
 # ---------------------------------------------------------------- linearize
@@ -107,6 +109,7 @@ def test_monte_carlo_perturbs_coefficients_and_reproduces_with_its_seed(tmp_path
     figure = plot_envelope(first, str(tmp_path / "mc.png"))
     assert (tmp_path / "mc.png").stat().st_size > 10_000
     assert figure.axes[0].get_xlabel() == "sample k" and len(figure.axes[0].collections) == 2
+    assert "median of the runs" in [line.get_label() for line in figure.axes[0].get_lines()]
 
 
 @pytest.mark.slow
@@ -118,6 +121,9 @@ def test_montecarlo_cli(tmp_path):
     assert summary["runs"] == 40 and summary["diverged_fraction"] == 0.0
     assert "montecarlo 40 runs [" in result.stderr  # the progress bar
     assert (tmp_path / "mc.png").exists()
+    assert result.stderr.rstrip().endswith(f"wrote {tmp_path / 'mc.png'}")  # stdout stays one JSON object
+    text = sdpgen_cli("montecarlo", str(EXAMPLES / "ventilation_fan.toml"), "--runs", "3", "--plot", str(tmp_path / "mc.svg"))
+    assert text.returncode == 0 and text.stdout.splitlines()[-1] == f"wrote {tmp_path / 'mc.svg'}"
     bad = sdpgen_cli("montecarlo", str(EXAMPLES / "ventilation_fan.toml"), "--runs", "4", "--param-spread", "150%")
     assert bad.returncode == 2 and "--param-spread" in bad.stderr and "Traceback" not in bad.stderr
 

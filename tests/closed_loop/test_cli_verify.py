@@ -29,9 +29,21 @@ def test_verify_json(tmp_path):
             "min_headroom_bits", "saturated", "relative_y_error",
             # added by "Hardening" items 9-11 (the keys above are kept as they were)
             "diverged", "diverged_at", "failures", "flag_counts", "warnings", "saturated_value", "saturated_sample", "verdict",
+            # added by issue 15: the model file's sample time (null when not given)
+            "sample_time",
     }
+    assert report["sample_time"] is None
     assert report["failures"] == [] and report["warnings"] == [] and report["diverged"] is False
     assert report["flag_counts"] == {"U_LIMIT": 0, "RATE_LIMIT": 0, "GAINS_HELD": 0, "INPUT_FAULT": 0, "NUMERIC_FAULT": 0}
+
+
+def test_verify_prints_the_sample_time_and_no_progress_off_a_terminal():
+    result = sdpgen("verify", str(EXAMPLES / "hydraulic_manipulator.toml"))
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[1] == "  sample time      = 0.01 s   (200 samples = 2 s)"
+    assert "sdpgen: verify:" not in result.stderr  # stderr is a pipe here: no progress line
+    report = json.loads(sdpgen("verify", str(EXAMPLES / "hydraulic_manipulator.toml"), "--json").stdout)
+    assert report["sample_time"] == 0.01
 
 
 def test_verify_out_of_tolerance_exits_1(tmp_path):

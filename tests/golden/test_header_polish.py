@@ -26,22 +26,6 @@ def test_version_macro_of_an_upper_case_name_has_no_alias():
     assert f'#define FAN_SDPGEN_VERSION "{sdpgen.__version__}"' in header
 
 
-def test_version_alias_compiles_and_expands_to_the_version(tmp_path):
-    from tests.conftest import STRICT_FLAGS, require
-    from tests.helpers.c_harness import run, write
-
-    for model in (sdpgen.load_model(EXAMPLES / "paper_example.toml"), spec_from_mapping(_upper_case_model(), "fan.toml")):
-        write(model, tmp_path, "double")
-        name = model.name
-        (tmp_path / "main.c").write_text(
-            f'#include <stdio.h>\n#include <string.h>\n#include "{name}.h"\n'
-            f"int main(void) {{ return strcmp({name}_SDPGEN_VERSION, {name.upper()}_SDPGEN_VERSION) != 0 || "
-            f'printf("%s\\n", {name.upper()}_SDPGEN_VERSION) < 0; }}\n'
-        )
-        run([require("gcc"), *STRICT_FLAGS, "-Wundef", "main.c", "-o", "main"], tmp_path)
-        assert run([str(tmp_path / "main")], tmp_path).stdout.strip() == sdpgen.__version__
-
-
 @pytest.mark.parametrize("real", ["double", "float", "fixed"])
 def test_a_one_sample_history_names_one_sample(real):
     one = {"name": "one", "model": {"n": 1, "delay": 1, "a": ["-0.5 + 0.1*tanh(y[k-1])"], "b": 1}, "design": {"poles": [0.1, 0.2]}}

@@ -28,6 +28,7 @@ def test_every_example_round_trips_from_another_folder(tmp_path, path):
     again = round_trip(spec, tmp_path / "elsewhere")
     assert trees(again) == trees(spec)
     assert again.design == spec.design and again.codegen == spec.codegen and again.simulation == spec.simulation
+    assert again.sample_time == spec.sample_time and again.units == spec.units
 
 
 def test_plant_with_a_file_table_is_written_inline(tmp_path):

@@ -1,0 +1,65 @@
+"""Progress of a long ``sdpgen verify`` on stderr: only on a terminal, only after about two seconds."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Callable, TextIO
+
+__all__ = ["Progress", "PROGRESS_DELAY"]
+
+PROGRESS_DELAY = 2.0  # seconds of silence before the first progress line
+_INTERVAL = 0.25  # seconds between updates of the line
+
+
+def _is_terminal(stream: TextIO) -> bool:
+    isatty = getattr(stream, "isatty", None)
+    return bool(isatty and isatty())
+
+
+class Progress:
+    """A one-line progress report, rewritten in place (``\\r``), that a quick run never shows.
+
+    Parameters
+    ----------
+    stream : file, optional
+        Where to write (default: ``sys.stderr``).
+    is_terminal : callable, optional
+        ``is_terminal(stream)``: whether to report at all (default: ``stream.isatty()``);
+        tests inject a fake one.
+    clock : callable, optional
+        Seconds, monotonic (default: ``time.monotonic``).
+    delay : float
+        Nothing is written before this many seconds have passed.
+    """
+
+    def __init__(self, stream: TextIO | None = None, is_terminal: Callable[[TextIO], bool] = _is_terminal,
+                 clock: Callable[[], float] = time.monotonic, delay: float = PROGRESS_DELAY):
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = is_terminal(self.stream)
+        self.clock = clock
+        self.delay = delay
+        self.start = clock()
+        self.last = -float("inf")
+        self.shown = False
+
+    def __call__(self, stage: str, done: int = 0, total: int = 0) -> None:
+        """Report ``stage`` (with ``done`` of ``total`` samples when total > 0), throttled."""
+        if not self.enabled:
+            return
+        now = self.clock()
+        elapsed = now - self.start
+        if elapsed < self.delay or (now - self.last < _INTERVAL and done < total):
+            return
+        self.last = now
+        count = f" {done}/{total} samples ({100 * done / total:.0f} %)" if total > 0 else ""
+        self.stream.write(f"\r\033[Ksdpgen: verify: {stage}{count}, {elapsed:.0f} s")
+        self.stream.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        """End the line, if one was written (the report that follows starts on its own line)."""
+        if self.shown:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.shown = False
