@@ -29,17 +29,17 @@ class Progress:
         tests inject a fake one.
     clock : callable, optional
         Seconds, monotonic (default: ``time.monotonic``).
-    delay : float
-        Nothing is written before this many seconds have passed.
+    delay : float, optional
+        Nothing is written before this many seconds have passed (default: PROGRESS_DELAY).
     """
 
-    def __init__(self, stream: TextIO | None = None, is_terminal: Callable[[TextIO], bool] = _is_terminal,
-                 clock: Callable[[], float] = time.monotonic, delay: float = PROGRESS_DELAY):
+    def __init__(self, stream: TextIO | None = None, is_terminal: Callable[[TextIO], bool] | None = None,
+                 clock: Callable[[], float] | None = None, delay: float | None = None):
         self.stream = sys.stderr if stream is None else stream
-        self.enabled = is_terminal(self.stream)
-        self.clock = clock
-        self.delay = delay
-        self.start = clock()
+        self.enabled = (is_terminal or _is_terminal)(self.stream)
+        self.clock = clock or time.monotonic
+        self.delay = PROGRESS_DELAY if delay is None else delay
+        self.start = self.clock()
         self.last = -float("inf")
         self.shown = False
 
