@@ -11,6 +11,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..expr import signals_in
 from ..sim import Trace
 from ..spec import Spec
 from ..writer import FIGURE_FORMATS, figure_format, write_figure
@@ -94,27 +95,74 @@ def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | N
     return figure  # closed, but its axes and lines can still be inspected
 
 
-def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
-    """The paper's Fig. 6, as small multiples: each state dependent parameter on its own axis.
+def _state_of(trace: Trace, index: int) -> tuple[str, int, np.ndarray] | None:
+    """The state an SDP is drawn against: of the signals it depends on, the one whose values over the run
+    (zero history before k = L) follow it most closely (largest |correlation|; the first on a tie).
 
-    One row per SDP over the run, sharing the time axis, each with its own
-    value scale, so a parameter that moves little is not flattened by one
-    that moves much.
+    Returns ``(name[k-L], how many signals it depends on, the values)``, None for a constant SDP.
+    """
+    spec = trace.spec
+    values = trace.sdp_values[:, index]
+    candidates = []
+    for signal in dict.fromkeys(signals_in((spec.model.a + (spec.model.b,))[index])):
+        series = {"y": trace.y, "u": trace.u}.get(signal.name, trace.signals.get(signal.name))
+        if series is None:
+            continue
+        lag = min(max(signal.lag, 0), len(series))
+        shifted = np.concatenate([np.zeros(lag), series[: len(series) - lag]])
+        name = f"{signal.name}[k-{signal.lag}]" if signal.lag else f"{signal.name}[k]"
+        candidates.append((_closeness(shifted, values), name, shifted))
+    if not candidates:
+        return None
+    best = max(range(len(candidates)), key=lambda i: (candidates[i][0], -i))
+    return candidates[best][1], len(candidates), candidates[best][2]
+
+
+def _closeness(x: np.ndarray, y: np.ndarray) -> float:
+    """|Pearson correlation| of two series, 0 where either is constant or not finite."""
+    if len(x) < 2 or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))) or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return 0.0
+    with np.errstate(all="ignore"):
+        value = float(np.corrcoef(x, y)[0, 1])
+    return abs(value) if np.isfinite(value) else 0.0
+
+
+def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
+    """The paper's Fig. 6, as small multiples: each state dependent parameter on its own axes.
+
+    One row per SDP: on the left over the run (sharing the time axis), on the
+    right against its state, the first signal it depends on (a constant SDP
+    has no state). Each row has its own value scale, so a parameter that
+    moves little is not flattened by one that moves much.
     """
     figure_format(path)  # refuse an unknown suffix before drawing
     plt = _pyplot()
     count = len(trace.sdp_names)
-    figure, rows = plt.subplots(count, 1, sharex=True, figsize=(8, 1.2 + 1.6 * count), squeeze=False)
+    figure, rows = plt.subplots(count, 2, figsize=(10, 1.2 + 1.8 * count), squeeze=False, gridspec_kw={"width_ratios": (3, 2)})
     x, x_label = time_axis(trace.spec, trace.k)
-    for index, (name, axes) in enumerate(zip(trace.sdp_names, rows[:, 0])):
+    for index, (name, (over_time, over_state)) in enumerate(zip(trace.sdp_names, rows)):
         symbol = f"a_{name[1:]}" if name.startswith("a") else "b_tau"
-        axes.plot(x, trace.sdp_values[:, index], color=f"C{index}", label=f"{symbol}{{chi_k}}")
-        axes.set_ylabel(f"{symbol}{{chi_k}}")
-        axes.grid(alpha=0.3)
-        axes.legend(fontsize=8, loc="upper right")
-        axes.ticklabel_format(axis="y", useOffset=False)  # 0.033 .. 0.05 reads as such, not as an offset
+        values = trace.sdp_values[:, index]
+        over_time.plot(x, values, color=f"C{index}", label=f"{symbol}{{chi_k}}")
+        over_time.set_ylabel(f"{symbol}{{chi_k}}")
+        if index > 0:
+            over_time.sharex(rows[0, 0])
+        state = _state_of(trace, index)
+        if state is None:
+            over_state.axhline(float(values[0]), color=f"C{index}")
+            over_state.set_xlabel("(constant: no state)")
+        else:
+            label, count_signals, series = state
+            over_state.plot(series, values, ".", color=f"C{index}", markersize=3)
+            others = f" (of its {count_signals} signals, the closest)" if count_signals > 1 else ""
+            over_state.set_xlabel(_label(label, trace.spec, label.split("[")[0]) + others)
+        for axes in (over_time, over_state):
+            axes.grid(alpha=0.3)
+            axes.ticklabel_format(axis="y", useOffset=False)  # 0.033 .. 0.05 reads as such, not as an offset
+        over_time.legend(fontsize=8, loc="upper right")
     rows[-1, 0].set_xlabel(x_label)
     rows[0, 0].set_title(title or "State dependent parameters")
+    rows[0, 1].set_title("against its state")
     figure.tight_layout()
     write_figure(figure, path)
     plt.close(figure)

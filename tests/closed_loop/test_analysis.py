@@ -54,8 +54,10 @@ def test_response_plot_has_the_papers_axes_and_lines(tmp_path):
     assert widths[0] > widths[1]  # thick first design, thin compared one
     assert np.array_equal(lower.get_lines()[0].get_ydata(), slow.u)
     sdp_figure = plot_sdps(slow, str(tmp_path / "s.png"))
-    assert [[line.get_label() for line in axes.get_lines()] for axes in sdp_figure.axes] == [
-        ["a_1{chi_k}"], ["a_2{chi_k}"], ["a_3{chi_k}"], ["b_tau{chi_k}"]]  # small multiples: one axis each
+    assert [[line.get_label() for line in axes.get_lines()] for axes in sdp_figure.axes[0::2]] == [
+        ["a_1{chi_k}"], ["a_2{chi_k}"], ["a_3{chi_k}"], ["b_tau{chi_k}"]]  # small multiples: one axis each over time
+    assert [axes.get_xlabel() for axes in sdp_figure.axes[1::2]] == [
+        "y[k-3]", "u[k-5] (of its 2 signals, the closest)", "y[k-5]", "u[k-4]"]  # and each against its state
 
 
 # ---------------------------------------------------------------- linearize

@@ -48,12 +48,13 @@ def test_response_in_samples_without_sample_time_units_or_limits(manipulator, tm
     assert [line.get_label() for line in lower.get_lines()] == ["u_k, nominal"]
 
 
-def test_each_sdp_on_its_own_axis(manipulator, tmp_path):
+def test_each_sdp_on_its_own_axis_over_time_and_against_its_state(manipulator, tmp_path):
     spec, trace = manipulator
     figure = plot_sdps(trace, str(tmp_path / "s.svg"))
     assert (tmp_path / "s.svg").read_bytes().lstrip().startswith(b"<?xml")
-    assert len(figure.axes) == len(trace.sdp_names) == 2
-    for axes, name in zip(figure.axes, trace.sdp_names):
+    assert len(figure.axes) == 2 * len(trace.sdp_names) == 4  # a row per SDP: over time, against its state
+    over_time, over_state = figure.axes[0::2], figure.axes[1::2]
+    for axes, name in zip(over_time, trace.sdp_names):
         (line,) = axes.get_lines()
         values = trace.sdp(name)
         assert np.array_equal(line.get_ydata(), values)
@@ -61,10 +62,19 @@ def test_each_sdp_on_its_own_axis(manipulator, tmp_path):
         span = float(np.ptp(values))
         if span > 0:  # its own scale: the data fills most of the axis
             assert high - low < 1.5 * span
-    b_axes = figure.axes[-1]
+    b_axes = over_time[-1]
     assert b_axes.get_ylabel() == "b_tau{chi_k}" and 0.02 < np.ptp(trace.sdp("b")) / trace.sdp("b").max() < 0.6
     assert b_axes.get_xlabel() == "time t [s] (sample time 0.01 s)"
-    assert figure.axes[0].get_shared_x_axes().joined(figure.axes[0], b_axes)
+    assert over_time[0].get_shared_x_axes().joined(over_time[0], b_axes)
+    # a1 = -1 is constant: no state; b depends on u[k-3] and y[k-2], drawn against the one it follows more closely
+    assert over_state[0].get_xlabel() == "(constant: no state)"
+    y_2 = np.concatenate([[0.0, 0.0], trace.y[:-2]])
+    u_3 = np.concatenate([[0.0, 0.0, 0.0], trace.u[:-3]])
+    b = trace.sdp("b")
+    assert abs(np.corrcoef(y_2, b)[0, 1]) > abs(np.corrcoef(u_3, b)[0, 1])
+    assert over_state[1].get_xlabel() == "y[k-2] [rad] (of its 2 signals, the closest)"
+    (points,) = over_state[1].get_lines()
+    assert np.array_equal(points.get_xdata(), y_2) and np.array_equal(points.get_ydata(), b)
 
 
 def test_envelope_band_is_translucent_with_its_median(manipulator, tmp_path):
