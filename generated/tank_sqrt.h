@@ -5,7 +5,7 @@
  * Model (n = 1, delay = 1): y[k] = -sum a_m y[k-m] + b u[k-1] with
  *   a1 = -1 + 0.05/sqrt(y[k-1])
  *   b = 0.1*(1 - 0.2*y[k-1])
- * Design polynomial D(z^-1) = 1 + (-1.2) z^-1 + (0.35999999999999999) z^-2
+ * Design polynomial D(z^-1) = 1 + (-1.2) z^-1 + (0.36) z^-2
  * Closed loop (Theorem 2): y[k] = D(1)/D(z^-1) r[k-1], D(1) = 0.16000000000000003
  * Input limits: u_min = 0.0, u_max = 5.0; gains held when |b_tau| < b_min = 1e-06
  *
@@ -21,7 +21,8 @@
 extern "C" {
 #endif
 
-#define tank_sqrt_SDPGEN_VERSION "0.1.0"
+#define TANK_SQRT_SDPGEN_VERSION "0.1.0"
+#define tank_sqrt_SDPGEN_VERSION TANK_SQRT_SDPGEN_VERSION /* the earlier name, kept as an alias */
 
 /* Flags of tank_sqrt_status(): what the last step did (not sticky). */
 #define TANK_SQRT_STATUS_U_LIMIT 1u /* u was clamped to [u_min, u_max] */
@@ -40,8 +41,8 @@ typedef struct tank_sqrt_gain_set {
 
 /* All controller memory; owned by the caller. No value in it is ever non-finite. */
 typedef struct tank_sqrt_state {
-    tank_sqrt_real y[1]; /* past outputs y[k-1] .. y[k-1] */
-    tank_sqrt_real u[1]; /* past applied inputs u[k-1] .. u[k-1] */
+    tank_sqrt_real y[1]; /* past outputs y[k-1] */
+    tank_sqrt_real u[1]; /* past applied inputs u[k-1] */
     tank_sqrt_real sdp[2][1]; /* rows a1 at chi[k+1], b at chi[k+1] of the last 1 samples, newest first */
     tank_sqrt_gain_set previous; /* the previous sample's gains (the held ones while held) */
     tank_sqrt_real r; /* last valid command */

@@ -169,6 +169,8 @@ class SymbolicModel:
     future_outputs: str  # "error", "design" or "model": how y lags < tau are predicted
     source: str  # model file, for messages
     operating_point: tuple[float, float, tuple[float, ...]] | None = None  # [operating_point] y0, u0, signals (None: zero history)
+    sample_time: float | None = None  # seconds per sample (None: not given)
+    units: tuple[tuple[str, str], ...] = ()  # (signal, unit) from [units]
 
     @property
     def start(self) -> tuple[float, float, tuple[float, ...]]:
@@ -239,5 +241,7 @@ def symbolic_model(spec: Spec) -> SymbolicModel:
         future_outputs=spec.design.future_outputs,
         source=spec.source,
         operating_point=None if spec.operating_point is None else spec.start,
+        sample_time=spec.sample_time,
+        units=spec.units,
     )
 

@@ -22,6 +22,7 @@ from .plans import (
     NegatePlan,
     ProductPlan,
     QuotientPlan,
+    SignPlan,
     SumPlan,
 )
 
@@ -194,6 +195,11 @@ def _abs(twin: FixedTwin, plan: AbsPlan, values: dict) -> int:
     return abs(values[plan.operand])
 
 
+def _sign(twin: FixedTwin, plan: SignPlan, values: dict) -> int:
+    value = values[plan.operand]
+    return plan.one if value > 0 else -plan.one if value < 0 else 0
+
+
 def _sum(twin: FixedTwin, plan: SumPlan, values: dict) -> int:
     program = twin.program
     rounding = program.rounding
@@ -240,6 +246,7 @@ _RULES: dict[type, Callable[[FixedTwin, Any, dict], int]] = {
     FusedPlan: _fused,
     NegatePlan: _negate,
     AbsPlan: _abs,
+    SignPlan: _sign,
     SumPlan: _sum,
     ProductPlan: _product,
     QuotientPlan: _quotient,

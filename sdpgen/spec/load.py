@@ -125,6 +125,8 @@ def spec_from_mapping(data: dict[str, Any], source: str = "<memory>") -> Spec:
         format=raw.format,
         source=source,
         operating_point=point,
+        sample_time=raw.sample_time,
+        units=raw.units,
     )
 
 
