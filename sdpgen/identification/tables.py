@@ -56,8 +56,11 @@ def _hat(x: np.ndarray, knots: np.ndarray):
     K = len(knots)
     step = (knots[-1] - knots[0]) / (K - 1)
     t = (x - knots[0]) / step
-    j = np.clip(np.floor(t), 0, K - 2).astype(np.intp)
-    f = np.clip(t - j, 0.0, 1.0)
+    # np.minimum/np.maximum in place, not np.clip: this runs once per sample of every free run
+    np.minimum(np.maximum(t, 0.0, out=t), float(K - 1), out=t)
+    j = t.astype(np.intp)
+    np.minimum(j, K - 2, out=j)
+    f = t - j
     return j, f
 
 
@@ -139,22 +142,34 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
             shifted[:, lag:] = series[:, :M - lag]
             j, f = _hat(shifted, sdp.x)
             fixed[i] = _lookup(values[i], j, f)
-    rows = np.arange(B)[:, None]
+    # SDPs on the same lagged output with the same breakpoints share one index/fraction per sample;
+    # each batch row's table is laid end to end (ndarray.take on flat indices is cheaper than 2-D indexing)
+    grids: list[tuple[int, np.ndarray]] = []
+    order = []
+    for i in range(n + 1):
+        if i in fixed:
+            order.append((fixed[i], -1, None, None))
+            continue
+        lag, knots, V = dynamic[i]
+        grid = next((g for g, (l, x) in enumerate(grids) if l == lag and np.array_equal(x, knots)), None)
+        if grid is None:
+            grid = len(grids)
+            grids.append((lag, knots))
+        order.append((None, grid, np.ascontiguousarray(V).ravel(), np.arange(B)[:, None] * V.shape[1]))
     for k in range(L, M):
-        acc = fixed[n][:, :, k] * um[None, :, k - structure.delay] if n in fixed else None
-        if acc is None:
-            lag, knots, V = dynamic[n]
-            j, f = _hat(Y[:, :, k - lag], knots)
-            acc = (V[rows, j] * (1.0 - f) + V[rows, j + 1] * f) * um[None, :, k - structure.delay]
-        for m in range(n):
-            if m in fixed:
-                a = fixed[m][:, :, k]
+        hats = [_hat(Y[:, :, k - lag], knots) for lag, knots in grids]
+        a = []
+        for constant, grid, table, base in order:
+            if constant is not None:
+                a.append(constant[:, :, k])
             else:
-                lag, knots, V = dynamic[m]
-                j, f = _hat(Y[:, :, k - lag], knots)
-                a = V[rows, j] * (1.0 - f) + V[rows, j + 1] * f
-            acc = acc - a * Y[:, :, k - m - 1]
-        Y[:, :, k] = np.clip(acc, low, high) if clip else acc
+                j, f = hats[grid]
+                at = j + base
+                a.append(table.take(at) * (1.0 - f) + table.take(at + 1) * f)
+        acc = a[n] * um[None, :, k - structure.delay]
+        for m in range(n):
+            acc = acc - a[m] * Y[:, :, k - m - 1]
+        Y[:, :, k] = np.minimum(np.maximum(acc, low), high) if clip else acc
     return Y
 
 
