@@ -8,12 +8,19 @@ must not diverge (the rule Monte Carlo uses, whatever the plant). Each
 violated bound is reported with its first and worst sample and the status
 flags active then; a run that does not excite the loop is warned about. The
 report text ``sdpgen verify`` prints is made here too.
+
+:func:`verify_on_target` is the processor-in-the-loop mode (``sdpgen verify
+--target``): the same closed loop with the controller running on an emulated
+Cortex-M core (:mod:`sdpgen.target`), judged the same way, and also against
+the same C built for the host (``gcc -O2 -ffp-contract=off``) in its own
+closed loop: fixed point bit for bit, floating point within
+:data:`HOST_TOLERANCE` relative; the instructions of every step are counted.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +34,13 @@ from .sim import (
     Plant, Trace, closed_loop, divergence_limit, divergence_measure, reference_controller, sdp_series, settling_samples,
 )
 from .spec import Spec
+from .target import non_v6m, target_controllers
 
-__all__ = ["Verification", "Failure", "verify", "verify_trace", "report_text", "excitation_warnings"]
+__all__ = ["Verification", "Failure", "verify", "verify_trace", "verify_on_target", "report_text", "excitation_warnings", "HOST_TOLERANCE"]
+
+#: Target against host (floating point): max |u_target - u_host| / max(1, max|u_host|) in closed loop.
+#: The two libm (newlib and glibc) differ by an ulp on some arguments, so not bit for bit.
+HOST_TOLERANCE = 1e-5
 
 #: What each bound of a :class:`Failure` is called in the report text.
 BOUND_LABELS = {
@@ -36,6 +48,7 @@ BOUND_LABELS = {
     "saturation": "saturated",
     "y": "max |y - y_d|",
     "u": "max |u_C - u_Py|",
+    "host": "max |u_target - u_host|",
 }
 
 
@@ -130,6 +143,15 @@ class Verification:
     failures: tuple[Failure, ...] = ()  # every violated bound, divergence first
     flag_counts: tuple[tuple[str, int], ...] = ()  # samples with each status flag set, in the contract's order
     warnings: tuple[str, ...] = ()  # why the run may test little (see excitation_warnings)
+    # processor in the loop (verify_on_target); empty or None for a host run
+    target: str = ""  # the emulated core, e.g. "cortex-m4f"
+    optimization: str = ""  # the cross compiler's -Os or -O2
+    instructions_mean: float | None = None  # instructions per NAME_step on the target, callees included
+    instructions_max: int | None = None
+    instructions_by_library: tuple[tuple[str, float], ...] = ()  # mean per step: controller, libgcc, libm, libc
+    host_u_difference: float | None = None  # max |u_target - u_host| (float: over max(1, max|u_host|)); 0 = bit for bit
+    host_bound: float | None = None  # its bound (0 for fixed point: bit for bit, u and flags)
+    target_problems: tuple[str, ...] = ()  # the image broke the core's rules (ARMv6-M: a Thumb-2 encoding executed)
 
     @property
     def relative_y_error(self) -> float:
@@ -151,7 +173,9 @@ class Verification:
         figures = (self.max_y_error, self.max_u_error, self.u_bound)
         if not all(math.isfinite(value) for value in figures):
             return False
-        if self.max_u_error > self.u_bound or self.saturated or self.diverged:
+        if self.max_u_error > self.u_bound or self.saturated or self.diverged or self.target_problems:
+            return False
+        if any(failure.bound == "host" for failure in self.failures):
             return False
         return not self.theorem2 or self.max_y_error <= self.y_bound
 
@@ -166,11 +190,30 @@ class Verification:
         if self.saturated:
             value = self.saturated_value or "a value reached its format limit"
             return f"FAIL (saturated: {value} at sample {self.saturated_sample})"
-        bounds = [BOUND_LABELS[failure.bound] for failure in self.failures if failure.bound in ("y", "u")]
+        if self.target_problems:
+            return f"FAIL (target: {self.target_problems[0]})"
+        bounds = [BOUND_LABELS[failure.bound] for failure in self.failures if failure.bound in ("y", "u", "host")]
         return f"FAIL (out of tolerance: {', '.join(bounds)})" if bounds else "FAIL (out of tolerance)"
 
     def as_dict(self) -> dict[str, object]:
-        """The figures as plain data; non-finite numbers become None (JSON null)."""
+        """The figures as plain data; non-finite numbers become None (JSON null). A target run adds
+        ``target``, ``optimization``, ``instructions_mean``, ``instructions_max``,
+        ``instructions_by_library``, ``host_u_difference``, ``host_bound`` and ``target_problems``."""
+        figures = self._figures()
+        if self.target:
+            figures.update({
+                "target": self.target,
+                "optimization": self.optimization,
+                "instructions_mean": _plain(self.instructions_mean),
+                "instructions_max": self.instructions_max,
+                "instructions_by_library": {name: _plain(value) for name, value in self.instructions_by_library},
+                "host_u_difference": _plain(self.host_u_difference),
+                "host_bound": _plain(self.host_bound),
+                "target_problems": list(self.target_problems),
+            })
+        return figures
+
+    def _figures(self) -> dict[str, object]:
         return {
             "name": self.name,
             "real": self.real,
@@ -345,6 +388,90 @@ def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
     return _judge(trace, u_error, fixed=fixed, saturation=saturation)
 
 
+def verify_on_target(spec: Spec, target: str, optimization: str = "-Os",
+                     workdir: str | Path | None = None) -> tuple[Verification, Trace]:
+    """Processor in the loop: the controller on an emulated Cortex-M core in closed loop with the
+    model as plant, judged as :func:`verify` judges a host run, and against the host build.
+
+    The target's run is judged by Theorem 2 and by the reference controller replayed on its
+    history (fixed point: by the bit-exact twin, and the target's own replay); the same driver
+    built for the host with ``gcc -O2 -ffp-contract=off`` runs its own closed loop, and the two
+    u sequences must agree: bit for bit (u and status flags) in fixed point, within
+    :data:`HOST_TOLERANCE` relative in floating point. On ARMv6-M every executed instruction
+    must be a v6-M encoding.
+
+    Parameters
+    ----------
+    spec : Spec
+        A validated model file (its ``codegen.real`` is the build's).
+    target : {"cortex-m0plus", "cortex-m4f", "cortex-m7"}
+    optimization : {"-Os", "-O2"}
+    workdir : str or pathlib.Path, optional
+        Build directory (default: a temporary one for this process).
+
+    Returns
+    -------
+    (Verification, Trace)
+        The verdict with the target figures, and the target's closed-loop run.
+
+    Raises
+    ------
+    UsageError
+        If the target is unknown, or unicorn, pyelftools or the cross compiler is missing.
+    BuildError
+        If a compiler fails.
+    """
+    emulated, host = target_controllers(spec, target, optimization, workdir)
+    trace = closed_loop(emulated, Plant.from_model(spec))
+    counts = list(emulated.counts)
+    host_trace = closed_loop(host, Plant.from_model(spec))
+    if spec.codegen.real == "fixed":
+        verification = _verify_fixed(emulated, trace)
+    else:
+        u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u, signals=trace.signals)
+        verification = verify_trace(trace, u_reference)
+    problems = ()
+    if emulated.firmware.core.v6m:
+        wrong = non_v6m(emulated.firmware, emulated.backend.total_executed)
+        if wrong:
+            problems = (f"{len(wrong)} executed instructions are not ARMv6-M, first {wrong[0][1]} at {wrong[0][0]:#x}",)
+    return _with_target(verification, trace, host_trace, counts, target, optimization, problems), trace
+
+
+def _with_target(verification: Verification, trace: Trace, host: Trace, counts: list, target: str, optimization: str,
+                 problems: tuple[str, ...]) -> Verification:
+    """``verification`` with the target's figures and its comparison with the host run added."""
+    status = trace.status
+    if verification.real == "fixed":
+        violated = (trace.u != host.u) | (trace.status != host.status)
+        measure, bound = _error(trace.u, host.u), 0.0
+        measure[trace.status != host.status] = math.inf  # a flag apart counts as a difference
+    else:
+        measure = _error(trace.u, host.u) / max(1.0, _max_abs(host.u) if np.all(np.isfinite(host.u)) else 1.0)
+        bound = HOST_TOLERANCE
+        violated = ~(measure <= bound)
+    failures = verification.failures
+    if np.any(violated):
+        failures = failures + (_failure("host", violated, np.where(violated, np.maximum(measure, 0.0), 0.0), bound, status),)
+    totals = np.array([count.total for count in counts], dtype=float)
+    libraries = {}
+    for count in counts:
+        for name, value in count.by_library:
+            libraries[name] = libraries.get(name, 0) + value
+    return replace(
+        verification,
+        target=target,
+        optimization=optimization,
+        instructions_mean=float(np.mean(totals)) if len(totals) else None,
+        instructions_max=int(np.max(totals)) if len(totals) else None,
+        instructions_by_library=tuple((name, value / max(1, len(counts))) for name, value in libraries.items()),
+        host_u_difference=_max_abs(measure) if len(measure) else 0.0,
+        host_bound=bound,
+        failures=failures,
+        target_problems=problems,
+    )
+
+
 def report_text(verification: Verification) -> str:
     """What ``sdpgen verify`` prints: the verdict and its figures, one per line; then the status flags
     counted over the run, and each violated bound with its first and worst sample."""
@@ -365,6 +492,7 @@ def report_text(verification: Verification) -> str:
         f"  min |b_tau|      = {verification.min_abs_b:.6g}\n"
         f"  max |u|          = {verification.max_abs_u:.6g}\n"
         + _fixed_report_text(verification)
+        + _target_report_text(verification)
         + (f"  status flags     = {counts}\n" if counts else "")
         + "".join(failure.text() for failure in verification.failures)
     )
@@ -383,4 +511,25 @@ def _fixed_report_text(verification: Verification) -> str:
         f"  C = Python twin  : {'bit for bit' if verification.max_u_error == 0.0 else 'NO (see max |u_C - u_Py|)'}\n"
         f"  min headroom     = {verification.min_headroom_bits:.2f} bits ({verification.tightest})\n"
         f"  saturated        = {saturated}\n"
+    )
+
+
+def _target_report_text(verification: Verification) -> str:
+    if not verification.target:
+        return ""
+    if verification.host_bound == 0.0:
+        agreement = "bit for bit (u and status flags)" if verification.host_u_difference == 0.0 else "NO (see the failure below)"
+        host = f"  target = host C  : {agreement}\n"
+    else:
+        host = (
+            f"  max |u_target - u_host| / max(1, max|u_host|) = {verification.host_u_difference:.3e}   "
+            f"(bound {verification.host_bound:.0e}; host gcc -O2 -ffp-contract=off, closed loop)\n"
+        )
+    split = ", ".join(f"{name} {value:.1f}" for name, value in verification.instructions_by_library)
+    mean = "n/a" if verification.instructions_mean is None else f"{verification.instructions_mean:.1f}"
+    return (
+        f"  target           = {verification.target} ({verification.optimization}, emulated by Unicorn)\n"
+        + host
+        + f"  instructions     = {mean} per step (max {verification.instructions_max}; {split})\n"
+        + "".join(f"  target problem   : {problem}\n" for problem in verification.target_problems)
     )

@@ -9,12 +9,14 @@ import sys
 from ..design import explain, symbolic_model
 from ..pipeline import generate
 from ..spec import REAL_TYPES, Spec, with_real
-from ..verify import report_text, verify
+from ..target import CORES
+from ..verify import report_text, verify, verify_on_target
 from ..writer import write_sources
 from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
 
 __all__ = ["add_generate", "add_verify", "add_show", "REAL_HELP"]
 
+TARGET_NAMES = tuple(CORES)
 REAL_HELP = f"C real type, overriding [codegen] real ({' or '.join(REAL_TYPES)})"
 
 
@@ -48,11 +50,20 @@ def add_verify(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
     parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    parser.add_argument(
+        "--target", choices=TARGET_NAMES, metavar="CORE",
+        help=f"processor in the loop: run the controller on an emulated {' | '.join(TARGET_NAMES)} "
+        "(needs the extra sdpgen[target] and arm-none-eabi-gcc) and count the instructions of each step",
+    )
+    parser.add_argument("--target-opt", choices=("Os", "O2"), default="Os", help="the cross compiler's optimisation (default: Os)")
     parser.set_defaults(run=run_verify)
 
 
 def run_verify(arguments: argparse.Namespace, spec: Spec) -> int:
-    verification, _ = verify(with_real(spec, arguments.real))
+    if arguments.target:
+        verification, _ = verify_on_target(with_real(spec, arguments.real), arguments.target, f"-{arguments.target_opt}")
+    else:
+        verification, _ = verify(with_real(spec, arguments.real))
     for warning in verification.warnings:  # the run may test little; the exit code stays the verdict's
         print(f"sdpgen: warning: {warning}", file=sys.stderr)
     if arguments.json:

@@ -18,7 +18,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[2] / "sdpgen"
 
 # Bottom to top, in the pipeline's order: spec -> design -> (fixed point) -> codegen ->
-# compile -> sim -> verify, with the analysis, identification and entry points on top.
+# compile -> sim -> (pipeline) -> target (processor in the loop) -> verify, with the analysis, identification and entry points on top.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),
     ("contract", "writer"),
@@ -30,6 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("compile",),
     ("sim",),
     ("pipeline",),
+    ("target",),
     ("verify", "analysis", "identification", "testing"),
     ("pytest_plugin", "cli"),
 )
@@ -113,7 +114,7 @@ def test_the_check_sees_a_climbing_import(tmp_path, monkeypatch):
     (fake / "verify.py").write_text("from .spec import load_spec\n")
     monkeypatch.setattr(sys.modules[__name__], "PACKAGE", fake)
     problems = _violations()
-    assert len(problems) == 1 and "spec (layer 3) imports sdpgen.verify (layer 10): climbs up" in problems[0]
+    assert len(problems) == 1 and "spec (layer 3) imports sdpgen.verify (layer 11): climbs up" in problems[0]
 
 
 def _function_lengths() -> list[tuple[int, str]]:

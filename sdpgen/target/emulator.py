@@ -1,0 +1,173 @@
+"""The PIL image on an emulated core (Unicorn), with an instruction count of every step.
+
+The emulator loads the image's segments, calls the driver's functions with a
+stop address in the link register, and counts each executed instruction's
+address with a code hook. Instructions inside ``pil_step`` but outside the
+driver are ``NAME_step`` and its callees; they are attributed to the
+controller, libgcc, libm or libc by the linked image's address ranges.
+
+Unicorn fires no hook for an instruction that an IT block skips: such
+instructions are counted when their IT executes (an IT block cannot be
+entered but through its IT, so each of its instructions that fired fewer
+times than the IT was skipped the difference).
+"""
+
+from __future__ import annotations
+
+import struct
+from collections import Counter
+from dataclasses import dataclass
+
+from .firmware import FLASH_BASE, FLASH_SIZE, LIBRARIES, RAM_BASE, RAM_SIZE, V6M_MISSING_NARROW, V6M_WIDE, Firmware
+
+__all__ = ["Emulator", "StepCount", "count_instructions", "non_v6m"]
+
+# Where the called functions return to: a halfword-aligned address past the image, in flash.
+_RETURN = FLASH_BASE + FLASH_SIZE - 0x10
+# Far more than any step takes: a runaway loop stops the emulator instead of hanging it.
+_INSTRUCTION_LIMIT = 50_000_000
+
+
+@dataclass(frozen=True)
+class StepCount:
+    """The instructions of one ``NAME_step`` call, callees included."""
+
+    total: int
+    by_library: tuple[tuple[str, int], ...]  # (library, instructions) in LIBRARIES order
+    it_skipped: int  # instructions skipped inside IT blocks (counted in total)
+    by_function: tuple[tuple[str, int], ...]  # (function, instructions), largest first
+
+    def library(self, name: str) -> int:
+        return dict(self.by_library).get(name, 0)
+
+    def function(self, name: str) -> int:
+        return dict(self.by_function).get(name, 0)
+
+
+def count_instructions(firmware: Firmware, executed: Counter) -> StepCount:
+    """The executed instructions ``executed`` (address -> hook count) with the IT-skipped ones added,
+    attributed by library and by function; the driver's own instructions are left out."""
+    counts = Counter(executed)
+    skipped = 0
+    for address, block in firmware.disassembly.it_blocks.items():
+        times = executed.get(address, 0)
+        if times:
+            for inner in block:
+                missing = times - executed.get(inner, 0)
+                if missing > 0:
+                    counts[inner] += missing
+                    skipped += missing
+    libraries: Counter = Counter()
+    functions: Counter = Counter()
+    for address, times in counts.items():
+        library = firmware.library_of(address)
+        if library == "driver":
+            continue
+        libraries[library] += times
+        functions[firmware.function_of(address)] += times
+    order = [name for name in LIBRARIES if libraries.get(name)] + sorted(set(libraries) - set(LIBRARIES))
+    return StepCount(
+        total=sum(libraries.values()),
+        by_library=tuple((name, libraries[name]) for name in order),
+        it_skipped=skipped,
+        by_function=tuple(sorted(functions.items(), key=lambda item: (-item[1], item[0]))),
+    )
+
+
+def non_v6m(firmware: Firmware, addresses) -> list[tuple[int, str]]:
+    """The executed addresses whose instructions ARMv6-M does not have (32-bit Thumb-2 other than
+    BL/MRS/MSR/barriers, CBZ/CBNZ, IT), with their mnemonics; [] for a v6-M-clean run."""
+    found = []
+    for address in sorted(addresses):
+        mnemonic, width = firmware.disassembly.instructions.get(address, ("?", 0))
+        if (width == 4 and mnemonic not in V6M_WIDE) or mnemonic in V6M_MISSING_NARROW or mnemonic.startswith("it") or width == 0:
+            found.append((address, mnemonic))
+    return found
+
+
+class Emulator:
+    """One core running one PIL image: call the driver's functions, count the step.
+
+    Parameters
+    ----------
+    firmware : Firmware
+        From :func:`sdpgen.target.build_firmware`.
+    """
+
+    def __init__(self, firmware: Firmware):
+        import unicorn
+        from unicorn import arm_const
+
+        self.firmware = firmware
+        core = firmware.core
+        mode = unicorn.UC_MODE_THUMB | (unicorn.UC_MODE_MCLASS if core.mclass else 0)
+        self._uc = unicorn.Uc(unicorn.UC_ARCH_ARM, mode)
+        self._uc.ctl_set_cpu_model(getattr(arm_const, core.unicorn_cpu))
+        self._uc.mem_map(FLASH_BASE, FLASH_SIZE, unicorn.UC_PROT_READ | unicorn.UC_PROT_EXEC)
+        self._uc.mem_map(RAM_BASE, RAM_SIZE, unicorn.UC_PROT_READ | unicorn.UC_PROT_WRITE)
+        for address, data in firmware.segments:
+            self._uc.mem_write(address, data)
+        self._uc.mem_write(_RETURN, b"\x00\xbf" * 4)  # nop: never executed, the emulator stops there
+        self._arm = arm_const
+        if core.hard_float:
+            self._enable_fpu()
+        self._executed: Counter = Counter()
+        self._uc.hook_add(unicorn.UC_HOOK_CODE, self._hook)
+        self.total_executed: Counter = Counter()  # every address executed in any step so far
+        value = {"double": "<d", "float": "<f"}.get(firmware.real)
+        width = firmware.symbols["pil_out"][1]
+        self._format = value or {2: "<h", 4: "<i", 8: "<q"}[width]
+        self._width = struct.calcsize(self._format)
+
+    def _enable_fpu(self) -> None:
+        arm = self._arm
+        if self.firmware.core.mclass:
+            # CPACR (0xE000ED88) CP10/CP11 full access; Unicorn's M models take it as a register
+            self._uc.reg_write(arm.UC_ARM_REG_C1_C0_2, self._uc.reg_read(arm.UC_ARM_REG_C1_C0_2) | (0xF << 20))
+        else:
+            self._uc.reg_write(arm.UC_ARM_REG_C1_C0_2, self._uc.reg_read(arm.UC_ARM_REG_C1_C0_2) | (0xF << 20))
+            self._uc.reg_write(arm.UC_ARM_REG_FPEXC, 0x40000000)
+
+    def _hook(self, uc, address, size, data) -> None:
+        self._executed[address] += 1
+
+    def call(self, function: str) -> Counter:
+        """Run the driver function ``function`` to its return; the addresses it executed, counted."""
+        arm = self._arm
+        self._executed = Counter()
+        self._uc.reg_write(arm.UC_ARM_REG_SP, RAM_BASE + RAM_SIZE)
+        self._uc.reg_write(arm.UC_ARM_REG_LR, _RETURN | 1)
+        self._uc.emu_start(self.firmware.symbols[function][0] | 1, _RETURN, count=_INSTRUCTION_LIMIT)
+        if self._uc.reg_read(arm.UC_ARM_REG_PC) & ~1 != _RETURN:
+            from ..errors import BuildError
+
+            raise BuildError(f"{self.firmware.elf}: {function} did not return within {_INSTRUCTION_LIMIT} instructions")
+        return self._executed
+
+    def write_inputs(self, values) -> None:
+        """Store y, r and the signals (reals, or integers for fixed point) into ``pil_in``."""
+        address = self.firmware.symbols["pil_in"][0]
+        self._uc.mem_write(address, b"".join(struct.pack(self._format, value) for value in values))
+
+    def read_output(self):
+        data = self._uc.mem_read(self.firmware.symbols["pil_out"][0], self._width)
+        return struct.unpack(self._format, bytes(data))[0]
+
+    def read_status(self) -> int:
+        self.call("pil_read_status")
+        return struct.unpack("<I", bytes(self._uc.mem_read(self.firmware.symbols["pil_status"][0], 4)))[0]
+
+    def reset(self) -> None:
+        self.call("pil_init")
+
+    def step(self, values) -> tuple[object, StepCount]:
+        """One ``NAME_step`` on ``values`` (y, r, signals): u and the step's instruction count."""
+        self.write_inputs(values)
+        executed = self.call("pil_step")
+        self.total_executed.update(executed)
+        return self.read_output(), count_instructions(self.firmware, executed)
+
+    def overwrite_input(self, value) -> None:
+        """``state.u[0] = value``: the input actually applied replaces the computed one."""
+        self.write_inputs([value])
+        self.call("pil_overwrite")
