@@ -51,7 +51,8 @@ figures: $(STAMP)
 	$(BIN)/python examples/figures.py
 	$(BIN)/python examples/cascaded_tanks/run.py
 
-# Instructions per step (callgrind) against the online solve and a hand-written controller; identification speed.
+# Instructions per step (callgrind) against the online solve and a hand-written controller; on the
+# Cortex-M cores (Unicorn, processor in the loop: bench/target.py); identification speed.
 bench: $(STAMP) toolchains
 	$(BIN)/python bench/run.py
 

@@ -8,6 +8,8 @@ Compared: the generated controller, the online-solve baseline
 (``bench/online_solve.py``: Sigma_k built and solved by Gaussian elimination
 every sample) and, for the paper example, a hand-written controller
 (``bench/handwritten``). Times are medians of repeated runs on this machine.
+The Cortex-M section counts instructions on the target ISA instead, by
+emulating the linked firmware (``bench/target.py``, ``sdpgen.target``).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import sdpgen  # noqa: E402
 import identification  # noqa: E402
+import target  # noqa: E402
 from online_solve import online_sources  # noqa: E402
 from sdpgen.pipeline import generate  # noqa: E402
 from sdpgen.spec import spec_from_mapping, with_real  # noqa: E402
@@ -166,6 +169,10 @@ def main() -> int:
         if not shutil.which(tool):
             print(f"bench: {tool} not found (make toolchains installs it)", file=sys.stderr)
             return 2
+    missing = target.missing_requirements()
+    if missing:
+        print(f"bench: {', '.join(missing)} not found (make venv installs unicorn and pyelftools, make toolchains the cross compiler)", file=sys.stderr)
+        return 2
     lines = ["# Benchmarks", "", "Written by `make bench` (`bench/run.py`) from real runs on this machine. " + __doc__.split("\n\n")[1].replace("\n", " "), ""]
     with tempfile.TemporaryDirectory(prefix="sdpgen-bench-") as scratch:
         work = Path(scratch)
@@ -220,7 +227,7 @@ def main() -> int:
             "`\"float\"` and `\"fixed\"` (32-bit Q formats, 64-bit intermediates, atan as a 257-entry table).",
             "On the host every build has a hardware FPU, so this is the fixed-point code's own cost; on a",
             "core without an FPU (Cortex-M0+) the floating-point builds also pay for software floating point,",
-            "see docs/firmware.md for sizes there.",
+            "see docs/firmware.md for sizes there and the Cortex-M section below for instructions per step.",
             "",
             "| real | instructions/step (no libm) | libm instructions/step | total | fixed / this |",
             "| --- | ---: | ---: | ---: | ---: |",
@@ -228,6 +235,7 @@ def main() -> int:
         for real, (own, libm) in by_real.items():
             lines.append(f"| {real} | {own:.1f} | {libm:.1f} | {own + libm:.1f} | {fixed_total / (own + libm):.2f} |")
         lines.append("")
+        lines += target.report_lines(target.measure(work / "target"))
         rows = []
         for total in (4, 8, 16, 32):
             for n, tau in sorted({(total // 2, total - total // 2), (max(1, total // 4), total - max(1, total // 4)), (total - max(1, total // 4), max(1, total // 4))}):

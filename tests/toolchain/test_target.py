@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import importlib.util
 import json
 import os
 from collections import Counter
@@ -20,7 +21,7 @@ from sdpgen.target import CORES, build_firmware, count_instructions, non_v6m, ta
 from sdpgen.target.emulator import Emulator
 from sdpgen.verify import HOST_TOLERANCE, _with_target, verify, verify_on_target
 
-from tests.conftest import EXAMPLES, require
+from tests.conftest import EXAMPLES, ROOT, require
 from tests.helpers.models import b_crossing_model, stable_model
 
 
@@ -239,3 +240,15 @@ def test_executed_counter_is_per_call(tmp_path):
     first = emulator.call("pil_step")
     second = emulator.call("pil_step")
     assert first == second and isinstance(first, Counter) and first is not second
+
+
+def test_bench_worst_case_run_goes_through_the_limit_hold_and_fault_branches(tmp_path):
+    spec = importlib.util.spec_from_file_location("bench_target", ROOT / "bench" / "target.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    row = bench.measure_row("float", "cortex-m4f", "-Os", tmp_path)
+    assert all(row["flags"][name] > 0 for name in ("U_LIMIT", "RATE_LIMIT", "GAINS_HELD", "INPUT_FAULT")), row["flags"]
+    assert row["worst_max"] >= row["worst_mean"] > 0 and row["verification"].passed
+    lines = bench.report_lines({"rows": {(core, real, opt): row for core in CORES for real in bench.MODELS for opt in ("-Os", "-O2")},
+                                "flash": {(real, opt): 1000 for real in bench.MODELS for opt in ("-Os", "-O2")}})
+    assert sum(line.startswith("| Cortex-") for line in lines) == 18
