@@ -97,7 +97,6 @@ def measure_row(real: str, core: str, optimization: str, work: Path) -> dict:
         "flags": flags,
         "calls": _library_calls(emulated.counts),
         "call_names": executed_calls,
-        "it_skipped": np.mean([count.it_skipped for count in emulated.counts]),
     }
 
 
@@ -128,9 +127,9 @@ def _verdict(value: float, limit: float) -> str:
 
 
 def report_lines(results: dict) -> list[str]:
-    from sdpgen.target.firmware import CROSS_COMPILER, _run
+    from sdpgen.target.firmware import cross_compiler_version
 
-    compiler = _run([CROSS_COMPILER, "--version"], ROOT).splitlines()[0]
+    compiler = cross_compiler_version()
     lines = [
         "## Cortex-M: instructions per step on the target (processor in the loop)",
         "",

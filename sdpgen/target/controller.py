@@ -149,8 +149,8 @@ class TargetController(ControllerBase):
         return f"<sdpgen.target.TargetController {self.spec.name} ({self.spec.codegen.real}) on {self.where}>"
 
 
-def target_controllers(spec: Spec, target: str, optimization: str = "-Os",
-                       workdir: str | Path | None = None) -> tuple[TargetController, TargetController]:
+def target_controllers(spec: Spec, target: str, optimization: str = "-Os", workdir: str | Path | None = None,
+                       per_instruction: bool = False) -> tuple[TargetController, TargetController]:
     """The model's controller on the emulated ``target`` core and the same driver built for the host.
 
     Parameters
@@ -162,6 +162,9 @@ def target_controllers(spec: Spec, target: str, optimization: str = "-Os",
         The cross compiler's optimisation (the host build is always ``-O2 -ffp-contract=off``).
     workdir : str or pathlib.Path, optional
         Build directory; default: a temporary one for this process.
+    per_instruction : bool
+        Count with a hook per instruction (and report the IT-skipped ones) instead of
+        per translated block (faster, the same totals); see :class:`Emulator`.
 
     Returns
     -------
@@ -191,6 +194,6 @@ def target_controllers(spec: Spec, target: str, optimization: str = "-Os",
     host = build_host(sources.header, sources.source, sources.name, spec.codegen.real, signals, directory / "host",
                       program.word if fixed else 32)
     return (
-        TargetController(spec, Emulator(firmware), program, f"{target} {optimization}"),
+        TargetController(spec, Emulator(firmware, per_instruction), program, f"{target} {optimization}"),
         TargetController(spec, host, program, "host"),
     )

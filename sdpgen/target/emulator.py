@@ -2,21 +2,26 @@
 
 The emulator loads the image's segments, calls the driver's functions with a
 stop address in the link register, and counts each executed instruction's
-address with a code hook. Instructions inside ``pil_step`` but outside the
-driver are ``NAME_step`` and its callees; they are attributed to the
-controller, libgcc, libm or libc by the linked image's address ranges.
+address. Instructions inside ``pil_step`` but outside the driver are
+``NAME_step`` and its callees; they are attributed to the controller, libgcc,
+libm or libc by the linked image's address ranges.
 
-Unicorn fires no hook for an instruction that an IT block skips: such
+Two ways of counting give the same result. Per instruction (a code hook):
+Unicorn fires no hook for an instruction that an IT block skips, so such
 instructions are counted when their IT executes (an IT block cannot be
 entered but through its IT, so each of its instructions that fired fewer
-times than the IT was skipped the difference).
+times than the IT was skipped the difference). Per translated block (a
+block hook, several times faster): every instruction of the block, by the
+disassembly, counts, the skipped ones included, as a block ends at every
+branch.
 """
 
 from __future__ import annotations
 
+import bisect
 import struct
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .firmware import FLASH_BASE, FLASH_SIZE, LIBRARIES, RAM_BASE, RAM_SIZE, V6M_MISSING_NARROW, V6M_WIDE, Firmware
 
@@ -34,13 +39,15 @@ class StepCount:
 
     total: int
     by_library: tuple[tuple[str, int], ...]  # (library, instructions) in LIBRARIES order
-    it_skipped: int  # instructions skipped inside IT blocks (counted in total)
+    it_skipped: int | None  # instructions skipped inside IT blocks (counted in total); None when counted by blocks
     by_function: tuple[tuple[str, int], ...]  # (function, instructions), largest first
 
     def library(self, name: str) -> int:
+        """The instructions executed in library ``name`` (one of LIBRARIES), 0 if none."""
         return dict(self.by_library).get(name, 0)
 
     def function(self, name: str) -> int:
+        """The instructions executed in function ``name``, 0 if none."""
         return dict(self.by_function).get(name, 0)
 
 
@@ -92,9 +99,14 @@ class Emulator:
     ----------
     firmware : Firmware
         From :func:`sdpgen.target.build_firmware`.
+    per_instruction : bool
+        Count with a hook on every instruction (exact, and says how many an IT block
+        skipped), or, faster, with a hook on every translated block, whose instructions
+        (the disassembly's, between its start and its end) all count, the IT-skipped ones
+        included: the same totals, with ``it_skipped`` unknown (None).
     """
 
-    def __init__(self, firmware: Firmware):
+    def __init__(self, firmware: Firmware, per_instruction: bool = True):
         import unicorn
         from unicorn import arm_const
 
@@ -112,7 +124,14 @@ class Emulator:
         if core.hard_float:
             self._enable_fpu()
         self._executed: Counter = Counter()
-        self._uc.hook_add(unicorn.UC_HOOK_CODE, self._hook)
+        self.per_instruction = per_instruction
+        self._blocks: Counter = Counter()
+        self._block_instructions: dict[tuple[int, int], tuple[int, ...]] = {}
+        self._addresses = sorted(firmware.disassembly.instructions)
+        if per_instruction:
+            self._uc.hook_add(unicorn.UC_HOOK_CODE, self._hook)
+        else:
+            self._uc.hook_add(unicorn.UC_HOOK_BLOCK, self._block_hook)
         self.total_executed: Counter = Counter()  # every address executed in any step so far
         value = {"double": "<d", "float": "<f"}.get(firmware.real)
         width = firmware.symbols["pil_out"][1]
@@ -120,21 +139,38 @@ class Emulator:
         self._width = struct.calcsize(self._format)
 
     def _enable_fpu(self) -> None:
+        """CP10/CP11 full access in CPACR (and, on the A-profile model, FPEXC.EN) before any VFP instruction."""
         arm = self._arm
-        if self.firmware.core.mclass:
-            # CPACR (0xE000ED88) CP10/CP11 full access; Unicorn's M models take it as a register
-            self._uc.reg_write(arm.UC_ARM_REG_C1_C0_2, self._uc.reg_read(arm.UC_ARM_REG_C1_C0_2) | (0xF << 20))
-        else:
-            self._uc.reg_write(arm.UC_ARM_REG_C1_C0_2, self._uc.reg_read(arm.UC_ARM_REG_C1_C0_2) | (0xF << 20))
+        self._uc.reg_write(arm.UC_ARM_REG_C1_C0_2, self._uc.reg_read(arm.UC_ARM_REG_C1_C0_2) | (0xF << 20))
+        if not self.firmware.core.mclass:
             self._uc.reg_write(arm.UC_ARM_REG_FPEXC, 0x40000000)
 
     def _hook(self, uc, address, size, data) -> None:
         self._executed[address] += 1
 
+    def _block_hook(self, uc, address, size, data) -> None:
+        self._blocks[(address, size)] += 1
+
+    def _expand_blocks(self) -> Counter:
+        """The executed instructions of the blocks run since the last call (every instruction of a block)."""
+        executed: Counter = Counter()
+        for key, times in self._blocks.items():
+            inside = self._block_instructions.get(key)
+            if inside is None:
+                start, size = key
+                first = bisect.bisect_left(self._addresses, start)
+                last = bisect.bisect_left(self._addresses, start + size)
+                inside = self._block_instructions[key] = tuple(self._addresses[first:last]) or (start,)
+            for address in inside:
+                executed[address] += times
+        self._blocks = Counter()
+        return executed
+
     def call(self, function: str) -> Counter:
         """Run the driver function ``function`` to its return; the addresses it executed, counted."""
         arm = self._arm
         self._executed = Counter()
+        self._blocks = Counter()
         self._uc.reg_write(arm.UC_ARM_REG_SP, RAM_BASE + RAM_SIZE)
         self._uc.reg_write(arm.UC_ARM_REG_LR, _RETURN | 1)
         self._uc.emu_start(self.firmware.symbols[function][0] | 1, _RETURN, count=_INSTRUCTION_LIMIT)
@@ -142,6 +178,8 @@ class Emulator:
             from ..errors import BuildError
 
             raise BuildError(f"{self.firmware.elf}: {function} did not return within {_INSTRUCTION_LIMIT} instructions")
+        if not self.per_instruction:
+            self._executed = self._expand_blocks()
         return self._executed
 
     def write_inputs(self, values) -> None:
@@ -150,14 +188,17 @@ class Emulator:
         self._uc.mem_write(address, b"".join(struct.pack(self._format, value) for value in values))
 
     def read_output(self):
+        """``pil_out``: the u the last step returned (a real, or an integer in fixed point)."""
         data = self._uc.mem_read(self.firmware.symbols["pil_out"][0], self._width)
         return struct.unpack(self._format, bytes(data))[0]
 
     def read_status(self) -> int:
+        """``NAME_status`` (through the driver; not counted)."""
         self.call("pil_read_status")
         return struct.unpack("<I", bytes(self._uc.mem_read(self.firmware.symbols["pil_status"][0], 4)))[0]
 
     def reset(self) -> None:
+        """``NAME_init``: zero history."""
         self.call("pil_init")
 
     def step(self, values) -> tuple[object, StepCount]:
@@ -165,7 +206,10 @@ class Emulator:
         self.write_inputs(values)
         executed = self.call("pil_step")
         self.total_executed.update(executed)
-        return self.read_output(), count_instructions(self.firmware, executed)
+        count = count_instructions(self.firmware, executed)
+        if not self.per_instruction:
+            count = replace(count, it_skipped=None)
+        return self.read_output(), count
 
     def overwrite_input(self, value) -> None:
         """``state.u[0] = value``: the input actually applied replaces the computed one."""

@@ -22,7 +22,7 @@ from ..errors import BuildError
 
 __all__ = [
     "CROSS_COMPILER", "CORES", "Core", "Firmware", "Disassembly", "build_firmware", "flash_size", "LIBRARIES",
-    "OPTIMIZATIONS", "V6M_WIDE",
+    "OPTIMIZATIONS", "V6M_WIDE", "cross_compiler_version", "driver_source",
 ]
 
 CROSS_COMPILER = "arm-none-eabi-gcc"
@@ -166,6 +166,11 @@ def _run(command: list[str], cwd: Path) -> str:
         lines = [line for line in (result.stderr + result.stdout).splitlines() if line.strip()]
         raise BuildError(f"{shlex.join(command)}: failed with exit code {result.returncode}: {' | '.join(lines[:8]) or '(no output)'}")
     return result.stdout
+
+
+def cross_compiler_version() -> str:
+    """The first line of ``arm-none-eabi-gcc --version``."""
+    return _run([CROSS_COMPILER, "--version"], Path.cwd()).splitlines()[0]
 
 
 def _tool(suffix: str) -> str:

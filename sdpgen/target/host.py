@@ -36,16 +36,19 @@ class HostLibrary:
         self._status = ctypes.c_uint.in_dll(self._lib, "pil_status")
 
     def write_inputs(self, values) -> None:
+        """Store y, r, the signals (and a track's u) into ``pil_in``."""
         for index, value in enumerate(values):
             self._inputs[index] = value
 
     def call(self, function: str) -> None:
+        """Call the driver function ``function``."""
         getattr(self._lib, function)()
 
     def reset(self) -> None:
         self._lib.pil_init()
 
     def step(self, values) -> tuple[object, None]:
+        """One ``NAME_step`` on ``values``: u, and no instruction count."""
         self.write_inputs(values)
         self._lib.pil_step()
         return self._output.value, None

@@ -17,7 +17,7 @@ from sdpgen.cli import main
 from sdpgen.fixedpoint import FixedTwin
 from sdpgen.sim import Plant, closed_loop
 from sdpgen.spec import spec_from_mapping, with_real
-from sdpgen.target import CORES, build_firmware, count_instructions, non_v6m, target_controllers
+from sdpgen.target import CORES, TargetController, build_firmware, count_instructions, non_v6m, target_controllers
 from sdpgen.target.emulator import Emulator
 from sdpgen.verify import HOST_TOLERANCE, _with_target, verify, verify_on_target
 
@@ -252,3 +252,22 @@ def test_bench_worst_case_run_goes_through_the_limit_hold_and_fault_branches(tmp
     lines = bench.report_lines({"rows": {(core, real, opt): row for core in CORES for real in bench.MODELS for opt in ("-Os", "-O2")},
                                 "flash": {(real, opt): 1000 for real in bench.MODELS for opt in ("-Os", "-O2")}})
     assert sum(line.startswith("| Cortex-") for line in lines) == 18
+
+
+@pytest.mark.parametrize("core, model", [
+    ("cortex-m0plus", "paper_example_float"), ("cortex-m4f", "paper_example_q"), ("cortex-m7", "paper_example_q"),
+])
+def test_counting_by_blocks_gives_the_per_instruction_counts(tmp_path, core, model):
+    # the fast block count (every instruction of a translated block, IT-skipped ones included) and the
+    # per-instruction count with the IT correction must agree step by step, function by function
+    spec = sdpgen.load_model(EXAMPLES / f"{model}.toml")
+    emulated, _ = target_controllers(spec, core, "-O2", tmp_path, per_instruction=True)
+    by_block = TargetController(spec, Emulator(emulated.firmware, per_instruction=False), emulated.program)
+    first = closed_loop(emulated, Plant.from_model(spec), steps=60)
+    second = closed_loop(by_block, Plant.from_model(spec), steps=60)
+    assert np.array_equal(first.u, second.u)
+    for exact, fast in zip(emulated.counts, by_block.counts, strict=True):
+        assert (exact.total, exact.by_library, exact.by_function) == (fast.total, fast.by_library, fast.by_function)
+        assert fast.it_skipped is None and exact.it_skipped >= 0
+    if core != "cortex-m0plus":
+        assert sum(count.it_skipped for count in emulated.counts) > 0  # the correction was needed
