@@ -23,6 +23,7 @@ import struct
 from collections import Counter
 from dataclasses import dataclass, replace
 
+from ..errors import BuildError
 from .firmware import FLASH_BASE, FLASH_SIZE, LIBRARIES, RAM_BASE, RAM_SIZE, V6M_MISSING_NARROW, V6M_WIDE, Firmware
 
 __all__ = ["Emulator", "StepCount", "count_instructions", "non_v6m"]
@@ -121,6 +122,7 @@ class Emulator:
             self._uc.mem_write(address, data)
         self._uc.mem_write(_RETURN, b"\x00\xbf" * 4)  # nop: never executed, the emulator stops there
         self._arm = arm_const
+        self._error = unicorn.UcError
         if core.hard_float:
             self._enable_fpu()
         self._executed: Counter = Counter()
@@ -173,10 +175,12 @@ class Emulator:
         self._blocks = Counter()
         self._uc.reg_write(arm.UC_ARM_REG_SP, RAM_BASE + RAM_SIZE)
         self._uc.reg_write(arm.UC_ARM_REG_LR, _RETURN | 1)
-        self._uc.emu_start(self.firmware.symbols[function][0] | 1, _RETURN, count=_INSTRUCTION_LIMIT)
+        try:
+            self._uc.emu_start(self.firmware.symbols[function][0] | 1, _RETURN, count=_INSTRUCTION_LIMIT)
+        except self._error as exc:  # a fault of the emulated core: the image is broken for this core
+            pc = self._uc.reg_read(arm.UC_ARM_REG_PC)
+            raise BuildError(f"{self.firmware.elf}: {function}: the emulated {self.firmware.core.name} stopped at {pc:#x} ({exc})") from None
         if self._uc.reg_read(arm.UC_ARM_REG_PC) & ~1 != _RETURN:
-            from ..errors import BuildError
-
             raise BuildError(f"{self.firmware.elf}: {function} did not return within {_INSTRUCTION_LIMIT} instructions")
         if not self.per_instruction:
             self._executed = self._expand_blocks()

@@ -271,3 +271,11 @@ def test_counting_by_blocks_gives_the_per_instruction_counts(tmp_path, core, mod
         assert fast.it_skipped is None and exact.it_skipped >= 0
     if core != "cortex-m0plus":
         assert sum(count.it_skipped for count in emulated.counts) > 0  # the correction was needed
+
+
+def test_a_fault_of_the_emulated_core_is_a_build_error(tmp_path):
+    step = TINY_IT_STEP.replace('"movs r1, #0\\n\\t"', '"udf #0\\n\\t"')
+    assert "udf" in step
+    _, emulator = _tiny(tmp_path, step, "cortex-m4f")
+    with pytest.raises(sdpgen.BuildError, match=r"pil\.elf: pil_step: the emulated cortex-m4f stopped at 0x[0-9a-f]+ \("):
+        emulator.step([0.0, 0.0])
