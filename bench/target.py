@@ -100,6 +100,24 @@ def measure_row(real: str, core: str, optimization: str, work: Path) -> dict:
     }
 
 
+# where the step goes, function by function (verification run, -Os)
+SPLIT_CASES = (("cortex-m0plus", "fixed"), ("cortex-m4f", "float"), ("cortex-m7", "double"))
+
+
+def function_split(core: str, real: str, work: Path, shown: int = 8) -> list[tuple[str, str, float]]:
+    """(function, library, instructions per step) of the largest ``shown`` functions of the step."""
+    spec = spec_from_mapping(_mapping(real))
+    emulated, _ = target_controllers(spec, core, "-Os", work / f"split-{real}-{core}")
+    closed_loop(emulated, Plant.from_model(spec))
+    totals: dict[str, float] = {}
+    for count in emulated.counts:
+        for name, value in count.by_function:
+            totals[name] = totals.get(name, 0.0) + value / len(emulated.counts)
+    firmware = emulated.firmware
+    ranked = sorted(totals.items(), key=lambda item: (-item[1], item[0]))[:shown]
+    return [(name, firmware.library_of(firmware.symbols[name][0]) if name in firmware.symbols else "?", value) for name, value in ranked]
+
+
 def m4f_flash(work: Path) -> dict[tuple[str, str], int]:
     sizes = {}
     for real in MODELS:
@@ -119,7 +137,8 @@ def measure(work: Path) -> dict:
         for real in MODELS:
             for optimization in OPTIMIZATIONS:
                 rows[(core, real, optimization)] = measure_row(real, core, optimization, work)
-    return {"rows": rows, "flash": m4f_flash(work)}
+    splits = {case: function_split(*case, work) for case in SPLIT_CASES}
+    return {"rows": rows, "flash": m4f_flash(work), "splits": splits}
 
 
 def _verdict(value: float, limit: float) -> str:
@@ -176,6 +195,15 @@ def report_lines(results: dict) -> list[str]:
         ) + f"; float -Os against the aim of ≤ {M4F_FLASH_AIM} B: {_verdict(flash[('float', '-Os')], M4F_FLASH_AIM)}",
         "",
     ]
+    for (core, real), split in results.get("splits", {}).items():
+        lines += [
+            f"Where a step goes, {CORES[core].label}, {real}, -Os (largest functions, instructions per step, callees apart):",
+            "",
+            "| function | linked from | instructions/step |",
+            "| --- | --- | ---: |",
+            *(f"| {name} | {library} | {value:.1f} |" for name, library, value in split),
+            "",
+        ]
     return lines
 
 
