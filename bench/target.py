@@ -76,46 +76,48 @@ def worst_case_spec(real: str):
     return spec_from_mapping(mapping)
 
 
-def _library_calls(counts, names=("memset", "memcpy")) -> float:
-    return sum(count.function(name) for count in counts for name in names) / max(1, len(counts))
+CALLS = ("memset", "memcpy")
+# where the step goes, function by function (verification run, -Os)
+SPLIT_CASES = (("cortex-m0plus", "fixed"), ("cortex-m4f", "float"), ("cortex-m7", "double"))
 
 
-def measure_row(real: str, core: str, optimization: str, work: Path) -> dict:
+def _per_function(emulated) -> dict[str, float]:
+    """Mean instructions per step of each function over the run's steps."""
+    totals: dict[str, float] = {}
+    for count in emulated.counts:
+        for name, value in count.by_function:
+            totals[name] = totals.get(name, 0.0) + value / len(emulated.counts)
+    return totals
+
+
+def measure_row(real: str, core: str, optimization: str, work: Path, shown: int = 8) -> dict:
+    """One table row: the verdict and figures of ``verify --target``, the same run's steps function by
+    function (memset and memcpy, the largest ``shown``), and the worst-case run's maximum."""
     spec = spec_from_mapping(_mapping(real))
     verification, _ = verify_on_target(spec, core, optimization, work / f"{real}-{core}{optimization}")
+    emulated, _ = target_controllers(spec, core, optimization, work / f"run-{real}-{core}{optimization}")
+    closed_loop(emulated, Plant.from_model(spec))
+    # the same deterministic run as verify's: the same counts
+    assert abs(np.mean([count.total for count in emulated.counts]) - verification.instructions_mean) < 1e-6
+    functions = _per_function(emulated)
+    firmware = emulated.firmware
+    ranked = sorted(functions.items(), key=lambda item: (-item[1], item[0]))[:shown]
     worst = worst_case_spec(real)
     emulated, _ = target_controllers(worst, core, optimization, work / f"worst-{real}-{core}{optimization}")
     plant = Plant.from_model(worst)
     trace = closed_loop(emulated, plant if real == "fixed" else FaultyPlant(plant, FAULT_SAMPLES))
     worst_counts = [count.total for count in emulated.counts]
-    flags = {flag.name: int(np.count_nonzero(trace.status & flag.value)) for flag in FIXED_STATUS_FLAGS}
-    executed_calls = sorted({name for count in emulated.counts for name, _ in count.by_function if name in ("memset", "memcpy")})
+    worst_calls = {name for count in emulated.counts for name, _ in count.by_function if name in CALLS}
     return {
         "verification": verification,
         "worst_max": max(worst_counts),
         "worst_mean": float(np.mean(worst_counts)),
-        "flags": flags,
-        "calls": _library_calls(emulated.counts),
-        "call_names": executed_calls,
+        "flags": {flag.name: int(np.count_nonzero(trace.status & flag.value)) for flag in FIXED_STATUS_FLAGS},
+        "calls": sum(functions.get(name, 0.0) for name in CALLS),
+        "call_names": sorted({name for name in CALLS if functions.get(name)} | worst_calls),
+        "split": [(name, firmware.library_of(firmware.symbols[name][0]) if name in firmware.symbols else "?", value)
+                  for name, value in ranked],
     }
-
-
-# where the step goes, function by function (verification run, -Os)
-SPLIT_CASES = (("cortex-m0plus", "fixed"), ("cortex-m4f", "float"), ("cortex-m7", "double"))
-
-
-def function_split(core: str, real: str, work: Path, shown: int = 8) -> list[tuple[str, str, float]]:
-    """(function, library, instructions per step) of the largest ``shown`` functions of the step."""
-    spec = spec_from_mapping(_mapping(real))
-    emulated, _ = target_controllers(spec, core, "-Os", work / f"split-{real}-{core}")
-    closed_loop(emulated, Plant.from_model(spec))
-    totals: dict[str, float] = {}
-    for count in emulated.counts:
-        for name, value in count.by_function:
-            totals[name] = totals.get(name, 0.0) + value / len(emulated.counts)
-    firmware = emulated.firmware
-    ranked = sorted(totals.items(), key=lambda item: (-item[1], item[0]))[:shown]
-    return [(name, firmware.library_of(firmware.symbols[name][0]) if name in firmware.symbols else "?", value) for name, value in ranked]
 
 
 def m4f_flash(work: Path) -> dict[tuple[str, str], int]:
@@ -137,8 +139,7 @@ def measure(work: Path) -> dict:
         for real in MODELS:
             for optimization in OPTIMIZATIONS:
                 rows[(core, real, optimization)] = measure_row(real, core, optimization, work)
-    splits = {case: function_split(*case, work) for case in SPLIT_CASES}
-    return {"rows": rows, "flash": m4f_flash(work), "splits": splits}
+    return {"rows": rows, "flash": m4f_flash(work)}
 
 
 def _verdict(value: float, limit: float) -> str:
@@ -172,6 +173,8 @@ def report_lines(results: dict) -> list[str]:
     m0_fixed = rows[("cortex-m0plus", "fixed", "-Os")]["verification"].instructions_mean
     m4f_float = rows[("cortex-m4f", "float", "-Os")]["verification"].instructions_mean
     calls = sorted({name for row in rows.values() for name in row["call_names"]})
+    calling = {name: [f"{CORES[core].label.split(' (')[0]} {real} {opt}" for (core, real, opt), row in rows.items() if name in row["call_names"]]
+               for name in calls}
     float_flags = rows[("cortex-m4f", "float", "-Os")]["flags"]
     fixed_flags = rows[("cortex-m0plus", "fixed", "-Os")]["flags"]
     flash = results["flash"]
@@ -181,8 +184,9 @@ def report_lines(results: dict) -> list[str]:
         "run with limits, held gains and faults (samples with each flag, float: "
         + ", ".join(f"{name} {count}" for name, count in float_flags.items() if name != "SATURATED")
         + "; fixed: " + ", ".join(f"{name} {count}" for name, count in fixed_flags.items() if name not in ("INPUT_FAULT", "NUMERIC_FAULT")) + ").",
-        "*memset+memcpy* is what the step spends in those two C-library functions "
-        + (f"({', '.join(calls)} executed inside a step)." if calls else "(neither is executed inside a step)."),
+        "*memset+memcpy* is what the step spends in those two C-library functions; executed inside a step (either run): "
+        + ("; ".join(f"{name} in {len(where)} of {len(rows)} builds ({', '.join(where) if len(where) < len(rows) else 'all'})"
+                     for name, where in calling.items()) if calls else "neither") + ".",
         "",
         f"- Cortex-M0+ fixed, -Os: {m0_fixed:.0f} instructions per step (target ≤ {M0_FIXED_TARGET}, aim {M0_FIXED_AIM}): "
         f"{_verdict(m0_fixed, M0_FIXED_TARGET)}",
@@ -195,7 +199,8 @@ def report_lines(results: dict) -> list[str]:
         ) + f"; float -Os against the aim of ≤ {M4F_FLASH_AIM} B: {_verdict(flash[('float', '-Os')], M4F_FLASH_AIM)}",
         "",
     ]
-    for (core, real), split in results.get("splits", {}).items():
+    for core, real in SPLIT_CASES:
+        split = rows.get((core, real, "-Os"), {}).get("split", [])
         lines += [
             f"Where a step goes, {CORES[core].label}, {real}, -Os (largest functions, instructions per step, callees apart):",
             "",
