@@ -47,12 +47,12 @@ static unsigned higher_order_condition(const higher_order_state *s, higher_order
 {
     unsigned status = 0u;
     (void)sample;
-    if (!higher_order_isfinite(*y)) {
+    if (!(higher_order_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const higher_order_real predicted = -s->sdp[0][3]*s->y[0] - s->sdp[1][3]*s->y[1] - s->sdp[2][3]*s->y[2] - s->sdp[3][3]*s->y[3] + s->sdp[4][3]*s->u[3];
-        *y = higher_order_isfinite(predicted) ? predicted : s->y[0];
+        *y = (higher_order_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
-    if (!higher_order_isfinite(*r)) {
+    if (!(higher_order_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
@@ -103,23 +103,6 @@ static void higher_order_gains(const higher_order_state *s, higher_order_real y,
     sample->gains.divisor = b_k4;
 }
 
-/* 1 if every gain is finite. */
-static int higher_order_finite(const higher_order_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 4; ++i) {
-        if (!higher_order_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    for (i = 0; i < 3; ++i) {
-        if (!higher_order_isfinite(g->bg[i])) {
-            return 0;
-        }
-    }
-    return higher_order_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned higher_order_prepare(const higher_order_state *s, higher_order_real *y, higher_order_real *r, higher_order_sample *sample)
@@ -134,38 +117,27 @@ static unsigned higher_order_prepare(const higher_order_state *s, higher_order_r
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned higher_order_commit(higher_order_state *s, const higher_order_sample *sample, higher_order_real y, higher_order_real r, higher_order_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned higher_order_commit(higher_order_state *s, const higher_order_sample *sample, higher_order_real y, higher_order_real r, higher_order_real u)
 {
     unsigned status = 0u;
     int i;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 5; ++j) {
-            for (i = 3; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
+    for (j = 0; j < 5; ++j) {
+        for (i = 3; i > 0; --i) {
+            s->sdp[j][i] = s->sdp[j][i - 1];
+        }
+        if (higher_order_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 5; ++j) {
-            for (i = 3; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (higher_order_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (higher_order_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (higher_order_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 1.7976931348623157e+308 && -sample->gains.fbar[1] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.fbar[2]) && sample->gains.fbar[2] == sample->gains.fbar[2] && sample->gains.fbar[2] <= 1.7976931348623157e+308 && -sample->gains.fbar[2] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.fbar[3]) && sample->gains.fbar[3] == sample->gains.fbar[3] && sample->gains.fbar[3] <= 1.7976931348623157e+308 && -sample->gains.fbar[3] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.bg[1]) && sample->gains.bg[1] == sample->gains.bg[1] && sample->gains.bg[1] <= 1.7976931348623157e+308 && -sample->gains.bg[1] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.bg[2]) && sample->gains.bg[2] == sample->gains.bg[2] && sample->gains.bg[2] <= 1.7976931348623157e+308 && -sample->gains.bg[2] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
     for (i = 3; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -182,6 +154,7 @@ static unsigned higher_order_commit(higher_order_state *s, const higher_order_sa
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int higher_order_settle(higher_order_state *s, higher_order_real y0, higher_order_real u0, higher_order_sample *sample)
 {
+    const higher_order_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -200,7 +173,8 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
     /* first pass: the SDPs at the constant state */
     higher_order_gains(s, y0, sample);
     for (j = 0; j < 5; ++j) {
-        if (!higher_order_isfinite(sample->sdp[j])) {
+        if (!(higher_order_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 4; ++i) {
@@ -210,8 +184,12 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
     /* second pass: the gains with every shift at the constant state */
     higher_order_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(higher_order_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 1.7976931348623157e+308 && -s->previous.fbar[1] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.fbar[2]) && s->previous.fbar[2] == s->previous.fbar[2] && s->previous.fbar[2] <= 1.7976931348623157e+308 && -s->previous.fbar[2] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.fbar[3]) && s->previous.fbar[3] == s->previous.fbar[3] && s->previous.fbar[3] <= 1.7976931348623157e+308 && -s->previous.fbar[3] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.bg[1]) && s->previous.bg[1] == s->previous.bg[1] && s->previous.bg[1] <= 1.7976931348623157e+308 && -s->previous.bg[1] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.bg[2]) && s->previous.bg[2] == s->previous.bg[2] && s->previous.bg[2] <= 1.7976931348623157e+308 && -s->previous.bg[2] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && higher_order_finite(&sample->gains);
+    return finite;
 }
 
 void higher_order_init(higher_order_state *s)
@@ -223,7 +201,7 @@ void higher_order_init(higher_order_state *s)
 void higher_order_init_at(higher_order_state *s, higher_order_real y0, higher_order_real u0)
 {
     higher_order_sample sample = {0}; /* every member defined before use */
-    if (!(higher_order_isfinite(y0) && higher_order_isfinite(u0))) {
+    if (!(higher_order_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && higher_order_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
         higher_order_init(s);
         s->status = HIGHER_ORDER_STATUS_INPUT_FAULT;
     } else if (!higher_order_settle(s, y0, u0, &sample)) {
@@ -237,17 +215,15 @@ higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, 
     higher_order_sample sample = {0}; /* every member defined before use */
     unsigned status;
     higher_order_real u;
-    int trusted;
     status = higher_order_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.0088200000000007162*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.bg[2]*(-s->u[2] + s->u[3]) + s->u[3]*(-sample.gains.bg[2] + s->previous.bg[2])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2])) + (sample.gains.fbar[3]*(-s->y[2] + s->y[3]) + s->y[3]*(-sample.gains.fbar[3] + s->previous.fbar[3]))) / sample.gains.divisor;
-    trusted = higher_order_isfinite(u) && higher_order_isfinite(sample.gains.divisor) && !(status & HIGHER_ORDER_STATUS_GAINS_HELD);
-    if (!higher_order_isfinite(u)) {
+    if (!(higher_order_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
-    status |= higher_order_commit(s, &sample, y, r, u, trusted);
+    status |= higher_order_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -257,11 +233,11 @@ void higher_order_track(higher_order_state *s, higher_order_real y, higher_order
     higher_order_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = higher_order_prepare(s, &y, &r, &sample);
-    if (!higher_order_isfinite(u_applied)) {
+    if (!(higher_order_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
-    status |= higher_order_commit(s, &sample, y, r, u_applied, 0);
+    status |= higher_order_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

@@ -47,12 +47,12 @@ static unsigned hydraulic_manipulator_condition(const hydraulic_manipulator_stat
 {
     unsigned status = 0u;
     (void)sample;
-    if (!hydraulic_manipulator_isfinite(*y)) {
+    if (!(hydraulic_manipulator_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const hydraulic_manipulator_real predicted = s->sdp[0][1]*s->u[1] + 1.0*s->y[0];
-        *y = hydraulic_manipulator_isfinite(predicted) ? predicted : s->y[0];
+        *y = (hydraulic_manipulator_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
-    if (!hydraulic_manipulator_isfinite(*r)) {
+    if (!(hydraulic_manipulator_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
@@ -76,23 +76,6 @@ static void hydraulic_manipulator_gains(const hydraulic_manipulator_state *s, hy
     sample->gains.divisor = b_k2;
 }
 
-/* 1 if every gain is finite. */
-static int hydraulic_manipulator_finite(const hydraulic_manipulator_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 1; ++i) {
-        if (!hydraulic_manipulator_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    for (i = 0; i < 1; ++i) {
-        if (!hydraulic_manipulator_isfinite(g->bg[i])) {
-            return 0;
-        }
-    }
-    return hydraulic_manipulator_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state *s, hydraulic_manipulator_real *y, hydraulic_manipulator_real *r, hydraulic_manipulator_sample *sample)
@@ -107,38 +90,27 @@ static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state 
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, const hydraulic_manipulator_sample *sample, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, const hydraulic_manipulator_sample *sample, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u)
 {
     unsigned status = 0u;
     int i;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 1; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
+    for (j = 0; j < 1; ++j) {
+        for (i = 1; i > 0; --i) {
+            s->sdp[j][i] = s->sdp[j][i - 1];
+        }
+        if (hydraulic_manipulator_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 1; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (hydraulic_manipulator_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (hydraulic_manipulator_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (hydraulic_manipulator_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
     for (i = 1; i > 0; --i) {
@@ -152,6 +124,7 @@ static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, con
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydraulic_manipulator_real y0, hydraulic_manipulator_real u0, hydraulic_manipulator_sample *sample)
 {
+    const hydraulic_manipulator_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -170,7 +143,8 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
     /* first pass: the SDPs at the constant state */
     hydraulic_manipulator_gains(s, y0, sample);
     for (j = 0; j < 1; ++j) {
-        if (!hydraulic_manipulator_isfinite(sample->sdp[j])) {
+        if (!(hydraulic_manipulator_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
@@ -180,8 +154,12 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
     /* second pass: the gains with every shift at the constant state */
     hydraulic_manipulator_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(hydraulic_manipulator_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && hydraulic_manipulator_finite(&sample->gains);
+    return finite;
 }
 
 void hydraulic_manipulator_init(hydraulic_manipulator_state *s)
@@ -193,7 +171,7 @@ void hydraulic_manipulator_init(hydraulic_manipulator_state *s)
 void hydraulic_manipulator_init_at(hydraulic_manipulator_state *s, hydraulic_manipulator_real y0, hydraulic_manipulator_real u0)
 {
     hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
-    if (!(hydraulic_manipulator_isfinite(y0) && hydraulic_manipulator_isfinite(u0))) {
+    if (!(hydraulic_manipulator_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
         hydraulic_manipulator_init(s);
         s->status = HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     } else if (!hydraulic_manipulator_settle(s, y0, u0, &sample)) {
@@ -207,19 +185,17 @@ hydraulic_manipulator_real hydraulic_manipulator_step(hydraulic_manipulator_stat
     hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
     unsigned status;
     hydraulic_manipulator_real u;
-    int trusted;
     status = hydraulic_manipulator_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.080000000000000071*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (s->y[0]*(s->previous.fbar[0] - 0.48000000000000004) + 0.48000000000000004*(s->y[0] - y))) / sample.gains.divisor;
-    trusted = hydraulic_manipulator_isfinite(u) && hydraulic_manipulator_isfinite(sample.gains.divisor) && !(status & HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD);
-    if (!hydraulic_manipulator_isfinite(u)) {
+    if (!(hydraulic_manipulator_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
     }
     if (u > 20.0) { u = 20.0; status |= HYDRAULIC_MANIPULATOR_STATUS_U_LIMIT; }
     if (u < -20.0) { u = -20.0; status |= HYDRAULIC_MANIPULATOR_STATUS_U_LIMIT; }
-    status |= hydraulic_manipulator_commit(s, &sample, y, r, u, trusted);
+    status |= hydraulic_manipulator_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -229,11 +205,11 @@ void hydraulic_manipulator_track(hydraulic_manipulator_state *s, hydraulic_manip
     hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = hydraulic_manipulator_prepare(s, &y, &r, &sample);
-    if (!hydraulic_manipulator_isfinite(u_applied)) {
+    if (!(hydraulic_manipulator_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
-    status |= hydraulic_manipulator_commit(s, &sample, y, r, u_applied, 0);
+    status |= hydraulic_manipulator_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

@@ -48,8 +48,8 @@ static const identified_tables_real identified_tables_table0_slope[7] = { 0.0800
 
 static identified_tables_real identified_tables_table0(identified_tables_real a)
 {
-    if (identified_tables_isnan(a)) {
-        return a; /* NaN in, NaN out */
+    if (identified_tables_isnan(a) || a != a) {
+        return a; /* NaN in, NaN out (the comparison tells a static analyser what the bit test says) */
     }
     if (a <= identified_tables_table0_x[0]) {
         return identified_tables_table0_v[0];
@@ -80,8 +80,8 @@ static const identified_tables_real identified_tables_table1_slope[4] = { -0.400
 
 static identified_tables_real identified_tables_table1(identified_tables_real a)
 {
-    if (identified_tables_isnan(a)) {
-        return a; /* NaN in, NaN out */
+    if (identified_tables_isnan(a) || a != a) {
+        return a; /* NaN in, NaN out (the comparison tells a static analyser what the bit test says) */
     }
     if (a <= identified_tables_table1_x[0]) {
         return identified_tables_table1_v[0];
@@ -106,8 +106,8 @@ static const identified_tables_real identified_tables_table2_slope[5] = { 0.2000
 
 static identified_tables_real identified_tables_table2(identified_tables_real a)
 {
-    if (identified_tables_isnan(a)) {
-        return a; /* NaN in, NaN out */
+    if (identified_tables_isnan(a) || a != a) {
+        return a; /* NaN in, NaN out (the comparison tells a static analyser what the bit test says) */
     }
     if (a <= identified_tables_table2_x[0]) {
         return identified_tables_table2_v[0];
@@ -131,12 +131,12 @@ static unsigned identified_tables_condition(const identified_tables_state *s, id
 {
     unsigned status = 0u;
     (void)sample;
-    if (!identified_tables_isfinite(*y)) {
+    if (!(identified_tables_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const identified_tables_real predicted = -s->sdp[0][1]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][1]*s->u[1];
-        *y = identified_tables_isfinite(predicted) ? predicted : s->y[0];
+        *y = (identified_tables_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
-    if (!identified_tables_isfinite(*r)) {
+    if (!(identified_tables_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
@@ -170,23 +170,6 @@ static void identified_tables_gains(const identified_tables_state *s, identified
     sample->gains.divisor = b_k2;
 }
 
-/* 1 if every gain is finite. */
-static int identified_tables_finite(const identified_tables_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 2; ++i) {
-        if (!identified_tables_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    for (i = 0; i < 1; ++i) {
-        if (!identified_tables_isfinite(g->bg[i])) {
-            return 0;
-        }
-    }
-    return identified_tables_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned identified_tables_prepare(const identified_tables_state *s, identified_tables_real *y, identified_tables_real *r, identified_tables_sample *sample)
@@ -201,38 +184,27 @@ static unsigned identified_tables_prepare(const identified_tables_state *s, iden
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned identified_tables_commit(identified_tables_state *s, const identified_tables_sample *sample, identified_tables_real y, identified_tables_real r, identified_tables_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned identified_tables_commit(identified_tables_state *s, const identified_tables_sample *sample, identified_tables_real y, identified_tables_real r, identified_tables_real u)
 {
     unsigned status = 0u;
     int i;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 3; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
+    for (j = 0; j < 3; ++j) {
+        for (i = 1; i > 0; --i) {
+            s->sdp[j][i] = s->sdp[j][i - 1];
+        }
+        if (identified_tables_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 3; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (identified_tables_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (identified_tables_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (identified_tables_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 1.7976931348623157e+308 && -sample->gains.fbar[1] <= 1.7976931348623157e+308 && identified_tables_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
     for (i = 1; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -249,6 +221,7 @@ static unsigned identified_tables_commit(identified_tables_state *s, const ident
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int identified_tables_settle(identified_tables_state *s, identified_tables_real y0, identified_tables_real u0, identified_tables_sample *sample)
 {
+    const identified_tables_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -267,7 +240,8 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
     /* first pass: the SDPs at the constant state */
     identified_tables_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!identified_tables_isfinite(sample->sdp[j])) {
+        if (!(identified_tables_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
@@ -277,8 +251,12 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
     /* second pass: the gains with every shift at the constant state */
     identified_tables_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(identified_tables_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 1.7976931348623157e+308 && -s->previous.fbar[1] <= 1.7976931348623157e+308 && identified_tables_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && identified_tables_finite(&sample->gains);
+    return finite;
 }
 
 void identified_tables_init(identified_tables_state *s)
@@ -290,7 +268,7 @@ void identified_tables_init(identified_tables_state *s)
 void identified_tables_init_at(identified_tables_state *s, identified_tables_real y0, identified_tables_real u0)
 {
     identified_tables_sample sample = {0}; /* every member defined before use */
-    if (!(identified_tables_isfinite(y0) && identified_tables_isfinite(u0))) {
+    if (!(identified_tables_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && identified_tables_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
         identified_tables_init(s);
         s->status = IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     } else if (!identified_tables_settle(s, y0, u0, &sample)) {
@@ -304,17 +282,15 @@ identified_tables_real identified_tables_step(identified_tables_state *s, identi
     identified_tables_sample sample = {0}; /* every member defined before use */
     unsigned status;
     identified_tables_real u;
-    int trusted;
     status = identified_tables_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.099999999999999978*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1]))) / sample.gains.divisor;
-    trusted = identified_tables_isfinite(u) && identified_tables_isfinite(sample.gains.divisor) && !(status & IDENTIFIED_TABLES_STATUS_GAINS_HELD);
-    if (!identified_tables_isfinite(u)) {
+    if (!(identified_tables_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
-    status |= identified_tables_commit(s, &sample, y, r, u, trusted);
+    status |= identified_tables_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -324,11 +300,11 @@ void identified_tables_track(identified_tables_state *s, identified_tables_real 
     identified_tables_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = identified_tables_prepare(s, &y, &r, &sample);
-    if (!identified_tables_isfinite(u_applied)) {
+    if (!(identified_tables_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
-    status |= identified_tables_commit(s, &sample, y, r, u_applied, 0);
+    status |= identified_tables_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

@@ -47,12 +47,12 @@ static unsigned paper_deadbeat_condition(const paper_deadbeat_state *s, paper_de
 {
     unsigned status = 0u;
     (void)sample;
-    if (!paper_deadbeat_isfinite(*y)) {
+    if (!(paper_deadbeat_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const paper_deadbeat_real predicted = -s->sdp[0][2]*s->y[0] - s->sdp[1][2]*s->y[1] - s->sdp[2][2]*s->y[2] + s->sdp[3][2]*s->u[2];
-        *y = paper_deadbeat_isfinite(predicted) ? predicted : s->y[0];
+        *y = (paper_deadbeat_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= PAPER_DEADBEAT_STATUS_INPUT_FAULT;
     }
-    if (!paper_deadbeat_isfinite(*r)) {
+    if (!(paper_deadbeat_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= PAPER_DEADBEAT_STATUS_INPUT_FAULT;
     }
@@ -94,23 +94,6 @@ static void paper_deadbeat_gains(const paper_deadbeat_state *s, paper_deadbeat_r
     sample->gains.divisor = b_k3;
 }
 
-/* 1 if every gain is finite. */
-static int paper_deadbeat_finite(const paper_deadbeat_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 3; ++i) {
-        if (!paper_deadbeat_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    for (i = 0; i < 2; ++i) {
-        if (!paper_deadbeat_isfinite(g->bg[i])) {
-            return 0;
-        }
-    }
-    return paper_deadbeat_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned paper_deadbeat_prepare(const paper_deadbeat_state *s, paper_deadbeat_real *y, paper_deadbeat_real *r, paper_deadbeat_sample *sample)
@@ -125,38 +108,27 @@ static unsigned paper_deadbeat_prepare(const paper_deadbeat_state *s, paper_dead
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned paper_deadbeat_commit(paper_deadbeat_state *s, const paper_deadbeat_sample *sample, paper_deadbeat_real y, paper_deadbeat_real r, paper_deadbeat_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned paper_deadbeat_commit(paper_deadbeat_state *s, const paper_deadbeat_sample *sample, paper_deadbeat_real y, paper_deadbeat_real r, paper_deadbeat_real u)
 {
     unsigned status = 0u;
     int i;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 4; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
+    for (j = 0; j < 4; ++j) {
+        for (i = 2; i > 0; --i) {
+            s->sdp[j][i] = s->sdp[j][i - 1];
+        }
+        if (paper_deadbeat_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 4; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (paper_deadbeat_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= PAPER_DEADBEAT_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (paper_deadbeat_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= PAPER_DEADBEAT_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (paper_deadbeat_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 1.7976931348623157e+308 && -sample->gains.fbar[1] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(sample->gains.fbar[2]) && sample->gains.fbar[2] == sample->gains.fbar[2] && sample->gains.fbar[2] <= 1.7976931348623157e+308 && -sample->gains.fbar[2] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(sample->gains.bg[1]) && sample->gains.bg[1] == sample->gains.bg[1] && sample->gains.bg[1] <= 1.7976931348623157e+308 && -sample->gains.bg[1] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= PAPER_DEADBEAT_STATUS_NUMERIC_FAULT;
     }
     for (i = 2; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -173,6 +145,7 @@ static unsigned paper_deadbeat_commit(paper_deadbeat_state *s, const paper_deadb
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int paper_deadbeat_settle(paper_deadbeat_state *s, paper_deadbeat_real y0, paper_deadbeat_real u0, paper_deadbeat_sample *sample)
 {
+    const paper_deadbeat_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -191,7 +164,8 @@ static int paper_deadbeat_settle(paper_deadbeat_state *s, paper_deadbeat_real y0
     /* first pass: the SDPs at the constant state */
     paper_deadbeat_gains(s, y0, sample);
     for (j = 0; j < 4; ++j) {
-        if (!paper_deadbeat_isfinite(sample->sdp[j])) {
+        if (!(paper_deadbeat_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 3; ++i) {
@@ -201,8 +175,12 @@ static int paper_deadbeat_settle(paper_deadbeat_state *s, paper_deadbeat_real y0
     /* second pass: the gains with every shift at the constant state */
     paper_deadbeat_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(paper_deadbeat_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 1.7976931348623157e+308 && -s->previous.fbar[1] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(s->previous.fbar[2]) && s->previous.fbar[2] == s->previous.fbar[2] && s->previous.fbar[2] <= 1.7976931348623157e+308 && -s->previous.fbar[2] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(s->previous.bg[1]) && s->previous.bg[1] == s->previous.bg[1] && s->previous.bg[1] <= 1.7976931348623157e+308 && -s->previous.bg[1] <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && paper_deadbeat_finite(&sample->gains);
+    return finite;
 }
 
 void paper_deadbeat_init(paper_deadbeat_state *s)
@@ -214,7 +192,7 @@ void paper_deadbeat_init(paper_deadbeat_state *s)
 void paper_deadbeat_init_at(paper_deadbeat_state *s, paper_deadbeat_real y0, paper_deadbeat_real u0)
 {
     paper_deadbeat_sample sample = {0}; /* every member defined before use */
-    if (!(paper_deadbeat_isfinite(y0) && paper_deadbeat_isfinite(u0))) {
+    if (!(paper_deadbeat_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && paper_deadbeat_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
         paper_deadbeat_init(s);
         s->status = PAPER_DEADBEAT_STATUS_INPUT_FAULT;
     } else if (!paper_deadbeat_settle(s, y0, u0, &sample)) {
@@ -228,17 +206,15 @@ paper_deadbeat_real paper_deadbeat_step(paper_deadbeat_state *s, paper_deadbeat_
     paper_deadbeat_sample sample = {0}; /* every member defined before use */
     unsigned status;
     paper_deadbeat_real u;
-    int trusted;
     status = paper_deadbeat_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 1*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2]))) / sample.gains.divisor;
-    trusted = paper_deadbeat_isfinite(u) && paper_deadbeat_isfinite(sample.gains.divisor) && !(status & PAPER_DEADBEAT_STATUS_GAINS_HELD);
-    if (!paper_deadbeat_isfinite(u)) {
+    if (!(paper_deadbeat_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= PAPER_DEADBEAT_STATUS_NUMERIC_FAULT;
     }
-    status |= paper_deadbeat_commit(s, &sample, y, r, u, trusted);
+    status |= paper_deadbeat_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -248,11 +224,11 @@ void paper_deadbeat_track(paper_deadbeat_state *s, paper_deadbeat_real y, paper_
     paper_deadbeat_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = paper_deadbeat_prepare(s, &y, &r, &sample);
-    if (!paper_deadbeat_isfinite(u_applied)) {
+    if (!(paper_deadbeat_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= PAPER_DEADBEAT_STATUS_INPUT_FAULT;
     }
-    status |= paper_deadbeat_commit(s, &sample, y, r, u_applied, 0);
+    status |= paper_deadbeat_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

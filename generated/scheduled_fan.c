@@ -48,16 +48,16 @@ static int scheduled_fan_isnan(scheduled_fan_real x)
 static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *sample)
 {
     unsigned status = 0u;
-    if (!scheduled_fan_isfinite(sample->signal[0])) {
+    if (!(scheduled_fan_isfinite(sample->signal[0]) && sample->signal[0] == sample->signal[0] && sample->signal[0] <= 1.7976931348623157e+308 && -sample->signal[0] <= 1.7976931348623157e+308)) {
         sample->signal[0] = s->signal_w[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    if (!scheduled_fan_isfinite(*y)) {
+    if (!(scheduled_fan_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const scheduled_fan_real predicted = -s->sdp[0][1]*s->y[0] + s->sdp[1][1]*s->u[1];
-        *y = scheduled_fan_isfinite(predicted) ? predicted : s->y[0];
+        *y = (scheduled_fan_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    if (!scheduled_fan_isfinite(*r)) {
+    if (!(scheduled_fan_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
@@ -86,23 +86,6 @@ static void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real
     sample->gains.divisor = b_k2;
 }
 
-/* 1 if every gain is finite. */
-static int scheduled_fan_finite(const scheduled_fan_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 1; ++i) {
-        if (!scheduled_fan_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    for (i = 0; i < 1; ++i) {
-        if (!scheduled_fan_isfinite(g->bg[i])) {
-            return 0;
-        }
-    }
-    return scheduled_fan_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *sample)
@@ -117,38 +100,27 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *sample, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *sample, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u)
 {
     unsigned status = 0u;
     int i;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 2; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
+    for (j = 0; j < 2; ++j) {
+        for (i = 1; i > 0; --i) {
+            s->sdp[j][i] = s->sdp[j][i - 1];
+        }
+        if (scheduled_fan_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 2; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (scheduled_fan_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (scheduled_fan_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (scheduled_fan_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
     for (i = 1; i > 0; --i) {
@@ -163,6 +135,7 @@ static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, scheduled_fan_real u0, scheduled_fan_sample *sample)
 {
+    const scheduled_fan_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -184,7 +157,8 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
     /* first pass: the SDPs at the constant state */
     scheduled_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!scheduled_fan_isfinite(sample->sdp[j])) {
+        if (!(scheduled_fan_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 2; ++i) {
@@ -194,8 +168,12 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
     /* second pass: the gains with every shift at the constant state */
     scheduled_fan_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(scheduled_fan_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && scheduled_fan_finite(&sample->gains);
+    return finite;
 }
 
 void scheduled_fan_init(scheduled_fan_state *s)
@@ -209,7 +187,7 @@ void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, schedu
 {
     scheduled_fan_sample sample = {0}; /* every member defined before use */
     sample.signal[0] = w;
-    if (!(scheduled_fan_isfinite(y0) && scheduled_fan_isfinite(u0) && scheduled_fan_isfinite(w))) {
+    if (!(scheduled_fan_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && scheduled_fan_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308 && scheduled_fan_isfinite(w) && w == w && w <= 1.7976931348623157e+308 && -w <= 1.7976931348623157e+308)) {
         scheduled_fan_init(s);
         s->status = SCHEDULED_FAN_STATUS_INPUT_FAULT;
     } else if (!scheduled_fan_settle(s, y0, u0, &sample)) {
@@ -223,18 +201,16 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
     scheduled_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     scheduled_fan_real u;
-    int trusted;
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.15000000000000013*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
-    trusted = scheduled_fan_isfinite(u) && scheduled_fan_isfinite(sample.gains.divisor) && !(status & SCHEDULED_FAN_STATUS_GAINS_HELD);
-    if (!scheduled_fan_isfinite(u)) {
+    if (!(scheduled_fan_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
-    status |= scheduled_fan_commit(s, &sample, y, r, u, trusted);
+    status |= scheduled_fan_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -245,11 +221,11 @@ void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled
     unsigned status;
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
-    if (!scheduled_fan_isfinite(u_applied)) {
+    if (!(scheduled_fan_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    status |= scheduled_fan_commit(s, &sample, y, r, u_applied, 0);
+    status |= scheduled_fan_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

@@ -47,12 +47,12 @@ static unsigned short_lag_prediction_condition(const short_lag_prediction_state 
 {
     unsigned status = 0u;
     (void)sample;
-    if (!short_lag_prediction_isfinite(*y)) {
+    if (!(short_lag_prediction_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const short_lag_prediction_real predicted = -s->sdp[0][0]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][0]*s->u[2];
-        *y = short_lag_prediction_isfinite(predicted) ? predicted : s->y[0];
+        *y = (short_lag_prediction_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
-    if (!short_lag_prediction_isfinite(*r)) {
+    if (!(short_lag_prediction_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
@@ -97,23 +97,6 @@ static void short_lag_prediction_gains(const short_lag_prediction_state *s, shor
     sample->gains.divisor = b_k3;
 }
 
-/* 1 if every gain is finite. */
-static int short_lag_prediction_finite(const short_lag_prediction_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 2; ++i) {
-        if (!short_lag_prediction_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    for (i = 0; i < 2; ++i) {
-        if (!short_lag_prediction_isfinite(g->bg[i])) {
-            return 0;
-        }
-    }
-    return short_lag_prediction_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s, short_lag_prediction_real *y, short_lag_prediction_real *r, short_lag_prediction_sample *sample)
@@ -128,38 +111,27 @@ static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const short_lag_prediction_sample *sample, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const short_lag_prediction_sample *sample, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u)
 {
     unsigned status = 0u;
     int i;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 3; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
+    for (j = 0; j < 3; ++j) {
+        for (i = 2; i > 0; --i) {
+            s->sdp[j][i] = s->sdp[j][i - 1];
+        }
+        if (short_lag_prediction_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 3; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (short_lag_prediction_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (short_lag_prediction_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (short_lag_prediction_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 1.7976931348623157e+308 && -sample->gains.fbar[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.bg[1]) && sample->gains.bg[1] == sample->gains.bg[1] && sample->gains.bg[1] <= 1.7976931348623157e+308 && -sample->gains.bg[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
     for (i = 1; i > 0; --i) {
         s->y[i] = s->y[i - 1];
@@ -176,6 +148,7 @@ static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_prediction_real y0, short_lag_prediction_real u0, short_lag_prediction_sample *sample)
 {
+    const short_lag_prediction_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -194,7 +167,8 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
     /* first pass: the SDPs at the constant state */
     short_lag_prediction_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!short_lag_prediction_isfinite(sample->sdp[j])) {
+        if (!(short_lag_prediction_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 3; ++i) {
@@ -204,8 +178,12 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
     /* second pass: the gains with every shift at the constant state */
     short_lag_prediction_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(short_lag_prediction_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 1.7976931348623157e+308 && -s->previous.fbar[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.bg[1]) && s->previous.bg[1] == s->previous.bg[1] && s->previous.bg[1] <= 1.7976931348623157e+308 && -s->previous.bg[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && short_lag_prediction_finite(&sample->gains);
+    return finite;
 }
 
 void short_lag_prediction_init(short_lag_prediction_state *s)
@@ -217,7 +195,7 @@ void short_lag_prediction_init(short_lag_prediction_state *s)
 void short_lag_prediction_init_at(short_lag_prediction_state *s, short_lag_prediction_real y0, short_lag_prediction_real u0)
 {
     short_lag_prediction_sample sample = {0}; /* every member defined before use */
-    if (!(short_lag_prediction_isfinite(y0) && short_lag_prediction_isfinite(u0))) {
+    if (!(short_lag_prediction_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
         short_lag_prediction_init(s);
         s->status = SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     } else if (!short_lag_prediction_settle(s, y0, u0, &sample)) {
@@ -231,17 +209,15 @@ short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *
     short_lag_prediction_sample sample = {0}; /* every member defined before use */
     unsigned status;
     short_lag_prediction_real u;
-    int trusted;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.1512*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1]))) / sample.gains.divisor;
-    trusted = short_lag_prediction_isfinite(u) && short_lag_prediction_isfinite(sample.gains.divisor) && !(status & SHORT_LAG_PREDICTION_STATUS_GAINS_HELD);
-    if (!short_lag_prediction_isfinite(u)) {
+    if (!(short_lag_prediction_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
-    status |= short_lag_prediction_commit(s, &sample, y, r, u, trusted);
+    status |= short_lag_prediction_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -251,11 +227,11 @@ void short_lag_prediction_track(short_lag_prediction_state *s, short_lag_predict
     short_lag_prediction_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
-    if (!short_lag_prediction_isfinite(u_applied)) {
+    if (!(short_lag_prediction_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
-    status |= short_lag_prediction_commit(s, &sample, y, r, u_applied, 0);
+    status |= short_lag_prediction_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

@@ -47,12 +47,12 @@ static unsigned ventilation_fan_condition(const ventilation_fan_state *s, ventil
 {
     unsigned status = 0u;
     (void)sample;
-    if (!ventilation_fan_isfinite(*y)) {
+    if (!(ventilation_fan_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const ventilation_fan_real predicted = -s->sdp[0][0]*s->y[0] + s->sdp[1][0]*s->u[0];
-        *y = ventilation_fan_isfinite(predicted) ? predicted : s->y[0];
+        *y = (ventilation_fan_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
-    if (!ventilation_fan_isfinite(*r)) {
+    if (!(ventilation_fan_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
@@ -78,18 +78,6 @@ static void ventilation_fan_gains(const ventilation_fan_state *s, ventilation_fa
     sample->gains.divisor = b_k1;
 }
 
-/* 1 if every gain is finite. */
-static int ventilation_fan_finite(const ventilation_fan_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 1; ++i) {
-        if (!ventilation_fan_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    return ventilation_fan_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilation_fan_real *y, ventilation_fan_real *r, ventilation_fan_sample *sample)
@@ -104,31 +92,23 @@ static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilat
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilation_fan_sample *sample, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilation_fan_sample *sample, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u)
 {
     unsigned status = 0u;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 2; ++j) {
+    for (j = 0; j < 2; ++j) {
+        if (ventilation_fan_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 2; ++j) {
-            if (ventilation_fan_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (ventilation_fan_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (ventilation_fan_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && ventilation_fan_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
     s->u[0] = u;
@@ -139,6 +119,7 @@ static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilati
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real y0, ventilation_fan_real u0, ventilation_fan_sample *sample)
 {
+    const ventilation_fan_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -157,7 +138,8 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
     /* first pass: the SDPs at the constant state */
     ventilation_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!ventilation_fan_isfinite(sample->sdp[j])) {
+        if (!(ventilation_fan_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 1; ++i) {
@@ -167,8 +149,12 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
     /* second pass: the gains with every shift at the constant state */
     ventilation_fan_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(ventilation_fan_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && ventilation_fan_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && ventilation_fan_finite(&sample->gains);
+    return finite;
 }
 
 void ventilation_fan_init(ventilation_fan_state *s)
@@ -180,7 +166,7 @@ void ventilation_fan_init(ventilation_fan_state *s)
 void ventilation_fan_init_at(ventilation_fan_state *s, ventilation_fan_real y0, ventilation_fan_real u0)
 {
     ventilation_fan_sample sample = {0}; /* every member defined before use */
-    if (!(ventilation_fan_isfinite(y0) && ventilation_fan_isfinite(u0))) {
+    if (!(ventilation_fan_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && ventilation_fan_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
         ventilation_fan_init(s);
         s->status = VENTILATION_FAN_STATUS_INPUT_FAULT;
     } else if (!ventilation_fan_settle(s, y0, u0, &sample)) {
@@ -194,17 +180,15 @@ ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_
     ventilation_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     ventilation_fan_real u;
-    int trusted;
     status = ventilation_fan_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.12000000000000011*(r - y) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
-    trusted = ventilation_fan_isfinite(u) && ventilation_fan_isfinite(sample.gains.divisor) && !(status & VENTILATION_FAN_STATUS_GAINS_HELD);
-    if (!ventilation_fan_isfinite(u)) {
+    if (!(ventilation_fan_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
-    status |= ventilation_fan_commit(s, &sample, y, r, u, trusted);
+    status |= ventilation_fan_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -214,11 +198,11 @@ void ventilation_fan_track(ventilation_fan_state *s, ventilation_fan_real y, ven
     ventilation_fan_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = ventilation_fan_prepare(s, &y, &r, &sample);
-    if (!ventilation_fan_isfinite(u_applied)) {
+    if (!(ventilation_fan_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
-    status |= ventilation_fan_commit(s, &sample, y, r, u_applied, 0);
+    status |= ventilation_fan_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

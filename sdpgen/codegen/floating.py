@@ -25,6 +25,9 @@ from .printer import CPrinter
 from .render import GeneratedSources, render
 from .routine import Limits, Routine, Statement, comment_safe, design_summary, shared_fields
 
+# The largest finite value of each real type (IEEE 754 binary32 and binary64).
+_LARGEST = {"float": (2.0 - 2.0**-23) * 2.0**127, "double": (2.0 - 2.0**-52) * 2.0**1023}
+
 __all__ = ["Table", "GainArray", "FloatRoutine", "controller_routine", "gains_locals", "generate_sources", "render_routine"]
 
 
@@ -59,6 +62,7 @@ class FloatRoutine(Routine):
     gain_arrays: tuple[GainArray, ...]  # what NAME_finite loops over (the divisor is checked last)
     prediction: str  # C expression: the model's one-step prediction of y_k
     increment: str  # C expression: b_tau (u_k - u_{k-1}) by the incremental law, exactly 0 at steady state
+    largest: str  # C literal of the largest finite value of the real type (the finiteness test's bound)
 
 
 def _signal_name(name: str, lag: int) -> str:
@@ -208,6 +212,7 @@ def controller_routine(design: Design) -> FloatRoutine:
         gain_arrays=(GainArray("fbar", n),) + ((GainArray("bg", tau - 1),) if tau > 1 else ()),
         prediction=CPrinter(model.real, signal_names, _table_names(model)).doprint(design.prediction),
         increment=CPrinter(model.real, law_names).doprint(design.increment),
+        largest=literal(_LARGEST[model.real]),
     )
 
 
