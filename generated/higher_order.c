@@ -207,6 +207,8 @@ void higher_order_init_at(higher_order_state *s, higher_order_real y0, higher_or
     } else if (!higher_order_settle(s, y0, u0, &sample)) {
         higher_order_init(s);
         s->status = HIGHER_ORDER_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

@@ -177,6 +177,8 @@ void hydraulic_manipulator_init_at(hydraulic_manipulator_state *s, hydraulic_man
     } else if (!hydraulic_manipulator_settle(s, y0, u0, &sample)) {
         hydraulic_manipulator_init(s);
         s->status = HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

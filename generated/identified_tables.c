@@ -274,6 +274,8 @@ void identified_tables_init_at(identified_tables_state *s, identified_tables_rea
     } else if (!identified_tables_settle(s, y0, u0, &sample)) {
         identified_tables_init(s);
         s->status = IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

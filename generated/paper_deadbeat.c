@@ -198,6 +198,8 @@ void paper_deadbeat_init_at(paper_deadbeat_state *s, paper_deadbeat_real y0, pap
     } else if (!paper_deadbeat_settle(s, y0, u0, &sample)) {
         paper_deadbeat_init(s);
         s->status = PAPER_DEADBEAT_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

@@ -198,6 +198,8 @@ void paper_example_init_at(paper_example_state *s, paper_example_real y0, paper_
     } else if (!paper_example_settle(s, y0, u0, &sample)) {
         paper_example_init(s);
         s->status = PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

@@ -198,6 +198,8 @@ void paper_example_float_init_at(paper_example_float_state *s, paper_example_flo
     } else if (!paper_example_float_settle(s, y0, u0, &sample)) {
         paper_example_float_init(s);
         s->status = PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

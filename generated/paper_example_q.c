@@ -254,6 +254,8 @@ static paper_example_q_int paper_example_q_from_real(double value, double scale)
         ++whole;
     } else if (rest <= -0.5) {
         --whole;
+    } else {
+        /* already the nearest */
     }
     return whole;
 }

@@ -193,6 +193,8 @@ void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, schedu
     } else if (!scheduled_fan_settle(s, y0, u0, &sample)) {
         scheduled_fan_init(s);
         s->status = SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

@@ -201,6 +201,8 @@ void short_lag_prediction_init_at(short_lag_prediction_state *s, short_lag_predi
     } else if (!short_lag_prediction_settle(s, y0, u0, &sample)) {
         short_lag_prediction_init(s);
         s->status = SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 

@@ -172,6 +172,8 @@ void ventilation_fan_init_at(ventilation_fan_state *s, ventilation_fan_real y0, 
     } else if (!ventilation_fan_settle(s, y0, u0, &sample)) {
         ventilation_fan_init(s);
         s->status = VENTILATION_FAN_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 
