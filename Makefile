@@ -6,11 +6,11 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXAMPLES := $(wildcard examples/*.toml)
 # Debian packages the tests need: compilers and checkers for the generated C,
-# the Cortex-M cross toolchain and the emulator for the target run.
-DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind
-TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind
+# the Cortex-M cross toolchain and the emulator for the target run, Frama-C (EVA).
+DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind frama-c-base
+TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind frama-c
 
-.PHONY: demo test test-fast generate firmware figures bench toolchains clean venv
+.PHONY: demo test test-fast generate firmware figures bench prove misra toolchains clean venv
 
 venv: $(STAMP)
 
@@ -58,6 +58,15 @@ bench: $(STAMP) toolchains
 # Cortex-M builds of the examples and their size report.
 firmware: $(STAMP) toolchains
 	$(BIN)/python examples/firmware/report.py --output docs/firmware.md
+
+# Frama-C EVA proofs of every example (docs/proofs.md), then the MISRA C:2012 report (docs/misra.md).
+prove: $(STAMP) toolchains
+	$(BIN)/python examples/assurance/prove.py --output docs/proofs.md
+	$(BIN)/python examples/assurance/misra.py --output docs/misra.md
+
+# The MISRA C:2012 report of generated/ alone (cppcheck's misra addon).
+misra: $(STAMP) toolchains
+	$(BIN)/python examples/assurance/misra.py --output docs/misra.md
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache .hypothesis

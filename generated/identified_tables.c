@@ -48,8 +48,8 @@ static const identified_tables_real identified_tables_table0_slope[7] = { 0.0800
 
 static identified_tables_real identified_tables_table0(identified_tables_real a)
 {
-    if (identified_tables_isnan(a) || a != a) {
-        return a; /* NaN in, NaN out (the comparison tells a static analyser what the bit test says) */
+    if (identified_tables_isnan(a) != 0) {
+        return a; /* NaN in, NaN out */
     }
     if (a <= identified_tables_table0_x[0]) {
         return identified_tables_table0_v[0];
@@ -80,8 +80,8 @@ static const identified_tables_real identified_tables_table1_slope[4] = { -0.400
 
 static identified_tables_real identified_tables_table1(identified_tables_real a)
 {
-    if (identified_tables_isnan(a) || a != a) {
-        return a; /* NaN in, NaN out (the comparison tells a static analyser what the bit test says) */
+    if (identified_tables_isnan(a) != 0) {
+        return a; /* NaN in, NaN out */
     }
     if (a <= identified_tables_table1_x[0]) {
         return identified_tables_table1_v[0];
@@ -106,8 +106,8 @@ static const identified_tables_real identified_tables_table2_slope[5] = { 0.2000
 
 static identified_tables_real identified_tables_table2(identified_tables_real a)
 {
-    if (identified_tables_isnan(a) || a != a) {
-        return a; /* NaN in, NaN out (the comparison tells a static analyser what the bit test says) */
+    if (identified_tables_isnan(a) != 0) {
+        return a; /* NaN in, NaN out */
     }
     if (a <= identified_tables_table2_x[0]) {
         return identified_tables_table2_v[0];

@@ -8,7 +8,7 @@ Messages follow one shape: ``FILE: FIELD: what is wrong (expected ..., got ...)`
 
 from __future__ import annotations
 
-__all__ = ["SdpgenError", "SpecError", "DesignError", "BuildError", "OutputError", "UsageError"]
+__all__ = ["SdpgenError", "SpecError", "DesignError", "BuildError", "OutputError", "UsageError", "ToolMissingError"]
 
 
 class SdpgenError(Exception):
@@ -33,6 +33,10 @@ class OutputError(SdpgenError, OSError):
 
 class UsageError(SdpgenError, ValueError):
     """A command-line option is malformed."""
+
+
+class ToolMissingError(SdpgenError, RuntimeError):
+    """An external tool a command needs (e.g. frama-c for ``sdpgen prove``) is not installed."""
 
 
 def located(source: str, field: str, what: str) -> str:

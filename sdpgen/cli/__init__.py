@@ -27,12 +27,13 @@ from .codes import EXIT_BAD_INPUT, EXIT_BUILD_FAILED, EXIT_INTERNAL_ERROR, EXIT_
 from .controller_commands import add_generate, add_show, add_verify
 from .identification_commands import add_validate
 from .identify_command import add_identify
+from .prove_command import add_prove
 
 __all__ = ["main", "console", "EXIT_OK", "EXIT_OUT_OF_TOLERANCE", "EXIT_BAD_INPUT", "EXIT_BUILD_FAILED", "EXIT_INTERNAL_ERROR"]
 
 #: The subcommands, in the order ``sdpgen --help`` lists them.
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    add_generate, add_verify, add_show, add_simulate, add_linearize, add_montecarlo, add_scan, add_identify, add_validate,
+    add_generate, add_verify, add_show, add_simulate, add_linearize, add_montecarlo, add_scan, add_identify, add_validate, add_prove,
 )
 
 
@@ -40,7 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sdpgen",
         description="Nonlinear SDP/PIP pole assignment: model file -> verified C99 controller.",
-        epilog="Exit codes: 0 success, 1 verification out of tolerance, 2 bad input, 3 build failure, 4 internal error.",
+        epilog="Exit codes: 0 success, 1 verification out of tolerance (prove: not proven), 2 bad input, 3 build failure, 4 internal error.",
     )
     parser.add_argument("--version", action="version", version=f"sdpgen {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")

@@ -30,7 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("compile",),
     ("sim",),
     ("pipeline",),
-    ("verify", "analysis", "identification", "testing"),
+    ("verify", "analysis", "identification", "testing", "prove"),
     ("pytest_plugin", "cli"),
 )
 RANK = {unit: rank for rank, units in enumerate(LAYERS) for unit in units}

@@ -1,0 +1,65 @@
+"""``prove``: Frama-C EVA over the generated controller (absence of run-time errors and the driver's properties)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..prove import Proof, prove
+from ..spec import REAL_TYPES, Spec, with_real
+from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
+from .controller_commands import REAL_HELP
+
+__all__ = ["add_prove", "proof_text"]
+
+
+def add_prove(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "prove",
+        help="prove the generated C free of run-time errors with Frama-C EVA",
+        description=(
+            "Generate the C into a build directory, write a driver that calls every entry point "
+            "(init, init_at, step, track, status; the conversions of a fixed-point build) with every input "
+            "of its type (NaN and the infinities included) for 1000 samples, and run frama-c -eva -eva-precision 2. "
+            "Passes (exit 0) when EVA raises no alarm and proves every property: u finite, u within the limits, "
+            "the rate limit, every stored value finite; exit 1 otherwise."
+        ),
+    )
+    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.set_defaults(run=run_prove)
+
+
+def run_prove(arguments: argparse.Namespace, spec: Spec) -> int:
+    proof = prove(with_real(spec, arguments.real))
+    if arguments.json:
+        print(json.dumps(proof.as_dict(), sort_keys=True, allow_nan=False))
+    else:
+        sys.stdout.write(proof_text(proof))
+    return EXIT_OK if proof.proven else EXIT_OUT_OF_TOLERANCE
+
+
+def proof_text(proof: Proof) -> str:
+    """The human-readable report of ``proof``: a verdict line, the alarms, then each kind of property."""
+    verdict = "PROVEN" if proof.proven else "NOT PROVEN"
+    lines = [
+        f"{proof.model} ({proof.real}): {verdict}: {len(proof.alarms)} alarms, "
+        f"{proof.count('valid')} of {len(proof.properties)} properties valid "
+        f"(EVA -eva-precision 2, {proof.steps} samples, {proof.seconds:.1f} s)"
+    ]
+    if not proof.completed:
+        lines.append("  the analysis did not complete (or its log was not understood): nothing is proven")
+    lines += [f"  alarm {alarm.file}:{alarm.line}: {alarm.text}" for alarm in proof.alarms]
+    groups: dict[str, list[str]] = {}
+    for result in proof.properties:
+        kind = "state_finite" if result.name.startswith("state_finite_") else result.name
+        groups.setdefault(kind, []).append(result.status)
+    for kind, statuses in groups.items():
+        shown = statuses[0] if len(set(statuses)) == 1 else ", ".join(f"{statuses.count(s)} {s}" for s in ("valid", "unknown", "invalid") if s in statuses)
+        count = f" ({len(statuses)} values)" if kind == "state_finite" else ""
+        lines.append(f"  {kind}{count}: {shown}")
+    if proof.real == "fixed":
+        lines.append(f"  no signed overflow: {'valid' if proof.completed and not proof.alarms else 'not proven'} (EVA's overflow alarms)")
+    return "\n".join(lines) + "\n"
