@@ -47,14 +47,18 @@ over all of them:
 * **no run-time error** in the controller: no alarm, i.e. no undefined
   behaviour EVA checks for — out-of-bounds access, uninitialised read, invalid
   pointer, division by zero, signed integer overflow (the fixed-point build:
-  saturation is code, never a wrap), a float-to-int conversion out of range
-  (the direct index of a lookup table);
+  saturation is code, never a wrap), a shift of a negative value (a right
+  shift is only implementation-defined, and checked too), a float-to-int
+  conversion out of range (the direct index of a lookup table);
 * `u_finite`: the u of `NAME_step` is finite, whatever came in;
 * `u_within_limits`: u within [u_min, u_max] where limits are set;
 * `u_rate`: u within du_max of the last applied u where a rate limit is set
   (compared with the bound as the C computes it, rounded; with magnitude
   limits too, when the last applied u is within them, since the magnitude
-  limit wins);
+  limit wins). This one relates two values, u and the last applied u, and
+  EVA's floating-point domains are non-relational: on a model with du_max it
+  stays *unknown*, and `sdpgen prove` says so (exit 1). No example has a rate
+  limit;
 * `state_finite_*`: every stored value of `NAME_state` (histories, stored SDP
   values, the previous gains, the last command, the design response) is
   finite after every call — the header's "no value in it is ever non-finite".
@@ -107,7 +111,7 @@ def _row(proof: Proof) -> str:
     verdict = "proven" if proof.proven else "**not proven**"
     return (
         f"| `{proof.model}` | {proof.real} | {verdict} | {len(proof.alarms)} | "
-        f"{proof.count('valid')} / {len(proof.properties)} | {proof.seconds:.1f} |"
+        f"{proof.count('valid')} / {len(proof.properties)} | {proof.cpu_seconds:.1f} | {proof.seconds:.1f} |"
     )
 
 
@@ -133,9 +137,11 @@ def report(proofs: list[Proof]) -> str:
     lines = [
         "## Results", "",
         f"{sum(p.proven for p in proofs)} of {len(proofs)} controllers proven. "
-        "Time: wall time of the EVA run on the machine that wrote this page.", "",
-        "| model | real | verdict | alarms | properties valid | EVA time (s) |",
-        "|---|---|---|---|---|---|",
+        "Times: frama-c's CPU time and the EVA run's wall time on the machine that wrote this page "
+        "(two runs at a time; a fixed-point build without limits asserts no property: its proof is the absence of "
+        "alarms, overflow included).", "",
+        "| model | real | verdict | alarms | properties valid | CPU (s) | wall (s) |",
+        "|---|---|---|---|---|---|---|",
     ]
     lines += [_row(proof) for proof in proofs]
     lines.append("")
@@ -159,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         proofs = list(pool.map(_prove_file, paths))
     for proof in proofs:
         print(f"{proof.model} ({proof.real}): {'proven' if proof.proven else 'NOT PROVEN'}, "
-              f"{len(proof.alarms)} alarms, {proof.count('valid')}/{len(proof.properties)} valid, {proof.seconds:.1f} s")
+              f"{len(proof.alarms)} alarms, {proof.count('valid')}/{len(proof.properties)} valid, {proof.cpu_seconds:.1f} s CPU")
     print(f"wrote {write_text(arguments.output, report(proofs))}")
     return 0 if all(proof.proven for proof in proofs) else 1
 

@@ -47,7 +47,7 @@ def proof_text(proof: Proof) -> str:
     lines = [
         f"{proof.model} ({proof.real}): {verdict}: {len(proof.alarms)} alarms, "
         f"{proof.count('valid')} of {len(proof.properties)} properties valid "
-        f"(EVA -eva-precision 2, {proof.steps} samples, {proof.seconds:.1f} s)"
+        f"(EVA -eva-precision 2, {proof.steps} samples, {proof.cpu_seconds:.1f} s CPU)"
     ]
     if not proof.completed:
         lines.append("  the analysis did not complete (or its log was not understood): nothing is proven")

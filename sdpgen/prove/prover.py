@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import resource
 import shutil
 import subprocess
 import tempfile
@@ -49,6 +50,7 @@ class Proof:
     properties: tuple[PropertyResult, ...]
     completed: bool  # EVA analysed the whole driver and printed its summary
     seconds: float  # wall time of the EVA run
+    cpu_seconds: float  # CPU time (user + system) of the frama-c process
     command: tuple[str, ...] = field(default=())  # the frama-c command (file names relative to its build directory)
 
     @property
@@ -75,6 +77,7 @@ class Proof:
             "unknown": self.count("unknown"),
             "invalid": self.count("invalid"),
             "seconds": round(self.seconds, 3),
+            "cpu_seconds": round(self.cpu_seconds, 3),
             "command": " ".join(self.command),
         }
 
@@ -146,7 +149,7 @@ def _run(frama_c: str, directory: Path, routine: Routine, sources: GeneratedSour
     report = directory / f"{routine.name}_eva_report.csv"
     report.unlink(missing_ok=True)
     command = eva_command(frama_c, driver_name, sources.source_name, report.name)
-    started = time.perf_counter()
+    started, children = time.perf_counter(), _children_cpu()
     try:
         # frama-c resolves relative file names against $PWD, not the working directory
         environment = {**os.environ, "PWD": str(directory.resolve())}
@@ -155,7 +158,7 @@ def _run(frama_c: str, directory: Path, routine: Routine, sources: GeneratedSour
         )
     except subprocess.TimeoutExpired:
         raise BuildError(f"{' '.join(command)}: frama-c did not finish within {_TIMEOUT_SECONDS} s") from None
-    seconds = time.perf_counter() - started
+    seconds, cpu_seconds = time.perf_counter() - started, _children_cpu() - children
     log = completed.stdout + completed.stderr
     if completed.returncode != 0 or not report.exists():
         quoted = " | ".join([line for line in log.splitlines() if line.strip()][-_QUOTED_LINES:])
@@ -163,7 +166,13 @@ def _run(frama_c: str, directory: Path, routine: Routine, sources: GeneratedSour
     outcome = _outcome(log, report.read_text(encoding="utf-8"), driver_name)
     results = tuple(PropertyResult(p.name, p.meaning, outcome.statuses.get(p.line, "unknown")) for p in driver.properties)
     shown = ("frama-c", *EVA_OPTIONS, driver_name, sources.source_name)
-    return Proof(routine.name, real, steps, outcome.alarms, results, outcome.completed, seconds, shown)
+    return Proof(routine.name, real, steps, outcome.alarms, results, outcome.completed, seconds, cpu_seconds, shown)
+
+
+def _children_cpu() -> float:
+    """CPU seconds of this process's finished children (the frama-c run, when it is the only one)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _outcome(log: str, report: str, driver_name: str) -> EvaOutcome:
