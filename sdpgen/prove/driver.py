@@ -178,14 +178,14 @@ def driver_source(routine: Routine, real: str, steps: int = 1000) -> Driver:
     ]
     if floating:
         lines.append("            /*@ assert u_finite: \\is_finite(u); */")
-        properties.append(Property("u_finite", "u of NAME_step is finite"))
+        properties.append(Property("u_finite", f"u of {N}_step is finite"))
     def within(value: str) -> list[str]:
         return ([f"u_min <= {value}"] if limits.lower is not None else []) + ([f"{value} <= u_max"] if limits.upper is not None else [])
 
     bounds = within("u")
     if bounds:
         lines.append(f"            /*@ assert u_within_limits: {' && '.join(bounds)}; */")
-        properties.append(Property("u_within_limits", "u of NAME_step within [u_min, u_max]"))
+        properties.append(Property("u_within_limits", f"u of {N}_step within [u_min, u_max]"))
     if limits.rate is not None:
         premise = within("u_last")
         condition = "u_last - du_max <= u && u <= u_last + du_max"
@@ -194,7 +194,7 @@ def driver_source(routine: Routine, real: str, steps: int = 1000) -> Driver:
             condition = f"{rounding}(\\NearestEven, u_last - du_max) <= u && u <= {rounding}(\\NearestEven, u_last + du_max)"
         text = f"({' && '.join(premise)}) ==> ({condition})" if premise else condition
         lines.append(f"            /*@ assert u_rate: {text}; */")
-        properties.append(Property("u_rate", "u of NAME_step within du_max of the last applied u"))
+        properties.append(Property("u_rate", f"u of {N}_step within du_max of the last applied u"))
     lines += [
         "            break;",
         "        case 1:",
