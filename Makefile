@@ -7,14 +7,14 @@ STAMP := $(VENV)/.installed
 EXAMPLES := $(wildcard examples/*.toml)
 # Debian packages the tests need: compilers and checkers for the generated C,
 # the Cortex-M cross toolchain and the emulator for the target run, CMake for
-# the starter project and the CMake module.
-DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind cmake
-TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind cmake
+# the starter project and the CMake module, Frama-C (EVA) for the proofs.
+DEBIAN_PACKAGES := gcc clang cppcheck gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind cmake frama-c-base
+TOOLS := gcc clang cppcheck arm-none-eabi-gcc qemu-system-arm valgrind cmake frama-c
 # The Python API reference (make docs): the public modules, into the build folder (not checked in).
 DOCS_DIR := build/docs/api
 DOCS_MODULES := sdpgen sdpgen.pytest_plugin
 
-.PHONY: demo test test-fast generate firmware figures bench docs toolchains clean venv
+.PHONY: demo test test-fast generate firmware figures bench docs prove misra toolchains clean venv
 
 venv: $(STAMP)
 
@@ -71,6 +71,15 @@ docs: $(STAMP)
 	rm -rf $(DOCS_DIR)
 	$(BIN)/python -W error -m pdoc --docformat numpy --no-show-source -o $(DOCS_DIR) $(DOCS_MODULES)
 	@echo "wrote $(DOCS_DIR)/index.html"
+
+# Frama-C EVA proofs of every example (docs/proofs.md), then the MISRA C:2012 report (docs/misra.md).
+prove: $(STAMP) toolchains
+	$(BIN)/python examples/assurance/prove.py --output docs/proofs.md
+	$(BIN)/python examples/assurance/misra.py --output docs/misra.md
+
+# The MISRA C:2012 report of generated/ alone (cppcheck's misra addon).
+misra: $(STAMP) toolchains
+	$(BIN)/python examples/assurance/misra.py --output docs/misra.md
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache .hypothesis

@@ -47,12 +47,12 @@ static unsigned tank_sqrt_condition(const tank_sqrt_state *s, tank_sqrt_real *y,
 {
     unsigned status = 0u;
     (void)sample;
-    if (!tank_sqrt_isfinite(*y)) {
+    if (!(tank_sqrt_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
         const tank_sqrt_real predicted = -s->sdp[0][0]*s->y[0] + s->sdp[1][0]*s->u[0];
-        *y = tank_sqrt_isfinite(predicted) ? predicted : s->y[0];
+        *y = (tank_sqrt_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
         status |= TANK_SQRT_STATUS_INPUT_FAULT;
     }
-    if (!tank_sqrt_isfinite(*r)) {
+    if (!(tank_sqrt_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
         *r = s->r;
         status |= TANK_SQRT_STATUS_INPUT_FAULT;
     }
@@ -78,18 +78,6 @@ static void tank_sqrt_gains(const tank_sqrt_state *s, tank_sqrt_real y, tank_sqr
     sample->gains.divisor = b_k1;
 }
 
-/* 1 if every gain is finite. */
-static int tank_sqrt_finite(const tank_sqrt_gain_set *g)
-{
-    int i;
-    for (i = 0; i < 1; ++i) {
-        if (!tank_sqrt_isfinite(g->fbar[i])) {
-            return 0;
-        }
-    }
-    return tank_sqrt_isfinite(g->divisor);
-}
-
 /* Conditioned inputs, the sample's gains, and pole assignability (section 3.1):
  * where |b_tau| < b_min, the previous sample's gains are applied instead. */
 static unsigned tank_sqrt_prepare(const tank_sqrt_state *s, tank_sqrt_real *y, tank_sqrt_real *r, tank_sqrt_sample *sample)
@@ -104,31 +92,23 @@ static unsigned tank_sqrt_prepare(const tank_sqrt_state *s, tank_sqrt_real *y, t
 }
 
 /* Store the sample: histories shift and this sample's gains become the previous ones.
- * A non-finite value never enters the state; "trusted" says the step already proved
- * every new value finite. */
-static unsigned tank_sqrt_commit(tank_sqrt_state *s, const tank_sqrt_sample *sample, tank_sqrt_real y, tank_sqrt_real r, tank_sqrt_real u, int trusted)
+ * A non-finite value never enters the state: each new value is tested before it is stored. */
+static unsigned tank_sqrt_commit(tank_sqrt_state *s, const tank_sqrt_sample *sample, tank_sqrt_real y, tank_sqrt_real r, tank_sqrt_real u)
 {
     unsigned status = 0u;
     int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (trusted) {
-        for (j = 0; j < 2; ++j) {
+    for (j = 0; j < 2; ++j) {
+        if (tank_sqrt_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
             s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
-    } else {
-        for (j = 0; j < 2; ++j) {
-            if (tank_sqrt_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
-            }
-        }
-        if (tank_sqrt_finite(&sample->gains)) {
-            s->previous = sample->gains;
         } else {
             status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
         }
+    }
+    if (tank_sqrt_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && tank_sqrt_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+        s->previous = sample->gains;
+    } else {
+        status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
     s->u[0] = u;
@@ -139,6 +119,7 @@ static unsigned tank_sqrt_commit(tank_sqrt_state *s, const tank_sqrt_sample *sam
 /* The state after an infinite run at y = y0, u = u0, r = y0 (and the sample's signals); 0 if it is not finite. */
 static int tank_sqrt_settle(tank_sqrt_state *s, tank_sqrt_real y0, tank_sqrt_real u0, tank_sqrt_sample *sample)
 {
+    const tank_sqrt_gain_set cleared = {0}; /* what a non-finite gain set is replaced by */
     int finite = 1;
     int i;
     int j;
@@ -157,7 +138,8 @@ static int tank_sqrt_settle(tank_sqrt_state *s, tank_sqrt_real y0, tank_sqrt_rea
     /* first pass: the SDPs at the constant state */
     tank_sqrt_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!tank_sqrt_isfinite(sample->sdp[j])) {
+        if (!(tank_sqrt_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+            sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
         for (i = 0; i < 1; ++i) {
@@ -167,8 +149,12 @@ static int tank_sqrt_settle(tank_sqrt_state *s, tank_sqrt_real y0, tank_sqrt_rea
     /* second pass: the gains with every shift at the constant state */
     tank_sqrt_gains(s, y0, sample);
     s->previous = sample->gains;
+    if (!(tank_sqrt_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && tank_sqrt_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+        s->previous = cleared; /* never stored: init_at falls back to init */
+        finite = 0;
+    }
     s->status = 0u;
-    return finite && tank_sqrt_finite(&sample->gains);
+    return finite;
 }
 
 void tank_sqrt_init(tank_sqrt_state *s)
@@ -180,12 +166,14 @@ void tank_sqrt_init(tank_sqrt_state *s)
 void tank_sqrt_init_at(tank_sqrt_state *s, tank_sqrt_real y0, tank_sqrt_real u0)
 {
     tank_sqrt_sample sample = {0}; /* every member defined before use */
-    if (!(tank_sqrt_isfinite(y0) && tank_sqrt_isfinite(u0))) {
+    if (!(tank_sqrt_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && tank_sqrt_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
         tank_sqrt_init(s);
         s->status = TANK_SQRT_STATUS_INPUT_FAULT;
     } else if (!tank_sqrt_settle(s, y0, u0, &sample)) {
         tank_sqrt_init(s);
         s->status = TANK_SQRT_STATUS_NUMERIC_FAULT;
+    } else {
+        /* settled at the operating point (status cleared) */
     }
 }
 
@@ -194,19 +182,17 @@ tank_sqrt_real tank_sqrt_step(tank_sqrt_state *s, tank_sqrt_real y, tank_sqrt_re
     tank_sqrt_sample sample = {0}; /* every member defined before use */
     unsigned status;
     tank_sqrt_real u;
-    int trusted;
     status = tank_sqrt_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.16000000000000003*(r - y) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
-    trusted = tank_sqrt_isfinite(u) && tank_sqrt_isfinite(sample.gains.divisor) && !(status & TANK_SQRT_STATUS_GAINS_HELD);
-    if (!tank_sqrt_isfinite(u)) {
+    if (!(tank_sqrt_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
         u = s->u[0];
         status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
     }
     if (u > 5.0) { u = 5.0; status |= TANK_SQRT_STATUS_U_LIMIT; }
     if (u < 0.0) { u = 0.0; status |= TANK_SQRT_STATUS_U_LIMIT; }
-    status |= tank_sqrt_commit(s, &sample, y, r, u, trusted);
+    status |= tank_sqrt_commit(s, &sample, y, r, u);
     s->status = status;
     return u;
 }
@@ -216,11 +202,11 @@ void tank_sqrt_track(tank_sqrt_state *s, tank_sqrt_real y, tank_sqrt_real r, tan
     tank_sqrt_sample sample = {0}; /* every member defined before use */
     unsigned status;
     status = tank_sqrt_prepare(s, &y, &r, &sample);
-    if (!tank_sqrt_isfinite(u_applied)) {
+    if (!(tank_sqrt_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
         u_applied = s->u[0];
         status |= TANK_SQRT_STATUS_INPUT_FAULT;
     }
-    status |= tank_sqrt_commit(s, &sample, y, r, u_applied, 0);
+    status |= tank_sqrt_commit(s, &sample, y, r, u_applied);
     s->status = status;
 }
 

@@ -31,7 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("sim",),
     ("pipeline",),
     ("target",),
-    ("verify", "analysis", "identification", "testing"),
+    ("verify", "analysis", "identification", "testing", "prove"),
     ("pytest_plugin", "cli"),
 )
 RANK = {unit: rank for rank, units in enumerate(LAYERS) for unit in units}
