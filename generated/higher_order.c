@@ -127,7 +127,14 @@ static unsigned higher_order_prepare(const higher_order_state *s, higher_order_r
     unsigned status = higher_order_condition(s, y, r, sample);
     higher_order_gains(s, *y, sample);
     if (!(!higher_order_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.fbar[1] = s->previous.fbar[1];
+        sample->gains.fbar[2] = s->previous.fbar[2];
+        sample->gains.fbar[3] = s->previous.fbar[3];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.bg[1] = s->previous.bg[1];
+        sample->gains.bg[2] = s->previous.bg[2];
+        sample->gains.divisor = s->previous.divisor;
         status |= HIGHER_ORDER_STATUS_GAINS_HELD;
     }
     return status;
@@ -139,41 +146,82 @@ static unsigned higher_order_prepare(const higher_order_state *s, higher_order_r
 static unsigned higher_order_commit(higher_order_state *s, const higher_order_sample *sample, higher_order_real y, higher_order_real r, higher_order_real u, int trusted)
 {
     unsigned status = 0u;
-    int i;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    s->sdp[0][3] = s->sdp[0][2];
+    s->sdp[0][2] = s->sdp[0][1];
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[1][3] = s->sdp[1][2];
+    s->sdp[1][2] = s->sdp[1][1];
+    s->sdp[1][1] = s->sdp[1][0];
+    s->sdp[2][3] = s->sdp[2][2];
+    s->sdp[2][2] = s->sdp[2][1];
+    s->sdp[2][1] = s->sdp[2][0];
+    s->sdp[3][3] = s->sdp[3][2];
+    s->sdp[3][2] = s->sdp[3][1];
+    s->sdp[3][1] = s->sdp[3][0];
+    s->sdp[4][3] = s->sdp[4][2];
+    s->sdp[4][2] = s->sdp[4][1];
+    s->sdp[4][1] = s->sdp[4][0];
     if (trusted) {
-        for (j = 0; j < 5; ++j) {
-            for (i = 3; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
+        s->sdp[0][0] = sample->sdp[0];
+        s->sdp[1][0] = sample->sdp[1];
+        s->sdp[2][0] = sample->sdp[2];
+        s->sdp[3][0] = sample->sdp[3];
+        s->sdp[4][0] = sample->sdp[4];
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.fbar[1] = sample->gains.fbar[1];
+        s->previous.fbar[2] = sample->gains.fbar[2];
+        s->previous.fbar[3] = sample->gains.fbar[3];
+        s->previous.bg[0] = sample->gains.bg[0];
+        s->previous.bg[1] = sample->gains.bg[1];
+        s->previous.bg[2] = sample->gains.bg[2];
+        s->previous.divisor = sample->gains.divisor;
     } else {
-        for (j = 0; j < 5; ++j) {
-            for (i = 3; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (higher_order_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
-            }
+        if (higher_order_isfinite(sample->sdp[0])) {
+            s->sdp[0][0] = sample->sdp[0];
+        } else {
+            status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
+        }
+        if (higher_order_isfinite(sample->sdp[1])) {
+            s->sdp[1][0] = sample->sdp[1];
+        } else {
+            status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
+        }
+        if (higher_order_isfinite(sample->sdp[2])) {
+            s->sdp[2][0] = sample->sdp[2];
+        } else {
+            status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
+        }
+        if (higher_order_isfinite(sample->sdp[3])) {
+            s->sdp[3][0] = sample->sdp[3];
+        } else {
+            status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
+        }
+        if (higher_order_isfinite(sample->sdp[4])) {
+            s->sdp[4][0] = sample->sdp[4];
+        } else {
+            status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
         }
         if (higher_order_finite(&sample->gains)) {
-            s->previous = sample->gains;
+            s->previous.fbar[0] = sample->gains.fbar[0];
+            s->previous.fbar[1] = sample->gains.fbar[1];
+            s->previous.fbar[2] = sample->gains.fbar[2];
+            s->previous.fbar[3] = sample->gains.fbar[3];
+            s->previous.bg[0] = sample->gains.bg[0];
+            s->previous.bg[1] = sample->gains.bg[1];
+            s->previous.bg[2] = sample->gains.bg[2];
+            s->previous.divisor = sample->gains.divisor;
         } else {
             status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
         }
     }
-    for (i = 3; i > 0; --i) {
-        s->y[i] = s->y[i - 1];
-    }
+    s->y[3] = s->y[2];
+    s->y[2] = s->y[1];
+    s->y[1] = s->y[0];
     s->y[0] = y;
-    for (i = 3; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[3] = s->u[2];
+    s->u[2] = s->u[1];
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->r = r;
     return status;
@@ -234,7 +282,7 @@ void higher_order_init_at(higher_order_state *s, higher_order_real y0, higher_or
 
 higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, higher_order_real r)
 {
-    higher_order_sample sample = {0}; /* every member defined before use */
+    higher_order_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     higher_order_real u;
     int trusted;
@@ -254,7 +302,7 @@ higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, 
 
 void higher_order_track(higher_order_state *s, higher_order_real y, higher_order_real r, higher_order_real u_applied)
 {
-    higher_order_sample sample = {0}; /* every member defined before use */
+    higher_order_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = higher_order_prepare(s, &y, &r, &sample);
     if (!higher_order_isfinite(u_applied)) {

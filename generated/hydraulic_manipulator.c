@@ -100,7 +100,9 @@ static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state 
     unsigned status = hydraulic_manipulator_condition(s, y, r, sample);
     hydraulic_manipulator_gains(s, *y, sample);
     if (!(!hydraulic_manipulator_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.divisor = s->previous.divisor;
         status |= HYDRAULIC_MANIPULATOR_STATUS_GAINS_HELD;
     }
     return status;
@@ -112,38 +114,29 @@ static unsigned hydraulic_manipulator_prepare(const hydraulic_manipulator_state 
 static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, const hydraulic_manipulator_sample *sample, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u, int trusted)
 {
     unsigned status = 0u;
-    int i;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    s->sdp[0][1] = s->sdp[0][0];
     if (trusted) {
-        for (j = 0; j < 1; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
+        s->sdp[0][0] = sample->sdp[0];
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.bg[0] = sample->gains.bg[0];
+        s->previous.divisor = sample->gains.divisor;
     } else {
-        for (j = 0; j < 1; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (hydraulic_manipulator_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
-            }
+        if (hydraulic_manipulator_isfinite(sample->sdp[0])) {
+            s->sdp[0][0] = sample->sdp[0];
+        } else {
+            status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
         }
         if (hydraulic_manipulator_finite(&sample->gains)) {
-            s->previous = sample->gains;
+            s->previous.fbar[0] = sample->gains.fbar[0];
+            s->previous.bg[0] = sample->gains.bg[0];
+            s->previous.divisor = sample->gains.divisor;
         } else {
             status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
         }
     }
     s->y[0] = y;
-    for (i = 1; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->r = r;
     return status;
@@ -204,7 +197,7 @@ void hydraulic_manipulator_init_at(hydraulic_manipulator_state *s, hydraulic_man
 
 hydraulic_manipulator_real hydraulic_manipulator_step(hydraulic_manipulator_state *s, hydraulic_manipulator_real y, hydraulic_manipulator_real r)
 {
-    hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
+    hydraulic_manipulator_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     hydraulic_manipulator_real u;
     int trusted;
@@ -226,7 +219,7 @@ hydraulic_manipulator_real hydraulic_manipulator_step(hydraulic_manipulator_stat
 
 void hydraulic_manipulator_track(hydraulic_manipulator_state *s, hydraulic_manipulator_real y, hydraulic_manipulator_real r, hydraulic_manipulator_real u_applied)
 {
-    hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
+    hydraulic_manipulator_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = hydraulic_manipulator_prepare(s, &y, &r, &sample);
     if (!hydraulic_manipulator_isfinite(u_applied)) {

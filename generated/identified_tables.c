@@ -194,7 +194,10 @@ static unsigned identified_tables_prepare(const identified_tables_state *s, iden
     unsigned status = identified_tables_condition(s, y, r, sample);
     identified_tables_gains(s, *y, sample);
     if (!(!identified_tables_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.fbar[1] = s->previous.fbar[1];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.divisor = s->previous.divisor;
         status |= IDENTIFIED_TABLES_STATUS_GAINS_HELD;
     }
     return status;
@@ -206,41 +209,46 @@ static unsigned identified_tables_prepare(const identified_tables_state *s, iden
 static unsigned identified_tables_commit(identified_tables_state *s, const identified_tables_sample *sample, identified_tables_real y, identified_tables_real r, identified_tables_real u, int trusted)
 {
     unsigned status = 0u;
-    int i;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[1][1] = s->sdp[1][0];
+    s->sdp[2][1] = s->sdp[2][0];
     if (trusted) {
-        for (j = 0; j < 3; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
+        s->sdp[0][0] = sample->sdp[0];
+        s->sdp[1][0] = sample->sdp[1];
+        s->sdp[2][0] = sample->sdp[2];
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.fbar[1] = sample->gains.fbar[1];
+        s->previous.bg[0] = sample->gains.bg[0];
+        s->previous.divisor = sample->gains.divisor;
     } else {
-        for (j = 0; j < 3; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (identified_tables_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
-            }
+        if (identified_tables_isfinite(sample->sdp[0])) {
+            s->sdp[0][0] = sample->sdp[0];
+        } else {
+            status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
+        }
+        if (identified_tables_isfinite(sample->sdp[1])) {
+            s->sdp[1][0] = sample->sdp[1];
+        } else {
+            status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
+        }
+        if (identified_tables_isfinite(sample->sdp[2])) {
+            s->sdp[2][0] = sample->sdp[2];
+        } else {
+            status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
         }
         if (identified_tables_finite(&sample->gains)) {
-            s->previous = sample->gains;
+            s->previous.fbar[0] = sample->gains.fbar[0];
+            s->previous.fbar[1] = sample->gains.fbar[1];
+            s->previous.bg[0] = sample->gains.bg[0];
+            s->previous.divisor = sample->gains.divisor;
         } else {
             status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
         }
     }
-    for (i = 1; i > 0; --i) {
-        s->y[i] = s->y[i - 1];
-    }
+    s->y[1] = s->y[0];
     s->y[0] = y;
-    for (i = 1; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->r = r;
     return status;
@@ -301,7 +309,7 @@ void identified_tables_init_at(identified_tables_state *s, identified_tables_rea
 
 identified_tables_real identified_tables_step(identified_tables_state *s, identified_tables_real y, identified_tables_real r)
 {
-    identified_tables_sample sample = {0}; /* every member defined before use */
+    identified_tables_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     identified_tables_real u;
     int trusted;
@@ -321,7 +329,7 @@ identified_tables_real identified_tables_step(identified_tables_state *s, identi
 
 void identified_tables_track(identified_tables_state *s, identified_tables_real y, identified_tables_real r, identified_tables_real u_applied)
 {
-    identified_tables_sample sample = {0}; /* every member defined before use */
+    identified_tables_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = identified_tables_prepare(s, &y, &r, &sample);
     if (!identified_tables_isfinite(u_applied)) {

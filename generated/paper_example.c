@@ -118,7 +118,12 @@ static unsigned paper_example_prepare(const paper_example_state *s, paper_exampl
     unsigned status = paper_example_condition(s, y, r, sample);
     paper_example_gains(s, *y, sample);
     if (!(!paper_example_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.fbar[1] = s->previous.fbar[1];
+        sample->gains.fbar[2] = s->previous.fbar[2];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.bg[1] = s->previous.bg[1];
+        sample->gains.divisor = s->previous.divisor;
         status |= PAPER_EXAMPLE_STATUS_GAINS_HELD;
     }
     return status;
@@ -130,41 +135,63 @@ static unsigned paper_example_prepare(const paper_example_state *s, paper_exampl
 static unsigned paper_example_commit(paper_example_state *s, const paper_example_sample *sample, paper_example_real y, paper_example_real r, paper_example_real u, int trusted)
 {
     unsigned status = 0u;
-    int i;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    s->sdp[0][2] = s->sdp[0][1];
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[1][2] = s->sdp[1][1];
+    s->sdp[1][1] = s->sdp[1][0];
+    s->sdp[2][2] = s->sdp[2][1];
+    s->sdp[2][1] = s->sdp[2][0];
+    s->sdp[3][2] = s->sdp[3][1];
+    s->sdp[3][1] = s->sdp[3][0];
     if (trusted) {
-        for (j = 0; j < 4; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
+        s->sdp[0][0] = sample->sdp[0];
+        s->sdp[1][0] = sample->sdp[1];
+        s->sdp[2][0] = sample->sdp[2];
+        s->sdp[3][0] = sample->sdp[3];
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.fbar[1] = sample->gains.fbar[1];
+        s->previous.fbar[2] = sample->gains.fbar[2];
+        s->previous.bg[0] = sample->gains.bg[0];
+        s->previous.bg[1] = sample->gains.bg[1];
+        s->previous.divisor = sample->gains.divisor;
     } else {
-        for (j = 0; j < 4; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (paper_example_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
-            }
+        if (paper_example_isfinite(sample->sdp[0])) {
+            s->sdp[0][0] = sample->sdp[0];
+        } else {
+            status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
+        }
+        if (paper_example_isfinite(sample->sdp[1])) {
+            s->sdp[1][0] = sample->sdp[1];
+        } else {
+            status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
+        }
+        if (paper_example_isfinite(sample->sdp[2])) {
+            s->sdp[2][0] = sample->sdp[2];
+        } else {
+            status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
+        }
+        if (paper_example_isfinite(sample->sdp[3])) {
+            s->sdp[3][0] = sample->sdp[3];
+        } else {
+            status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
         }
         if (paper_example_finite(&sample->gains)) {
-            s->previous = sample->gains;
+            s->previous.fbar[0] = sample->gains.fbar[0];
+            s->previous.fbar[1] = sample->gains.fbar[1];
+            s->previous.fbar[2] = sample->gains.fbar[2];
+            s->previous.bg[0] = sample->gains.bg[0];
+            s->previous.bg[1] = sample->gains.bg[1];
+            s->previous.divisor = sample->gains.divisor;
         } else {
             status |= PAPER_EXAMPLE_STATUS_NUMERIC_FAULT;
         }
     }
-    for (i = 2; i > 0; --i) {
-        s->y[i] = s->y[i - 1];
-    }
+    s->y[2] = s->y[1];
+    s->y[1] = s->y[0];
     s->y[0] = y;
-    for (i = 2; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[2] = s->u[1];
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->r = r;
     return status;
@@ -225,7 +252,7 @@ void paper_example_init_at(paper_example_state *s, paper_example_real y0, paper_
 
 paper_example_real paper_example_step(paper_example_state *s, paper_example_real y, paper_example_real r)
 {
-    paper_example_sample sample = {0}; /* every member defined before use */
+    paper_example_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     paper_example_real u;
     int trusted;
@@ -245,7 +272,7 @@ paper_example_real paper_example_step(paper_example_state *s, paper_example_real
 
 void paper_example_track(paper_example_state *s, paper_example_real y, paper_example_real r, paper_example_real u_applied)
 {
-    paper_example_sample sample = {0}; /* every member defined before use */
+    paper_example_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = paper_example_prepare(s, &y, &r, &sample);
     if (!paper_example_isfinite(u_applied)) {

@@ -27,6 +27,28 @@ static paper_example_q_int paper_example_q_narrow(paper_example_q_wide x, unsign
     return (paper_example_q_int)x;
 }
 
+/* a * b, exact in the wide type. ARMv6-M and ARMv8-M Baseline have no 32 x 32 -> 64
+ * multiply, and (wide)a * b would call the library's 64 x 64 one: there the product
+ * is built from four 16 x 16 products of the magnitudes; elsewhere it is the compiler's. */
+static paper_example_q_wide paper_example_q_mul(paper_example_q_int a, paper_example_q_int b)
+{
+#if defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+    const uint32_t x = a < 0 ? 0u - (uint32_t)a : (uint32_t)a;
+    const uint32_t y = b < 0 ? 0u - (uint32_t)b : (uint32_t)b;
+    const uint32_t xh = x >> 16;
+    const uint32_t xl = x & 0xFFFFu;
+    const uint32_t yh = y >> 16;
+    const uint32_t yl = y & 0xFFFFu;
+    const uint32_t middle = xh * yl + xl * yh; /* x, y <= 2^31: below 2^32 */
+    const uint32_t low = xl * yl + (middle << 16);
+    const uint32_t high = xh * yh + (middle >> 16) + (low < (middle << 16) ? 1u : 0u); /* the carry out of low */
+    const uint64_t p = ((uint64_t)high << 32) | low;
+    return (a < 0) != (b < 0) ? -(paper_example_q_wide)p : (paper_example_q_wide)p;
+#else
+    return (paper_example_q_wide)a * b;
+#endif
+}
+
 /* x / 2^bits, rounded to nearest (half up); a floor shift written without
  * relying on the implementation-defined >> of negative numbers. */
 static paper_example_q_wide paper_example_q_down(paper_example_q_wide x, int bits)
@@ -82,24 +104,24 @@ static void paper_example_q_gains(const paper_example_q_state *s, paper_example_
     (void)s;
     (void)y;
     (void)status;
-    const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) * INT64_C(1073741824) + paper_example_q_down((paper_example_q_wide)y * INT32_C(1717986918), 1)), 31)); /* Q1.30 */
-    const paper_example_q_int v26 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * INT32_C(1288490189), 30), status); /* Q2.29 */
-    const paper_example_q_int v27 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[0] * v26, 30), status); /* Q3.28 */
-    const paper_example_q_int v32 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1717986918) * INT64_C(268435456) - (paper_example_q_wide)s->y[1] * INT32_C(1288490189)), 31)); /* Q3.28 */
+    const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) * INT64_C(1073741824) + paper_example_q_down(paper_example_q_mul(y, INT32_C(1717986918)), 1)), 31)); /* Q1.30 */
+    const paper_example_q_int v26 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->u[1], INT32_C(1288490189)), 30), status); /* Q2.29 */
+    const paper_example_q_int v27 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->y[0], v26), 30), status); /* Q3.28 */
+    const paper_example_q_int v32 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1717986918) * INT64_C(268435456) - paper_example_q_mul(s->y[1], INT32_C(1288490189))), 31)); /* Q3.28 */
     /* atan(x) from table 35 */
     const paper_example_q_int v35 = paper_example_q_lookup(paper_example_q_table35, 142, INT64_C(-883611252), 23, s->u[0], status); /* Q2.29 */
-    const paper_example_q_int v37 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(2147483648) + paper_example_q_down((paper_example_q_wide)INT32_C(1717986918) * v35, 3)), 32)); /* Q3.28 */
+    const paper_example_q_int v37 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(2147483648) + paper_example_q_down(paper_example_q_mul(INT32_C(1717986918), v35), 3)), 32)); /* Q3.28 */
     const paper_example_q_int v40 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1932735283) - (paper_example_q_wide)v24), 1)); /* Q2.29 */
     const paper_example_q_int v44 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)s->sdp[0][0] + (paper_example_q_wide)INT32_C(-1073741824)), 1)); /* Q2.29 */
-    const paper_example_q_int v47 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v24 * INT64_C(134217728) + (paper_example_q_wide)INT32_C(1771674010) * INT64_C(268435456) - (paper_example_q_wide)v27 * INT64_C(536870912) - paper_example_q_down((paper_example_q_wide)v40 * v44, 1)), 29), status); /* Q3.28 */
-    const paper_example_q_int v51 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1104459430) * INT64_C(262144) - paper_example_q_down((paper_example_q_wide)s->sdp[2][1] * v47, 1)), 29), status); /* Q5.26 */
+    const paper_example_q_int v47 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v24 * INT64_C(134217728) + (paper_example_q_wide)INT32_C(1771674010) * INT64_C(268435456) - (paper_example_q_wide)v27 * INT64_C(536870912) - paper_example_q_down(paper_example_q_mul(v40, v44), 1)), 29), status); /* Q3.28 */
+    const paper_example_q_int v51 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1104459430) * INT64_C(262144) - paper_example_q_down(paper_example_q_mul(s->sdp[2][1], v47), 1)), 29), status); /* Q5.26 */
     const paper_example_q_int v54 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][1] - (paper_example_q_wide)s->sdp[1][1], status); /* Q3.28 */
-    const paper_example_q_int v58 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v51 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(2111749520) * INT64_C(1048576) + paper_example_q_down((paper_example_q_wide)v47 * v54, 2) - paper_example_q_down((paper_example_q_wide)s->sdp[2][0] * v40, 3)), 27), status); /* Q4.27 */
+    const paper_example_q_int v58 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v51 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(2111749520) * INT64_C(1048576) + paper_example_q_down(paper_example_q_mul(v47, v54), 2) - paper_example_q_down(paper_example_q_mul(s->sdp[2][0], v40), 3)), 27), status); /* Q4.27 */
     const paper_example_q_int v62 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][0] - (paper_example_q_wide)s->sdp[1][0], status); /* Q3.28 */
     const paper_example_q_int v65 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)s->sdp[1][1] * INT64_C(4) - (paper_example_q_wide)s->sdp[0][1]), 2), status); /* Q3.28 */
-    const paper_example_q_int v67 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v58 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(-1542967001) * INT64_C(16777216) - (paper_example_q_wide)v32 * INT64_C(134217728) + paper_example_q_down((paper_example_q_wide)v40 * v62, 2) + paper_example_q_down((paper_example_q_wide)v47 * v65, 1)), 26), status); /* Q2.29 */
-    const paper_example_q_int v68 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][0] * v40, 29), status); /* Q3.28 */
-    const paper_example_q_int v69 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][1] * v47, 30), status); /* Q5.26 */
+    const paper_example_q_int v67 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v58 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(-1542967001) * INT64_C(16777216) - (paper_example_q_wide)v32 * INT64_C(134217728) + paper_example_q_down(paper_example_q_mul(v40, v62), 2) + paper_example_q_down(paper_example_q_mul(v47, v65), 1)), 26), status); /* Q2.29 */
+    const paper_example_q_int v68 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->sdp[3][0], v40), 29), status); /* Q3.28 */
+    const paper_example_q_int v69 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->sdp[3][1], v47), 30), status); /* Q5.26 */
     /* results */
     sample->sdp[0] = v24;
     sample->sdp[1] = v27;
@@ -119,7 +141,12 @@ static void paper_example_q_prepare(const paper_example_q_state *s, paper_exampl
 {
     paper_example_q_gains(s, y, sample, status);
     if (!((sample->gains.divisor < 0 ? -sample->gains.divisor : sample->gains.divisor) >= INT32_C(268))) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.fbar[1] = s->previous.fbar[1];
+        sample->gains.fbar[2] = s->previous.fbar[2];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.bg[1] = s->previous.bg[1];
+        sample->gains.divisor = s->previous.divisor;
         *status |= PAPER_EXAMPLE_Q_STATUS_GAINS_HELD;
     }
 }
@@ -127,22 +154,29 @@ static void paper_example_q_prepare(const paper_example_q_state *s, paper_exampl
 /* Store the sample: histories shift and this sample's gains become the previous ones. */
 static void paper_example_q_commit(paper_example_q_state *s, const paper_example_q_sample *sample, paper_example_q_int y, paper_example_q_int r, paper_example_q_int u)
 {
-    int i;
-    int j;
-    for (j = 0; j < 4; ++j) {
-        for (i = 2; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        s->sdp[j][0] = sample->sdp[j];
-    }
-    s->previous = sample->gains;
-    for (i = 2; i > 0; --i) {
-        s->y[i] = s->y[i - 1];
-    }
+    s->sdp[0][2] = s->sdp[0][1];
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[0][0] = sample->sdp[0];
+    s->sdp[1][2] = s->sdp[1][1];
+    s->sdp[1][1] = s->sdp[1][0];
+    s->sdp[1][0] = sample->sdp[1];
+    s->sdp[2][2] = s->sdp[2][1];
+    s->sdp[2][1] = s->sdp[2][0];
+    s->sdp[2][0] = sample->sdp[2];
+    s->sdp[3][2] = s->sdp[3][1];
+    s->sdp[3][1] = s->sdp[3][0];
+    s->sdp[3][0] = sample->sdp[3];
+    s->previous.fbar[0] = sample->gains.fbar[0];
+    s->previous.fbar[1] = sample->gains.fbar[1];
+    s->previous.fbar[2] = sample->gains.fbar[2];
+    s->previous.bg[0] = sample->gains.bg[0];
+    s->previous.bg[1] = sample->gains.bg[1];
+    s->previous.divisor = sample->gains.divisor;
+    s->y[2] = s->y[1];
+    s->y[1] = s->y[0];
     s->y[0] = y;
-    for (i = 2; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[2] = s->u[1];
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->r = r;
 }
@@ -197,7 +231,7 @@ void paper_example_q_init_at(paper_example_q_state *s, paper_example_q_int y0, p
 
 paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example_q_int y, paper_example_q_int r)
 {
-    paper_example_q_sample sample = {0}; /* every member defined before use */
+    paper_example_q_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned flags = 0u;
     unsigned *const status = &flags;
     paper_example_q_int u;
@@ -206,7 +240,7 @@ paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example
     paper_example_q_prepare(s, y, &sample, status);
     {
         /* incremental control law (general eq. 18), multiplied through by b_tau */
-        const paper_example_q_int v101 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)r * INT32_C(1622879163), 13) - paper_example_q_down((paper_example_q_wide)y * INT32_C(1622879163), 14) + paper_example_q_down((paper_example_q_wide)s->u[1] * s->previous.bg[0], 4) + paper_example_q_down((paper_example_q_wide)s->u[2] * s->previous.bg[1], 2) + paper_example_q_down((paper_example_q_wide)s->u[0] * s->previous.divisor, 4) + paper_example_q_down((paper_example_q_wide)s->y[0] * s->previous.fbar[0], 7) + paper_example_q_down((paper_example_q_wide)s->y[1] * s->previous.fbar[1], 5) + paper_example_q_down((paper_example_q_wide)s->y[2] * s->previous.fbar[2], 4) - paper_example_q_down((paper_example_q_wide)s->u[0] * sample.gains.bg[0], 4) - paper_example_q_down((paper_example_q_wide)s->u[1] * sample.gains.bg[1], 2) - paper_example_q_down((paper_example_q_wide)y * sample.gains.fbar[0], 7) - paper_example_q_down((paper_example_q_wide)s->y[0] * sample.gains.fbar[1], 5) - paper_example_q_down((paper_example_q_wide)s->y[1] * sample.gains.fbar[2], 4)), 25), status); /* Q5.26 */
+        const paper_example_q_int v101 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down(paper_example_q_mul(r, INT32_C(1622879163)), 13) - paper_example_q_down(paper_example_q_mul(y, INT32_C(1622879163)), 14) + paper_example_q_down(paper_example_q_mul(s->u[1], s->previous.bg[0]), 4) + paper_example_q_down(paper_example_q_mul(s->u[2], s->previous.bg[1]), 2) + paper_example_q_down(paper_example_q_mul(s->u[0], s->previous.divisor), 4) + paper_example_q_down(paper_example_q_mul(s->y[0], s->previous.fbar[0]), 7) + paper_example_q_down(paper_example_q_mul(s->y[1], s->previous.fbar[1]), 5) + paper_example_q_down(paper_example_q_mul(s->y[2], s->previous.fbar[2]), 4) - paper_example_q_down(paper_example_q_mul(s->u[0], sample.gains.bg[0]), 4) - paper_example_q_down(paper_example_q_mul(s->u[1], sample.gains.bg[1]), 2) - paper_example_q_down(paper_example_q_mul(y, sample.gains.fbar[0]), 7) - paper_example_q_down(paper_example_q_mul(s->y[0], sample.gains.fbar[1]), 5) - paper_example_q_down(paper_example_q_mul(s->y[1], sample.gains.fbar[2]), 4)), 25), status); /* Q5.26 */
         /* the one division per sample */
         u = paper_example_q_divide((paper_example_q_wide)v101 * INT64_C(536870912), (paper_example_q_wide)sample.gains.divisor, status);
     }
@@ -217,7 +251,7 @@ paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example
 
 void paper_example_q_track(paper_example_q_state *s, paper_example_q_int y, paper_example_q_int r, paper_example_q_int u_applied)
 {
-    paper_example_q_sample sample = {0}; /* every member defined before use */
+    paper_example_q_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned flags = 0u;
     unsigned *const status = &flags;
     y = paper_example_q_narrow((paper_example_q_wide)y, status);

@@ -110,7 +110,9 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
     unsigned status = scheduled_fan_condition(s, y, r, sample);
     scheduled_fan_gains(s, *y, sample);
     if (!(!scheduled_fan_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.divisor = s->previous.divisor;
         status |= SCHEDULED_FAN_STATUS_GAINS_HELD;
     }
     return status;
@@ -122,38 +124,36 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
 static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *sample, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u, int trusted)
 {
     unsigned status = 0u;
-    int i;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[1][1] = s->sdp[1][0];
     if (trusted) {
-        for (j = 0; j < 2; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
+        s->sdp[0][0] = sample->sdp[0];
+        s->sdp[1][0] = sample->sdp[1];
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.bg[0] = sample->gains.bg[0];
+        s->previous.divisor = sample->gains.divisor;
     } else {
-        for (j = 0; j < 2; ++j) {
-            for (i = 1; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (scheduled_fan_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
-            }
+        if (scheduled_fan_isfinite(sample->sdp[0])) {
+            s->sdp[0][0] = sample->sdp[0];
+        } else {
+            status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
+        }
+        if (scheduled_fan_isfinite(sample->sdp[1])) {
+            s->sdp[1][0] = sample->sdp[1];
+        } else {
+            status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
         }
         if (scheduled_fan_finite(&sample->gains)) {
-            s->previous = sample->gains;
+            s->previous.fbar[0] = sample->gains.fbar[0];
+            s->previous.bg[0] = sample->gains.bg[0];
+            s->previous.divisor = sample->gains.divisor;
         } else {
             status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
         }
     }
     s->y[0] = y;
-    for (i = 1; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->signal_w[0] = sample->signal[0];
     s->r = r;
@@ -220,7 +220,7 @@ void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, schedu
 
 scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real w)
 {
-    scheduled_fan_sample sample = {0}; /* every member defined before use */
+    scheduled_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     scheduled_fan_real u;
     int trusted;
@@ -241,7 +241,7 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
 
 void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real w, scheduled_fan_real u_applied)
 {
-    scheduled_fan_sample sample = {0}; /* every member defined before use */
+    scheduled_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);

@@ -121,7 +121,11 @@ static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s
     unsigned status = short_lag_prediction_condition(s, y, r, sample);
     short_lag_prediction_gains(s, *y, sample);
     if (!(!short_lag_prediction_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.fbar[1] = s->previous.fbar[1];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.bg[1] = s->previous.bg[1];
+        sample->gains.divisor = s->previous.divisor;
         status |= SHORT_LAG_PREDICTION_STATUS_GAINS_HELD;
     }
     return status;
@@ -133,41 +137,52 @@ static unsigned short_lag_prediction_prepare(const short_lag_prediction_state *s
 static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const short_lag_prediction_sample *sample, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u, int trusted)
 {
     unsigned status = 0u;
-    int i;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
+    s->sdp[0][2] = s->sdp[0][1];
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[1][2] = s->sdp[1][1];
+    s->sdp[1][1] = s->sdp[1][0];
+    s->sdp[2][2] = s->sdp[2][1];
+    s->sdp[2][1] = s->sdp[2][0];
     if (trusted) {
-        for (j = 0; j < 3; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
+        s->sdp[0][0] = sample->sdp[0];
+        s->sdp[1][0] = sample->sdp[1];
+        s->sdp[2][0] = sample->sdp[2];
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.fbar[1] = sample->gains.fbar[1];
+        s->previous.bg[0] = sample->gains.bg[0];
+        s->previous.bg[1] = sample->gains.bg[1];
+        s->previous.divisor = sample->gains.divisor;
     } else {
-        for (j = 0; j < 3; ++j) {
-            for (i = 2; i > 0; --i) {
-                s->sdp[j][i] = s->sdp[j][i - 1];
-            }
-            if (short_lag_prediction_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
-            }
+        if (short_lag_prediction_isfinite(sample->sdp[0])) {
+            s->sdp[0][0] = sample->sdp[0];
+        } else {
+            status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
+        }
+        if (short_lag_prediction_isfinite(sample->sdp[1])) {
+            s->sdp[1][0] = sample->sdp[1];
+        } else {
+            status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
+        }
+        if (short_lag_prediction_isfinite(sample->sdp[2])) {
+            s->sdp[2][0] = sample->sdp[2];
+        } else {
+            status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
         }
         if (short_lag_prediction_finite(&sample->gains)) {
-            s->previous = sample->gains;
+            s->previous.fbar[0] = sample->gains.fbar[0];
+            s->previous.fbar[1] = sample->gains.fbar[1];
+            s->previous.bg[0] = sample->gains.bg[0];
+            s->previous.bg[1] = sample->gains.bg[1];
+            s->previous.divisor = sample->gains.divisor;
         } else {
             status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
         }
     }
-    for (i = 1; i > 0; --i) {
-        s->y[i] = s->y[i - 1];
-    }
+    s->y[1] = s->y[0];
     s->y[0] = y;
-    for (i = 2; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[2] = s->u[1];
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->r = r;
     return status;
@@ -228,7 +243,7 @@ void short_lag_prediction_init_at(short_lag_prediction_state *s, short_lag_predi
 
 short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_real r)
 {
-    short_lag_prediction_sample sample = {0}; /* every member defined before use */
+    short_lag_prediction_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     short_lag_prediction_real u;
     int trusted;
@@ -248,7 +263,7 @@ short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *
 
 void short_lag_prediction_track(short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_real r, short_lag_prediction_real u_applied)
 {
-    short_lag_prediction_sample sample = {0}; /* every member defined before use */
+    short_lag_prediction_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
     if (!short_lag_prediction_isfinite(u_applied)) {

@@ -97,7 +97,8 @@ static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilat
     unsigned status = ventilation_fan_condition(s, y, r, sample);
     ventilation_fan_gains(s, *y, sample);
     if (!(!ventilation_fan_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.divisor = s->previous.divisor;
         status |= VENTILATION_FAN_STATUS_GAINS_HELD;
     }
     return status;
@@ -109,23 +110,26 @@ static unsigned ventilation_fan_prepare(const ventilation_fan_state *s, ventilat
 static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilation_fan_sample *sample, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u, int trusted)
 {
     unsigned status = 0u;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
     if (trusted) {
-        for (j = 0; j < 2; ++j) {
-            s->sdp[j][0] = sample->sdp[j];
-        }
-        s->previous = sample->gains;
+        s->sdp[0][0] = sample->sdp[0];
+        s->sdp[1][0] = sample->sdp[1];
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.divisor = sample->gains.divisor;
     } else {
-        for (j = 0; j < 2; ++j) {
-            if (ventilation_fan_isfinite(sample->sdp[j])) {
-                s->sdp[j][0] = sample->sdp[j];
-            } else {
-                status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
-            }
+        if (ventilation_fan_isfinite(sample->sdp[0])) {
+            s->sdp[0][0] = sample->sdp[0];
+        } else {
+            status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
+        }
+        if (ventilation_fan_isfinite(sample->sdp[1])) {
+            s->sdp[1][0] = sample->sdp[1];
+        } else {
+            status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
         }
         if (ventilation_fan_finite(&sample->gains)) {
-            s->previous = sample->gains;
+            s->previous.fbar[0] = sample->gains.fbar[0];
+            s->previous.divisor = sample->gains.divisor;
         } else {
             status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
         }
@@ -191,7 +195,7 @@ void ventilation_fan_init_at(ventilation_fan_state *s, ventilation_fan_real y0, 
 
 ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_fan_real y, ventilation_fan_real r)
 {
-    ventilation_fan_sample sample = {0}; /* every member defined before use */
+    ventilation_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     ventilation_fan_real u;
     int trusted;
@@ -211,7 +215,7 @@ ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_
 
 void ventilation_fan_track(ventilation_fan_state *s, ventilation_fan_real y, ventilation_fan_real r, ventilation_fan_real u_applied)
 {
-    ventilation_fan_sample sample = {0}; /* every member defined before use */
+    ventilation_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = ventilation_fan_prepare(s, &y, &r, &sample);
     if (!ventilation_fan_isfinite(u_applied)) {

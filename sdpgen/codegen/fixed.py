@@ -47,6 +47,7 @@ class Helpers:
 
     up: bool
     down: bool
+    mul: bool
     divide: bool
     lookup: bool
     min: bool
@@ -239,7 +240,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         law_statements=tuple(law_statements),
         quotient=quotient,
         helpers=Helpers(
-            up="up" in used, down="down" in used or "lookup" in used, divide="divide" in used,
+            up="up" in used, down="down" in used or "lookup" in used, mul="mul" in used, divide="divide" in used,
             lookup="lookup" in used, min="min" in used, max="max" in used,
         ),
     )

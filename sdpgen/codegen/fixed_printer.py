@@ -83,6 +83,13 @@ class FixedPrinter:
     def wide_operand(self, index: int) -> str:
         return f"({self.wide}){self.operand(index)}"
 
+    def product(self, a: int, b: int) -> str:
+        """The exact wide product of two nodes: NAME_mul for 32-bit words (no 64 x 64 library call on ARMv6-M)."""
+        if self.program.word == 32:
+            self.used.add("mul")
+            return f"{self.name}_mul({self.operand(a)}, {self.operand(b)})"
+        return f"{self.wide_operand(a)} * {self.operand(b)}"
+
     def scale(self, text: str, shift: int) -> str:
         if shift > 0:
             self.used.add("down")
@@ -145,9 +152,7 @@ def _abs(printer: FixedPrinter, plan: AbsPlan) -> str:
 def _sum(printer: FixedPrinter, plan: SumPlan) -> str:
     total = ""
     for term in plan.terms:
-        text = printer.wide_operand(term.operand)
-        if term.factor is not None:
-            text = f"{text} * {printer.operand(term.factor)}"
+        text = printer.wide_operand(term.operand) if term.factor is None else printer.product(term.operand, term.factor)
         if term.shift > 0:
             text = printer.scale(text, term.shift)
         elif term.shift < 0:
@@ -160,7 +165,7 @@ def _sum(printer: FixedPrinter, plan: SumPlan) -> str:
 
 
 def _product(printer: FixedPrinter, plan: ProductPlan) -> str:
-    return printer.result(printer.scale(f"{printer.wide_operand(plan.a)} * {printer.operand(plan.b)}", plan.shift), plan.checked)
+    return printer.result(printer.scale(printer.product(plan.a, plan.b), plan.shift), plan.checked)
 
 
 def _quotient(printer: FixedPrinter, plan: QuotientPlan) -> str:

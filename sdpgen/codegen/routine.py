@@ -20,7 +20,7 @@ from .printer import CPrinter
 
 __all__ = [
     "Field", "Statement", "FlagMacro", "Signal", "History", "SdpRows", "Fill", "Limits", "Routine",
-    "flag_macros", "comment_safe", "controller_fields", "design_summary", "commit_histories", "fill_histories", "shared_fields",
+    "flag_macros", "comment_safe", "controller_fields", "design_summary", "commit_histories", "fill_histories", "gain_members", "shared_fields",
 ]
 
 
@@ -73,8 +73,17 @@ class History:
 
     @property
     def last(self) -> int:
-        """The index of the oldest entry, where the shift loop starts."""
+        """The index of the oldest entry, where the shift starts."""
         return self.size - 1
+
+    @property
+    def moves(self) -> tuple[tuple[str, str], ...]:
+        """The shift as straight-line assignments (target, source), oldest first.
+
+        Written out rather than looped, so that no compiler turns the shift
+        into a ``memmove`` call, and a step calls nothing from the C library.
+        """
+        return tuple((f"{self.member}[{i}]", f"{self.member}[{i - 1}]") for i in range(self.last, 0, -1))
 
 
 @dataclass(frozen=True)
@@ -83,6 +92,14 @@ class SdpRows:
 
     count: int
     history: History
+
+    @property
+    def rows(self) -> tuple[History, ...]:
+        """Each row as a history of its own, ``s->sdp[j]`` for j = 0 .. count-1 (NAME_commit writes them out)."""
+        history = self.history
+        return tuple(
+            History(history.member.replace("[j]", f"[{j}]"), history.size, history.source.replace("[j]", f"[{j}]")) for j in range(self.count)
+        )
 
 
 @dataclass(frozen=True)
@@ -125,6 +142,7 @@ class Routine:
     assignable: str  # C condition: the pole assignment is usable this sample
     limits: Limits
     zero: str  # the literal 0 of the value type
+    gain_members: tuple[str, ...]  # the members of NAME_gain_set, e.g. "fbar[0]", "divisor": copied one by one (no memcpy)
 
     @property
     def macro_prefix(self) -> str:
@@ -135,15 +153,6 @@ class Routine:
     def guard(self) -> str:
         """The header's include guard."""
         return f"{self.macro_prefix}_H"
-
-    @property
-    def commit_indices(self) -> tuple[str, ...]:
-        """Loop indices NAME_commit declares: i for the shifts, j for the SDP rows (an unused one would warn)."""
-        histories = self.histories + tuple(history for history in (self.design_response,) if history is not None)
-        if self.sdp_rows is not None:
-            histories += (self.sdp_rows.history,)
-        shifts = ("i",) if any(history.shifted for history in histories) else ()
-        return shifts + self._row_index
 
     @property
     def settle_indices(self) -> tuple[str, ...]:
@@ -249,6 +258,16 @@ def commit_histories(design: Design) -> tuple[History, ...]:
     return tuple(histories)
 
 
+def gain_members(design: Design) -> tuple[str, ...]:
+    """The members of NAME_gain_set one by one: fbar[0 .. n-1], bg[0 .. tau-2], divisor.
+
+    A gain set is copied member by member, not as a struct assignment, which
+    some targets (ARMv6-M with double gains) compile to a ``memcpy`` call.
+    """
+    n, tau = design.model.n, design.model.delay
+    return tuple(f"fbar[{i}]" for i in range(n)) + tuple(f"bg[{i}]" for i in range(tau - 1)) + ("divisor",)
+
+
 def fill_histories(design: Design, design_value: str) -> tuple[Fill, ...]:
     """NAME_settle: y, u, the measured signals and the design response (at ``design_value``) held constant."""
     fills = [Fill("s->y", design.y_history, "y0"), Fill("s->u", design.u_history, "u0")]
@@ -297,4 +316,5 @@ def shared_fields(
         sdp_rows=sdp_rows,
         design_response=design_response,
         fills=fill_histories(design, design_value),
+        gain_members=gain_members(design),
     )

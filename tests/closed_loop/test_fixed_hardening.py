@@ -220,3 +220,28 @@ def test_rate_and_magnitude_limits_bind_bit_for_bit(workdir):
 def test_unrepresentable_limit_is_refused():
     with pytest.raises(sdpgen.DesignError, match="u_max"):
         sdpgen.build(_limited({"u_min": -1.0, "u_max": 1e30}))
+
+
+# ---------------------------------------------------------------- the ARMv6-M product
+
+
+@pytest.mark.parametrize("name", ["paper_example_q", "fx"])
+def test_armv6m_product_is_bit_exact_with_the_twin(name, workdir):
+    """NAME_mul's 16 x 16 branch (ARMv6-M, no 32 x 32 -> 64 multiply), compiled on the host, equals the twin."""
+    from dataclasses import replace
+
+    from sdpgen.codegen import generate_fixed_sources
+    from sdpgen.compile.cffi_build import FixedController, compile_controller
+
+    if name == "fx":
+        spec = spec_from_mapping(_spec({"word": 32}), "m.toml")
+    else:
+        spec = sdpgen.load_model(EXAMPLES / f"{name}.toml")
+    controller = sdpgen.build(spec, workdir=workdir)
+    sources = generate_fixed_sources(controller.program)
+    assert "_mul(" in sources.source and "__ARM_ARCH_6M__" in sources.source
+    v6m = replace(sources, source="#define __ARM_ARCH_6M__ 1 /* the test: the 16 x 16 branch on the host */\n" + sources.source)
+    target = FixedController(spec, compile_controller(v6m, workdir), controller.program)
+    limit = controller.program.limit
+    seen = fuzz_c_against_twin(target, sdpgen.fixed_twin(target), 32, 61, [-(limit + 1), limit, 0, 1, -1, 2, -2, 65535, -65536], 31, steps=2000)
+    assert seen & SATURATED
