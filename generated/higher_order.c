@@ -60,7 +60,7 @@ static unsigned higher_order_condition(const higher_order_state *s, higher_order
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void higher_order_gains(const higher_order_state *s, higher_order_real y, higher_order_sample *sample)
+static inline void higher_order_gains(const higher_order_state *s, higher_order_real y, higher_order_sample *sample)
 {
     (void)s;
     (void)y;

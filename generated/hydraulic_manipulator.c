@@ -60,7 +60,7 @@ static unsigned hydraulic_manipulator_condition(const hydraulic_manipulator_stat
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void hydraulic_manipulator_gains(const hydraulic_manipulator_state *s, hydraulic_manipulator_real y, hydraulic_manipulator_sample *sample)
+static inline void hydraulic_manipulator_gains(const hydraulic_manipulator_state *s, hydraulic_manipulator_real y, hydraulic_manipulator_sample *sample)
 {
     (void)s;
     (void)y;

@@ -144,7 +144,7 @@ static unsigned identified_tables_condition(const identified_tables_state *s, id
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void identified_tables_gains(const identified_tables_state *s, identified_tables_real y, identified_tables_sample *sample)
+static inline void identified_tables_gains(const identified_tables_state *s, identified_tables_real y, identified_tables_sample *sample)
 {
     (void)s;
     (void)y;

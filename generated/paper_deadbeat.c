@@ -60,7 +60,7 @@ static unsigned paper_deadbeat_condition(const paper_deadbeat_state *s, paper_de
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void paper_deadbeat_gains(const paper_deadbeat_state *s, paper_deadbeat_real y, paper_deadbeat_sample *sample)
+static inline void paper_deadbeat_gains(const paper_deadbeat_state *s, paper_deadbeat_real y, paper_deadbeat_sample *sample)
 {
     (void)s;
     (void)y;

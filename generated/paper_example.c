@@ -60,7 +60,7 @@ static unsigned paper_example_condition(const paper_example_state *s, paper_exam
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void paper_example_gains(const paper_example_state *s, paper_example_real y, paper_example_sample *sample)
+static inline void paper_example_gains(const paper_example_state *s, paper_example_real y, paper_example_sample *sample)
 {
     (void)s;
     (void)y;

@@ -60,7 +60,7 @@ static unsigned paper_example_float_condition(const paper_example_float_state *s
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void paper_example_float_gains(const paper_example_float_state *s, paper_example_float_real y, paper_example_float_sample *sample)
+static inline void paper_example_float_gains(const paper_example_float_state *s, paper_example_float_real y, paper_example_float_sample *sample)
 {
     (void)s;
     (void)y;

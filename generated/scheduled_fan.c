@@ -65,7 +65,7 @@ static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_sample *sample)
+static inline void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_sample *sample)
 {
     (void)s;
     (void)y;
@@ -224,6 +224,7 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
     unsigned status;
     scheduled_fan_real u;
     int trusted;
+    sample.gains.divisor = 0.0; /* overwritten by NAME_gains; a scalar member set first lets cppcheck's whole-program check see the signals below as set */
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
@@ -243,6 +244,7 @@ void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled
 {
     scheduled_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
+    sample.gains.divisor = 0.0; /* overwritten by NAME_gains; a scalar member set first lets cppcheck's whole-program check see the signals below as set */
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
     if (!scheduled_fan_isfinite(u_applied)) {

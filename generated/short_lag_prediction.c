@@ -60,7 +60,7 @@ static unsigned short_lag_prediction_condition(const short_lag_prediction_state 
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void short_lag_prediction_gains(const short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_sample *sample)
+static inline void short_lag_prediction_gains(const short_lag_prediction_state *s, short_lag_prediction_real y, short_lag_prediction_sample *sample)
 {
     (void)s;
     (void)y;

@@ -60,7 +60,7 @@ static unsigned ventilation_fan_condition(const ventilation_fan_state *s, ventil
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void ventilation_fan_gains(const ventilation_fan_state *s, ventilation_fan_real y, ventilation_fan_sample *sample)
+static inline void ventilation_fan_gains(const ventilation_fan_state *s, ventilation_fan_real y, ventilation_fan_sample *sample)
 {
     (void)s;
     (void)y;

@@ -194,7 +194,7 @@ def test_linear_model_through_c_matches_captain_pipdemo1(workdir):
     source = generate(spec).source
     # f0 = 0.067, g1 = -0.2, k_I = 0.018, folded into constants:
     # fbar0 = b f0 = 0.134, bg1 = b g1 = -0.4, D(1) = b k_I = 0.036
-    gains = source.split("static void pipdemo1_gains(", 1)[1].split("\n}\n", 1)[0]
+    gains = source.split("static inline void pipdemo1_gains(", 1)[1].split("\n}\n", 1)[0]
     assert "const pipdemo1_real" not in gains  # nothing left to compute at run time
     assert "sample->gains.fbar[0] = 0.13400000000000" in gains
     assert "sample->gains.bg[0] = -0.39999999999999" in gains or "sample->gains.bg[0] = -0.40000000000000" in gains

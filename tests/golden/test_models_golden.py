@@ -29,7 +29,7 @@ def test_generated_tables_are_prefixed_static_const_and_indexed_directly_when_un
 
 def test_sdp_values_that_use_predictions_are_recomputed_each_sample():
     code = generate(spec_from_mapping(short_lag_mapping("model"))).source
-    gains = code.split("static void short_lags_gains(", 1)[1].split("\n}\n", 1)[0]
+    gains = code.split("static inline void short_lags_gains(", 1)[1].split("\n}\n", 1)[0]
     gains = re.sub(r"/\*.*?\*/", "", gains, flags=re.S)
     # a1 = -0.6 + 0.2 tanh(y[k-1]) is needed at shifts 1 (measured), 2 and 3 (predicted):
     # three tanh per sample, not one value carried across samples
