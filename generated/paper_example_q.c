@@ -57,6 +57,51 @@ static paper_example_q_wide paper_example_q_down(paper_example_q_wide x, int bit
     return x >= 0 ? x >> bits : ~(~x >> bits);
 }
 
+#if defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+/* u / v and its remainder for u < v * 2^32 (the quotient fits 32 bits), v != 0: two
+ * 16-bit quotient digits of the normalised divisor, each from a 32 / 16 division and at
+ * most two corrections (Knuth's algorithm D). On ARMv6-M, where (wide)n / d would call
+ * libgcc's 64-bit division. */
+static uint32_t paper_example_q_long_divide(uint64_t u, uint32_t v, uint32_t *rest)
+{
+    const uint32_t high = (uint32_t)(u >> 32);
+    const uint32_t low = (uint32_t)u;
+    int s = 0;
+    uint32_t v1, v0, u32, u10, u1, u0, u21, q1, q0, rhat;
+    while ((v & 0x80000000u) == 0u) {
+        v <<= 1;
+        ++s;
+    }
+    u32 = s == 0 ? high : (high << s) | (low >> (32 - s));
+    u10 = low << s;
+    v1 = v >> 16;
+    v0 = v & 0xFFFFu;
+    u1 = u10 >> 16;
+    u0 = u10 & 0xFFFFu;
+    q1 = u32 / v1;
+    rhat = u32 - q1 * v1;
+    while (q1 > 0xFFFFu || q1 * v0 > ((rhat << 16) | u1)) {
+        --q1;
+        rhat += v1;
+        if (rhat > 0xFFFFu) {
+            break;
+        }
+    }
+    u21 = (u32 << 16) + u1 - q1 * v;
+    q0 = u21 / v1;
+    rhat = u21 - q0 * v1;
+    while (q0 > 0xFFFFu || q0 * v0 > ((rhat << 16) | u0)) {
+        --q0;
+        rhat += v1;
+        if (rhat > 0xFFFFu) {
+            break;
+        }
+    }
+    *rest = ((u21 << 16) + u0 - q0 * v) >> s;
+    return (q1 << 16) | q0;
+}
+#endif
+
 /* n / d rounded half away from zero, saturated; d == 0 saturates too. */
 static paper_example_q_int paper_example_q_divide(paper_example_q_wide n, paper_example_q_wide d, unsigned *status)
 {
@@ -65,6 +110,21 @@ static paper_example_q_int paper_example_q_divide(paper_example_q_wide n, paper_
         *status |= PAPER_EXAMPLE_Q_STATUS_SATURATED;
         return n == 0 ? 0 : (n > 0 ? PAPER_EXAMPLE_Q_INT_MAX : -PAPER_EXAMPLE_Q_INT_MAX);
     }
+#if defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+    {
+        const uint64_t un = n < 0 ? 0u - (uint64_t)n : (uint64_t)n;
+        const uint64_t ud = d < 0 ? 0u - (uint64_t)d : (uint64_t)d;
+        if ((ud >> 32) == 0u && (un >> 32) < ud) {
+            uint32_t rest;
+            uint64_t magnitude = paper_example_q_long_divide(un, (uint32_t)ud, &rest);
+            if (rest >= (uint32_t)ud - rest) { /* 2 |n % d| >= |d| */
+                magnitude += 1u;
+            }
+            q = (n < 0) != (d < 0) ? -(paper_example_q_wide)magnitude : (paper_example_q_wide)magnitude;
+            return paper_example_q_narrow(q, status);
+        }
+    }
+#endif
     q = n / d;
     if (2 * (n % d < 0 ? -(n % d) : n % d) >= (d < 0 ? -d : d)) {
         q += ((n < 0) == (d < 0)) ? 1 : -1;

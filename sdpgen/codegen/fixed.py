@@ -49,6 +49,7 @@ class Helpers:
     down: bool
     mul: bool
     divide: bool
+    long_divide: bool  # divide with 64-bit intermediates: its ARMv6-M branch (no 64-bit library division)
     lookup: bool
     min: bool
     max: bool
@@ -241,6 +242,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         quotient=quotient,
         helpers=Helpers(
             up="up" in used, down="down" in used or "lookup" in used, mul="mul" in used, divide="divide" in used,
+            long_divide="divide" in used and word == 32,
             lookup="lookup" in used, min="min" in used, max="max" in used,
         ),
     )

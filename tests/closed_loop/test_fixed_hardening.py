@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import subprocess
 
 import numpy as np
 import pytest
@@ -245,3 +246,47 @@ def test_armv6m_product_is_bit_exact_with_the_twin(name, workdir):
     limit = controller.program.limit
     seen = fuzz_c_against_twin(target, sdpgen.fixed_twin(target), 32, 61, [-(limit + 1), limit, 0, 1, -1, 2, -2, 65535, -65536], 31, steps=2000)
     assert seen & SATURATED
+
+
+@pytest.mark.parametrize("rounding", ["nearest", "floor"])
+def test_armv6m_helpers_against_python(rounding, tmp_path):
+    """NAME_mul and NAME_divide's ARMv6-M branches, called directly on the host with extreme and random operands."""
+    from sdpgen.fixedpoint.arithmetic import _divide
+
+    gcc = require("gcc")
+    data = _spec({"word": 32, "rounding": rounding})
+    data["model"]["b"] = "1.0 + 0.2*y[k-1]"
+    model = spec_from_mapping(data, "m.toml")
+    source = write(model, tmp_path, "fixed")
+    text = source.read_text()
+    assert "fx_long_divide(" in text and "fx_mul(" in text
+    (tmp_path / "helpers.c").write_text(
+        "#define __ARM_ARCH_6M__ 1 /* the ARMv6-M branches on the host */\n"
+        f'#include "{source.name}"\n#include <stdio.h>\n#include <inttypes.h>\n'
+        "int main(void)\n{\n    long long n, d;\n    int a, b;\n"
+        "    while (scanf(\"%lld %lld %d %d\", &n, &d, &a, &b) == 4) {\n"
+        "        unsigned status = 0u;\n        const fx_int q = fx_divide(n, d, &status);\n"
+        "        printf(\"%\" PRId32 \" %u %\" PRId64 \"\\n\", q, status, fx_mul(a, b));\n    }\n    return 0;\n}\n"
+    )
+    run([gcc, "-std=c99", "-O2", "-Wall", "-Werror", "-Wno-unused-function", f"-I{tmp_path}", "helpers.c", "-o", "helpers"], tmp_path)
+    rng = np.random.default_rng(16)
+    limit, wide = (1 << 31) - 1, (1 << 62) - 1
+    edges = [0, 1, -1, 2, -2, limit, -limit, -(limit + 1), 1 << 31, -(1 << 31), (1 << 32) - 1, wide, -wide, 65535, 65536, -65536, 3 << 30]
+    cases = [(n, d) for n in edges for d in edges]
+    for _ in range(20000):
+        d = int(rng.integers(-(1 << 32), 1 << 32)) >> int(rng.integers(0, 32))
+        n = int(rng.integers(-(1 << 62), 1 << 62)) >> int(rng.integers(0, 62))
+        cases.append((n, d))
+        cases.append((d * int(rng.integers(-limit, limit)) + int(rng.integers(-abs(d) - 1, abs(d) + 2)), d))  # near exact quotients
+    cases = [(n, d) for n, d in cases if abs(n) <= wide and abs(d) <= wide]
+    words = [0, 1, -1, 2, -2, limit, -limit, -(limit + 1), 65535, 65536, -65536]
+    factors = [(int(rng.choice(words)), int(rng.integers(-(1 << 31), 1 << 31))) if i % 3 else tuple(int(x) for x in rng.integers(-(1 << 31), 1 << 31, 2)) for i in range(len(cases))]
+    lines = "".join(f"{n} {d} {a} {b}\n" for (n, d), (a, b) in zip(cases, factors))
+    result = subprocess.run([str(tmp_path / "helpers")], input=lines, capture_output=True, text=True, check=True).stdout.split("\n")
+    for (n, d), (a, b), line in zip(cases, factors, result):
+        flags = [0]
+        expected = _divide(n, d, limit, rounding, flags)
+        q, status, product = (int(x) for x in line.split())
+        assert (q, status) == (expected, flags[0]), (n, d)
+        assert product == a * b, (a, b)
+    assert len(result) >= len(cases)
