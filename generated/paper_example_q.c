@@ -27,6 +27,28 @@ static paper_example_q_int paper_example_q_narrow(paper_example_q_wide x, unsign
     return (paper_example_q_int)x;
 }
 
+/* a * b, exact in the wide type. ARMv6-M and ARMv8-M Baseline have no 32 x 32 -> 64
+ * multiply, and (wide)a * b would call the library's 64 x 64 one: there the product
+ * is built from four 16 x 16 products of the magnitudes; elsewhere it is the compiler's. */
+static paper_example_q_wide paper_example_q_mul(paper_example_q_int a, paper_example_q_int b)
+{
+#if defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+    const uint32_t x = a < 0 ? 0u - (uint32_t)a : (uint32_t)a;
+    const uint32_t y = b < 0 ? 0u - (uint32_t)b : (uint32_t)b;
+    const uint32_t xh = x >> 16;
+    const uint32_t xl = x & 0xFFFFu;
+    const uint32_t yh = y >> 16;
+    const uint32_t yl = y & 0xFFFFu;
+    const uint32_t middle = xh * yl + xl * yh; /* x, y <= 2^31: below 2^32 */
+    const uint32_t low = xl * yl + (middle << 16);
+    const uint32_t high = xh * yh + (middle >> 16) + (low < (middle << 16) ? 1u : 0u); /* the carry out of low */
+    const uint64_t p = ((uint64_t)high << 32) | low;
+    return (a < 0) != (b < 0) ? -(paper_example_q_wide)p : (paper_example_q_wide)p;
+#else
+    return (paper_example_q_wide)a * b;
+#endif
+}
+
 /* x / 2^bits, rounded to nearest (half up); a floor shift written without
  * relying on the implementation-defined >> of negative numbers. */
 static paper_example_q_wide paper_example_q_down(paper_example_q_wide x, int bits)
@@ -34,6 +56,51 @@ static paper_example_q_wide paper_example_q_down(paper_example_q_wide x, int bit
     x += (paper_example_q_wide)1 << (bits - 1);
     return x >= 0 ? x >> bits : ~(~x >> bits);
 }
+
+#if defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+/* u / v and its remainder for u < v * 2^32 (the quotient fits 32 bits), v != 0: two
+ * 16-bit quotient digits of the normalised divisor, each from a 32 / 16 division and at
+ * most two corrections (Knuth's algorithm D). On ARMv6-M, where (wide)n / d would call
+ * libgcc's 64-bit division. */
+static uint32_t paper_example_q_long_divide(uint64_t u, uint32_t v, uint32_t *rest)
+{
+    const uint32_t high = (uint32_t)(u >> 32);
+    const uint32_t low = (uint32_t)u;
+    int s = 0;
+    uint32_t v1, v0, u32, u10, u1, u0, u21, q1, q0, rhat;
+    while ((v & 0x80000000u) == 0u) {
+        v <<= 1;
+        ++s;
+    }
+    u32 = s == 0 ? high : (high << s) | (low >> (32 - s));
+    u10 = low << s;
+    v1 = v >> 16;
+    v0 = v & 0xFFFFu;
+    u1 = u10 >> 16;
+    u0 = u10 & 0xFFFFu;
+    q1 = u32 / v1;
+    rhat = u32 - q1 * v1;
+    while (q1 > 0xFFFFu || q1 * v0 > ((rhat << 16) | u1)) {
+        --q1;
+        rhat += v1;
+        if (rhat > 0xFFFFu) {
+            break;
+        }
+    }
+    u21 = (u32 << 16) + u1 - q1 * v;
+    q0 = u21 / v1;
+    rhat = u21 - q0 * v1;
+    while (q0 > 0xFFFFu || q0 * v0 > ((rhat << 16) | u0)) {
+        --q0;
+        rhat += v1;
+        if (rhat > 0xFFFFu) {
+            break;
+        }
+    }
+    *rest = ((u21 << 16) + u0 - q0 * v) >> s;
+    return (q1 << 16) | q0;
+}
+#endif
 
 /* n / d rounded half away from zero, saturated; d == 0 saturates too. */
 static paper_example_q_int paper_example_q_divide(paper_example_q_wide n, paper_example_q_wide d, unsigned *status)
@@ -43,6 +110,21 @@ static paper_example_q_int paper_example_q_divide(paper_example_q_wide n, paper_
         *status |= PAPER_EXAMPLE_Q_STATUS_SATURATED;
         return n == 0 ? 0 : (n > 0 ? PAPER_EXAMPLE_Q_INT_MAX : -PAPER_EXAMPLE_Q_INT_MAX);
     }
+#if defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+    {
+        const uint64_t un = n < 0 ? 0u - (uint64_t)n : (uint64_t)n;
+        const uint64_t ud = d < 0 ? 0u - (uint64_t)d : (uint64_t)d;
+        if ((ud >> 32) == 0u && (un >> 32) < ud) {
+            uint32_t rest;
+            uint64_t magnitude = paper_example_q_long_divide(un, (uint32_t)ud, &rest);
+            if (rest >= (uint32_t)ud - rest) { /* 2 |n % d| >= |d| */
+                magnitude += 1u;
+            }
+            q = (n < 0) != (d < 0) ? -(paper_example_q_wide)magnitude : (paper_example_q_wide)magnitude;
+            return paper_example_q_narrow(q, status);
+        }
+    }
+#endif
     q = n / d;
     if (2 * (n % d < 0 ? -(n % d) : n % d) >= (d < 0 ? -d : d)) {
         q += ((n < 0) == (d < 0)) ? 1 : -1;
@@ -77,29 +159,29 @@ static paper_example_q_int paper_example_q_lookup(const paper_example_q_int *v, 
 static const paper_example_q_int paper_example_q_table35[143] = { INT32_C(-762384521), INT32_C(-761620704), INT32_C(-760842446), INT32_C(-760049339), INT32_C(-759240955), INT32_C(-758416853), INT32_C(-757576574), INT32_C(-756719641), INT32_C(-755845560), INT32_C(-754953813), INT32_C(-754043867), INT32_C(-753115162), INT32_C(-752167120), INT32_C(-751199135), INT32_C(-750210578), INT32_C(-749200793), INT32_C(-748169096), INT32_C(-747114775), INT32_C(-746037084), INT32_C(-744935249), INT32_C(-743808456), INT32_C(-742655860), INT32_C(-741476574), INT32_C(-740269672), INT32_C(-739034186), INT32_C(-737769101), INT32_C(-736473356), INT32_C(-735145837), INT32_C(-733785378), INT32_C(-732390757), INT32_C(-730960689), INT32_C(-729493826), INT32_C(-727988754), INT32_C(-726443984), INT32_C(-724857950), INT32_C(-723229007), INT32_C(-721555419), INT32_C(-719835361), INT32_C(-718066906), INT32_C(-716248022), INT32_C(-714376565), INT32_C(-712450270), INT32_C(-710466742), INT32_C(-708423449), INT32_C(-706317711), INT32_C(-704146687), INT32_C(-701907369), INT32_C(-699596564), INT32_C(-697210884), INT32_C(-694746728), INT32_C(-692200268), INT32_C(-689567433), INT32_C(-686843884), INT32_C(-684024998), INT32_C(-681105845), INT32_C(-678081160), INT32_C(-674945318), INT32_C(-671692303), INT32_C(-668315676), INT32_C(-664808537), INT32_C(-661163488), INT32_C(-657372587), INT32_C(-653427305), INT32_C(-649318468), INT32_C(-645036202), INT32_C(-640569872), INT32_C(-635908009), INT32_C(-631038239), INT32_C(-625947191), INT32_C(-620620417), INT32_C(-615042280), INT32_C(-609195853), INT32_C(-603062795), INT32_C(-596623223), INT32_C(-589855570), INT32_C(-582736432), INT32_C(-575240407), INT32_C(-567339922), INT32_C(-559005048), INT32_C(-550203317), INT32_C(-540899526), INT32_C(-531055554), INT32_C(-520630181), INT32_C(-509578934), INT32_C(-497853970), INT32_C(-485404016), INT32_C(-472174394), INT32_C(-458107167), INT32_C(-443141450), INT32_C(-427213939), INT32_C(-410259737), INT32_C(-392213531), INT32_C(-373011232), INT32_C(-352592145), INT32_C(-330901755), INT32_C(-307895177), INT32_C(-283541263), INT32_C(-257827275), INT32_C(-230763919), INT32_C(-202390386), INT32_C(-172778866), INT32_C(-142037892), INT32_C(-110313781), INT32_C(-77789521), INT32_C(-44680637), INT32_C(-11228011), INT32_C(22311930), INT32_C(55678732), INT32_C(88619895), INT32_C(120901949), INT32_C(152319479), INT32_C(182701321), INT32_C(211913663), INT32_C(239860257), INT32_C(266480269), INT32_C(291744463), INT32_C(315650452), INT32_C(338217605), INT32_C(359482108), INT32_C(379492451), INT32_C(398305541), INT32_C(415983473), INT32_C(432590952), INT32_C(448193311), INT32_C(462855033), INT32_C(476638695), INT32_C(489604255), INT32_C(501808598), INT32_C(513305285), INT32_C(524144453), INT32_C(534372821), INT32_C(544033770), INT32_C(553167477), INT32_C(561811080), INT32_C(569998854), INT32_C(577762408), INT32_C(585130870), INT32_C(592131076), INT32_C(598787749), INT32_C(605123667), INT32_C(611159826), INT32_C(616915582), INT32_C(622408796) };
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void paper_example_q_gains(const paper_example_q_state *s, paper_example_q_int y, paper_example_q_sample *sample, unsigned *status)
+static inline void paper_example_q_gains(const paper_example_q_state *s, paper_example_q_int y, paper_example_q_sample *sample, unsigned *status)
 {
     (void)s;
     (void)y;
     (void)status;
-    const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) * INT64_C(1073741824) + paper_example_q_down((paper_example_q_wide)y * INT32_C(1717986918), 1)), 31)); /* Q1.30 */
-    const paper_example_q_int v26 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->u[1] * INT32_C(1288490189), 30), status); /* Q2.29 */
-    const paper_example_q_int v27 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->y[0] * v26, 30), status); /* Q3.28 */
-    const paper_example_q_int v32 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1717986918) * INT64_C(268435456) - (paper_example_q_wide)s->y[1] * INT32_C(1288490189)), 31)); /* Q3.28 */
+    const paper_example_q_int v24 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1503238554) * INT64_C(1073741824) + paper_example_q_down(paper_example_q_mul(y, INT32_C(1717986918)), 1)), 31)); /* Q1.30 */
+    const paper_example_q_int v26 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->u[1], INT32_C(1288490189)), 30), status); /* Q2.29 */
+    const paper_example_q_int v27 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->y[0], v26), 30), status); /* Q3.28 */
+    const paper_example_q_int v32 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1717986918) * INT64_C(268435456) - paper_example_q_mul(s->y[1], INT32_C(1288490189))), 31)); /* Q3.28 */
     /* atan(x) from table 35 */
     const paper_example_q_int v35 = paper_example_q_lookup(paper_example_q_table35, 142, INT64_C(-883611252), 23, s->u[0], status); /* Q2.29 */
-    const paper_example_q_int v37 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(2147483648) + paper_example_q_down((paper_example_q_wide)INT32_C(1717986918) * v35, 3)), 32)); /* Q3.28 */
+    const paper_example_q_int v37 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(1342177280) * INT64_C(2147483648) + paper_example_q_down(paper_example_q_mul(INT32_C(1717986918), v35), 3)), 32)); /* Q3.28 */
     const paper_example_q_int v40 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)INT32_C(-1932735283) - (paper_example_q_wide)v24), 1)); /* Q2.29 */
     const paper_example_q_int v44 = (paper_example_q_int)(paper_example_q_down(((paper_example_q_wide)s->sdp[0][0] + (paper_example_q_wide)INT32_C(-1073741824)), 1)); /* Q2.29 */
-    const paper_example_q_int v47 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v24 * INT64_C(134217728) + (paper_example_q_wide)INT32_C(1771674010) * INT64_C(268435456) - (paper_example_q_wide)v27 * INT64_C(536870912) - paper_example_q_down((paper_example_q_wide)v40 * v44, 1)), 29), status); /* Q3.28 */
-    const paper_example_q_int v51 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1104459430) * INT64_C(262144) - paper_example_q_down((paper_example_q_wide)s->sdp[2][1] * v47, 1)), 29), status); /* Q5.26 */
+    const paper_example_q_int v47 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v24 * INT64_C(134217728) + (paper_example_q_wide)INT32_C(1771674010) * INT64_C(268435456) - (paper_example_q_wide)v27 * INT64_C(536870912) - paper_example_q_down(paper_example_q_mul(v40, v44), 1)), 29), status); /* Q3.28 */
+    const paper_example_q_int v51 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)INT32_C(-1104459430) * INT64_C(262144) - paper_example_q_down(paper_example_q_mul(s->sdp[2][1], v47), 1)), 29), status); /* Q5.26 */
     const paper_example_q_int v54 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][1] - (paper_example_q_wide)s->sdp[1][1], status); /* Q3.28 */
-    const paper_example_q_int v58 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v51 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(2111749520) * INT64_C(1048576) + paper_example_q_down((paper_example_q_wide)v47 * v54, 2) - paper_example_q_down((paper_example_q_wide)s->sdp[2][0] * v40, 3)), 27), status); /* Q4.27 */
+    const paper_example_q_int v58 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v51 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(2111749520) * INT64_C(1048576) + paper_example_q_down(paper_example_q_mul(v47, v54), 2) - paper_example_q_down(paper_example_q_mul(s->sdp[2][0], v40), 3)), 27), status); /* Q4.27 */
     const paper_example_q_int v62 = paper_example_q_narrow((paper_example_q_wide)s->sdp[2][0] - (paper_example_q_wide)s->sdp[1][0], status); /* Q3.28 */
     const paper_example_q_int v65 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)s->sdp[1][1] * INT64_C(4) - (paper_example_q_wide)s->sdp[0][1]), 2), status); /* Q3.28 */
-    const paper_example_q_int v67 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v58 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(-1542967001) * INT64_C(16777216) - (paper_example_q_wide)v32 * INT64_C(134217728) + paper_example_q_down((paper_example_q_wide)v40 * v62, 2) + paper_example_q_down((paper_example_q_wide)v47 * v65, 1)), 26), status); /* Q2.29 */
-    const paper_example_q_int v68 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][0] * v40, 29), status); /* Q3.28 */
-    const paper_example_q_int v69 = paper_example_q_narrow(paper_example_q_down((paper_example_q_wide)s->sdp[3][1] * v47, 30), status); /* Q5.26 */
+    const paper_example_q_int v67 = paper_example_q_narrow(paper_example_q_down(((paper_example_q_wide)v58 * INT64_C(268435456) + (paper_example_q_wide)INT32_C(-1542967001) * INT64_C(16777216) - (paper_example_q_wide)v32 * INT64_C(134217728) + paper_example_q_down(paper_example_q_mul(v40, v62), 2) + paper_example_q_down(paper_example_q_mul(v47, v65), 1)), 26), status); /* Q2.29 */
+    const paper_example_q_int v68 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->sdp[3][0], v40), 29), status); /* Q3.28 */
+    const paper_example_q_int v69 = paper_example_q_narrow(paper_example_q_down(paper_example_q_mul(s->sdp[3][1], v47), 30), status); /* Q5.26 */
     /* results */
     sample->sdp[0] = v24;
     sample->sdp[1] = v27;
@@ -119,7 +201,12 @@ static void paper_example_q_prepare(const paper_example_q_state *s, paper_exampl
 {
     paper_example_q_gains(s, y, sample, status);
     if (!((sample->gains.divisor < 0 ? -sample->gains.divisor : sample->gains.divisor) >= INT32_C(268))) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.fbar[1] = s->previous.fbar[1];
+        sample->gains.fbar[2] = s->previous.fbar[2];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.bg[1] = s->previous.bg[1];
+        sample->gains.divisor = s->previous.divisor;
         *status |= PAPER_EXAMPLE_Q_STATUS_GAINS_HELD;
     }
 }
@@ -127,22 +214,29 @@ static void paper_example_q_prepare(const paper_example_q_state *s, paper_exampl
 /* Store the sample: histories shift and this sample's gains become the previous ones. */
 static void paper_example_q_commit(paper_example_q_state *s, const paper_example_q_sample *sample, paper_example_q_int y, paper_example_q_int r, paper_example_q_int u)
 {
-    int i;
-    int j;
-    for (j = 0; j < 4; ++j) {
-        for (i = 2; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        s->sdp[j][0] = sample->sdp[j];
-    }
-    s->previous = sample->gains;
-    for (i = 2; i > 0; --i) {
-        s->y[i] = s->y[i - 1];
-    }
+    s->sdp[0][2] = s->sdp[0][1];
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[0][0] = sample->sdp[0];
+    s->sdp[1][2] = s->sdp[1][1];
+    s->sdp[1][1] = s->sdp[1][0];
+    s->sdp[1][0] = sample->sdp[1];
+    s->sdp[2][2] = s->sdp[2][1];
+    s->sdp[2][1] = s->sdp[2][0];
+    s->sdp[2][0] = sample->sdp[2];
+    s->sdp[3][2] = s->sdp[3][1];
+    s->sdp[3][1] = s->sdp[3][0];
+    s->sdp[3][0] = sample->sdp[3];
+    s->previous.fbar[0] = sample->gains.fbar[0];
+    s->previous.fbar[1] = sample->gains.fbar[1];
+    s->previous.fbar[2] = sample->gains.fbar[2];
+    s->previous.bg[0] = sample->gains.bg[0];
+    s->previous.bg[1] = sample->gains.bg[1];
+    s->previous.divisor = sample->gains.divisor;
+    s->y[2] = s->y[1];
+    s->y[1] = s->y[0];
     s->y[0] = y;
-    for (i = 2; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[2] = s->u[1];
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->r = r;
 }
@@ -197,7 +291,7 @@ void paper_example_q_init_at(paper_example_q_state *s, paper_example_q_int y0, p
 
 paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example_q_int y, paper_example_q_int r)
 {
-    paper_example_q_sample sample = {0}; /* every member defined before use */
+    paper_example_q_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned flags = 0u;
     unsigned *const status = &flags;
     paper_example_q_int u;
@@ -206,7 +300,7 @@ paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example
     paper_example_q_prepare(s, y, &sample, status);
     {
         /* incremental control law (general eq. 18), multiplied through by b_tau */
-        const paper_example_q_int v101 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down((paper_example_q_wide)r * INT32_C(1622879163), 13) - paper_example_q_down((paper_example_q_wide)y * INT32_C(1622879163), 14) + paper_example_q_down((paper_example_q_wide)s->u[1] * s->previous.bg[0], 4) + paper_example_q_down((paper_example_q_wide)s->u[2] * s->previous.bg[1], 2) + paper_example_q_down((paper_example_q_wide)s->u[0] * s->previous.divisor, 4) + paper_example_q_down((paper_example_q_wide)s->y[0] * s->previous.fbar[0], 7) + paper_example_q_down((paper_example_q_wide)s->y[1] * s->previous.fbar[1], 5) + paper_example_q_down((paper_example_q_wide)s->y[2] * s->previous.fbar[2], 4) - paper_example_q_down((paper_example_q_wide)s->u[0] * sample.gains.bg[0], 4) - paper_example_q_down((paper_example_q_wide)s->u[1] * sample.gains.bg[1], 2) - paper_example_q_down((paper_example_q_wide)y * sample.gains.fbar[0], 7) - paper_example_q_down((paper_example_q_wide)s->y[0] * sample.gains.fbar[1], 5) - paper_example_q_down((paper_example_q_wide)s->y[1] * sample.gains.fbar[2], 4)), 25), status); /* Q5.26 */
+        const paper_example_q_int v101 = paper_example_q_narrow(paper_example_q_down((paper_example_q_down(paper_example_q_mul(r, INT32_C(1622879163)), 13) - paper_example_q_down(paper_example_q_mul(y, INT32_C(1622879163)), 14) + paper_example_q_down(paper_example_q_mul(s->u[1], s->previous.bg[0]), 4) + paper_example_q_down(paper_example_q_mul(s->u[2], s->previous.bg[1]), 2) + paper_example_q_down(paper_example_q_mul(s->u[0], s->previous.divisor), 4) + paper_example_q_down(paper_example_q_mul(s->y[0], s->previous.fbar[0]), 7) + paper_example_q_down(paper_example_q_mul(s->y[1], s->previous.fbar[1]), 5) + paper_example_q_down(paper_example_q_mul(s->y[2], s->previous.fbar[2]), 4) - paper_example_q_down(paper_example_q_mul(s->u[0], sample.gains.bg[0]), 4) - paper_example_q_down(paper_example_q_mul(s->u[1], sample.gains.bg[1]), 2) - paper_example_q_down(paper_example_q_mul(y, sample.gains.fbar[0]), 7) - paper_example_q_down(paper_example_q_mul(s->y[0], sample.gains.fbar[1]), 5) - paper_example_q_down(paper_example_q_mul(s->y[1], sample.gains.fbar[2]), 4)), 25), status); /* Q5.26 */
         /* the one division per sample */
         u = paper_example_q_divide((paper_example_q_wide)v101 * INT64_C(536870912), (paper_example_q_wide)sample.gains.divisor, status);
     }
@@ -217,7 +311,7 @@ paper_example_q_int paper_example_q_step(paper_example_q_state *s, paper_example
 
 void paper_example_q_track(paper_example_q_state *s, paper_example_q_int y, paper_example_q_int r, paper_example_q_int u_applied)
 {
-    paper_example_q_sample sample = {0}; /* every member defined before use */
+    paper_example_q_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned flags = 0u;
     unsigned *const status = &flags;
     y = paper_example_q_narrow((paper_example_q_wide)y, status);

@@ -65,7 +65,7 @@ static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_sample *sample)
+static inline void scheduled_fan_gains(const scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_sample *sample)
 {
     (void)s;
     (void)y;
@@ -93,7 +93,9 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
     unsigned status = scheduled_fan_condition(s, y, r, sample);
     scheduled_fan_gains(s, *y, sample);
     if (!(!scheduled_fan_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.bg[0] = s->previous.bg[0];
+        sample->gains.divisor = s->previous.divisor;
         status |= SCHEDULED_FAN_STATUS_GAINS_HELD;
     }
     return status;
@@ -104,28 +106,28 @@ static unsigned scheduled_fan_prepare(const scheduled_fan_state *s, scheduled_fa
 static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan_sample *sample, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real u)
 {
     unsigned status = 0u;
-    int i;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 2; ++j) {
-        for (i = 1; i > 0; --i) {
-            s->sdp[j][i] = s->sdp[j][i - 1];
-        }
-        if (scheduled_fan_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
-            s->sdp[j][0] = sample->sdp[j];
-        } else {
-            status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
-        }
+    s->sdp[0][1] = s->sdp[0][0];
+    s->sdp[1][1] = s->sdp[1][0];
+    if (scheduled_fan_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+        s->sdp[0][0] = sample->sdp[0];
+    } else {
+        status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
+    }
+    if (scheduled_fan_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 1.7976931348623157e+308 && -sample->sdp[1] <= 1.7976931348623157e+308) {
+        s->sdp[1][0] = sample->sdp[1];
+    } else {
+        status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
     if (scheduled_fan_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
-        s->previous = sample->gains;
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.bg[0] = sample->gains.bg[0];
+        s->previous.divisor = sample->gains.divisor;
     } else {
         status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
     s->y[0] = y;
-    for (i = 1; i > 0; --i) {
-        s->u[i] = s->u[i - 1];
-    }
+    s->u[1] = s->u[0];
     s->u[0] = u;
     s->signal_w[0] = sample->signal[0];
     s->r = r;
@@ -200,9 +202,10 @@ void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, schedu
 
 scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real w)
 {
-    scheduled_fan_sample sample = {0}; /* every member defined before use */
+    scheduled_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     scheduled_fan_real u;
+    sample.gains.divisor = 0.0; /* overwritten by NAME_gains; a scalar member set first lets cppcheck's whole-program check see the signals below as set */
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
@@ -219,8 +222,9 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
 
 void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled_fan_real r, scheduled_fan_real w, scheduled_fan_real u_applied)
 {
-    scheduled_fan_sample sample = {0}; /* every member defined before use */
+    scheduled_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
+    sample.gains.divisor = 0.0; /* overwritten by NAME_gains; a scalar member set first lets cppcheck's whole-program check see the signals below as set */
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
     if (!(scheduled_fan_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {

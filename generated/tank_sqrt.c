@@ -60,7 +60,7 @@ static unsigned tank_sqrt_condition(const tank_sqrt_state *s, tank_sqrt_real *y,
 }
 
 /* The SDPs at chi[k+tau] and the gains of the pole assignment, from the state and y_k. */
-static void tank_sqrt_gains(const tank_sqrt_state *s, tank_sqrt_real y, tank_sqrt_sample *sample)
+static inline void tank_sqrt_gains(const tank_sqrt_state *s, tank_sqrt_real y, tank_sqrt_sample *sample)
 {
     (void)s;
     (void)y;
@@ -85,7 +85,8 @@ static unsigned tank_sqrt_prepare(const tank_sqrt_state *s, tank_sqrt_real *y, t
     unsigned status = tank_sqrt_condition(s, y, r, sample);
     tank_sqrt_gains(s, *y, sample);
     if (!(!tank_sqrt_isnan(sample->gains.divisor) && fabs(sample->gains.divisor) >= 9.9999999999999995e-07)) {
-        sample->gains = s->previous;
+        sample->gains.fbar[0] = s->previous.fbar[0];
+        sample->gains.divisor = s->previous.divisor;
         status |= TANK_SQRT_STATUS_GAINS_HELD;
     }
     return status;
@@ -96,17 +97,20 @@ static unsigned tank_sqrt_prepare(const tank_sqrt_state *s, tank_sqrt_real *y, t
 static unsigned tank_sqrt_commit(tank_sqrt_state *s, const tank_sqrt_sample *sample, tank_sqrt_real y, tank_sqrt_real r, tank_sqrt_real u)
 {
     unsigned status = 0u;
-    int j;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    for (j = 0; j < 2; ++j) {
-        if (tank_sqrt_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308) {
-            s->sdp[j][0] = sample->sdp[j];
-        } else {
-            status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
-        }
+    if (tank_sqrt_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+        s->sdp[0][0] = sample->sdp[0];
+    } else {
+        status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
+    }
+    if (tank_sqrt_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 1.7976931348623157e+308 && -sample->sdp[1] <= 1.7976931348623157e+308) {
+        s->sdp[1][0] = sample->sdp[1];
+    } else {
+        status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
     }
     if (tank_sqrt_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && tank_sqrt_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
-        s->previous = sample->gains;
+        s->previous.fbar[0] = sample->gains.fbar[0];
+        s->previous.divisor = sample->gains.divisor;
     } else {
         status |= TANK_SQRT_STATUS_NUMERIC_FAULT;
     }
@@ -179,7 +183,7 @@ void tank_sqrt_init_at(tank_sqrt_state *s, tank_sqrt_real y0, tank_sqrt_real u0)
 
 tank_sqrt_real tank_sqrt_step(tank_sqrt_state *s, tank_sqrt_real y, tank_sqrt_real r)
 {
-    tank_sqrt_sample sample = {0}; /* every member defined before use */
+    tank_sqrt_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     tank_sqrt_real u;
     status = tank_sqrt_prepare(s, &y, &r, &sample);
@@ -199,7 +203,7 @@ tank_sqrt_real tank_sqrt_step(tank_sqrt_state *s, tank_sqrt_real y, tank_sqrt_re
 
 void tank_sqrt_track(tank_sqrt_state *s, tank_sqrt_real y, tank_sqrt_real r, tank_sqrt_real u_applied)
 {
-    tank_sqrt_sample sample = {0}; /* every member defined before use */
+    tank_sqrt_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = tank_sqrt_prepare(s, &y, &r, &sample);
     if (!(tank_sqrt_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {

@@ -47,7 +47,9 @@ class Helpers:
 
     up: bool
     down: bool
+    mul: bool
     divide: bool
+    long_divide: bool  # divide with 64-bit intermediates: its ARMv6-M branch (no 64-bit library division)
     lookup: bool
     min: bool
     max: bool
@@ -249,7 +251,8 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         law_statements=tuple(law_statements),
         quotient=quotient,
         helpers=Helpers(
-            up="up" in used, down="down" in used or "lookup" in used, divide="divide" in used,
+            up="up" in used, down="down" in used or "lookup" in used, mul="mul" in used, divide="divide" in used,
+            long_divide="divide" in used and word == 32,
             lookup="lookup" in used, min="min" in used, max="max" in used,
         ),
     )
