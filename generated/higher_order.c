@@ -25,6 +25,13 @@ typedef union higher_order_bits {
     uint64_t bits;
 } higher_order_bits;
 
+/* The finiteness test of every value the controller reads, stores or applies.
+ * An IEEE 754 build compares (x == x fails for NaN, the bounds for the
+ * infinities): cheaper than the bit test plus comparisons, and the form
+ * Frama-C EVA reasons with (sdpgen prove). Under finite math (-ffast-math,
+ * -ffinite-math-only, -Ofast set __FINITE_MATH_ONLY__ to 1) a compiler may fold
+ * those comparisons to true, so the bit test decides there. */
+#if defined(__FINITE_MATH_ONLY__) && (__FINITE_MATH_ONLY__ != 0)
 /* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
 static int higher_order_isfinite(higher_order_real x)
 {
@@ -32,6 +39,10 @@ static int higher_order_isfinite(higher_order_real x)
     b.value = x;
     return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
 }
+#define HIGHER_ORDER_FINITE(x) (higher_order_isfinite(x) != 0)
+#else
+#define HIGHER_ORDER_FINITE(x) (((x) == (x)) && ((x) <= 1.7976931348623157e+308) && (-(x) <= 1.7976931348623157e+308))
+#endif
 
 /* 1 if x is NaN: exponent all ones and a non-zero fraction. */
 static int higher_order_isnan(higher_order_real x)
@@ -47,12 +58,12 @@ static unsigned higher_order_condition(const higher_order_state *s, higher_order
 {
     unsigned status = 0u;
     (void)sample;
-    if (!(higher_order_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
+    if (!(HIGHER_ORDER_FINITE(*y))) {
         const higher_order_real predicted = -s->sdp[0][3]*s->y[0] - s->sdp[1][3]*s->y[1] - s->sdp[2][3]*s->y[2] - s->sdp[3][3]*s->y[3] + s->sdp[4][3]*s->u[3];
-        *y = (higher_order_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
+        *y = (HIGHER_ORDER_FINITE(predicted)) ? predicted : s->y[0];
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
-    if (!(higher_order_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
+    if (!(HIGHER_ORDER_FINITE(*r))) {
         *r = s->r;
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }
@@ -144,32 +155,32 @@ static unsigned higher_order_commit(higher_order_state *s, const higher_order_sa
     s->sdp[4][3] = s->sdp[4][2];
     s->sdp[4][2] = s->sdp[4][1];
     s->sdp[4][1] = s->sdp[4][0];
-    if (higher_order_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+    if (HIGHER_ORDER_FINITE(sample->sdp[0])) {
         s->sdp[0][0] = sample->sdp[0];
     } else {
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
-    if (higher_order_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 1.7976931348623157e+308 && -sample->sdp[1] <= 1.7976931348623157e+308) {
+    if (HIGHER_ORDER_FINITE(sample->sdp[1])) {
         s->sdp[1][0] = sample->sdp[1];
     } else {
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
-    if (higher_order_isfinite(sample->sdp[2]) && sample->sdp[2] == sample->sdp[2] && sample->sdp[2] <= 1.7976931348623157e+308 && -sample->sdp[2] <= 1.7976931348623157e+308) {
+    if (HIGHER_ORDER_FINITE(sample->sdp[2])) {
         s->sdp[2][0] = sample->sdp[2];
     } else {
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
-    if (higher_order_isfinite(sample->sdp[3]) && sample->sdp[3] == sample->sdp[3] && sample->sdp[3] <= 1.7976931348623157e+308 && -sample->sdp[3] <= 1.7976931348623157e+308) {
+    if (HIGHER_ORDER_FINITE(sample->sdp[3])) {
         s->sdp[3][0] = sample->sdp[3];
     } else {
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
-    if (higher_order_isfinite(sample->sdp[4]) && sample->sdp[4] == sample->sdp[4] && sample->sdp[4] <= 1.7976931348623157e+308 && -sample->sdp[4] <= 1.7976931348623157e+308) {
+    if (HIGHER_ORDER_FINITE(sample->sdp[4])) {
         s->sdp[4][0] = sample->sdp[4];
     } else {
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
-    if (higher_order_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 1.7976931348623157e+308 && -sample->gains.fbar[1] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.fbar[2]) && sample->gains.fbar[2] == sample->gains.fbar[2] && sample->gains.fbar[2] <= 1.7976931348623157e+308 && -sample->gains.fbar[2] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.fbar[3]) && sample->gains.fbar[3] == sample->gains.fbar[3] && sample->gains.fbar[3] <= 1.7976931348623157e+308 && -sample->gains.fbar[3] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.bg[1]) && sample->gains.bg[1] == sample->gains.bg[1] && sample->gains.bg[1] <= 1.7976931348623157e+308 && -sample->gains.bg[1] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.bg[2]) && sample->gains.bg[2] == sample->gains.bg[2] && sample->gains.bg[2] <= 1.7976931348623157e+308 && -sample->gains.bg[2] <= 1.7976931348623157e+308 && higher_order_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+    if (HIGHER_ORDER_FINITE(sample->gains.fbar[0]) && HIGHER_ORDER_FINITE(sample->gains.fbar[1]) && HIGHER_ORDER_FINITE(sample->gains.fbar[2]) && HIGHER_ORDER_FINITE(sample->gains.fbar[3]) && HIGHER_ORDER_FINITE(sample->gains.bg[0]) && HIGHER_ORDER_FINITE(sample->gains.bg[1]) && HIGHER_ORDER_FINITE(sample->gains.bg[2]) && HIGHER_ORDER_FINITE(sample->gains.divisor)) {
         s->previous.fbar[0] = sample->gains.fbar[0];
         s->previous.fbar[1] = sample->gains.fbar[1];
         s->previous.fbar[2] = sample->gains.fbar[2];
@@ -215,7 +226,7 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
     /* first pass: the SDPs at the constant state */
     higher_order_gains(s, y0, sample);
     for (j = 0; j < 5; ++j) {
-        if (!(higher_order_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+        if (!(HIGHER_ORDER_FINITE(sample->sdp[j]))) {
             sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
@@ -226,7 +237,7 @@ static int higher_order_settle(higher_order_state *s, higher_order_real y0, high
     /* second pass: the gains with every shift at the constant state */
     higher_order_gains(s, y0, sample);
     s->previous = sample->gains;
-    if (!(higher_order_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 1.7976931348623157e+308 && -s->previous.fbar[1] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.fbar[2]) && s->previous.fbar[2] == s->previous.fbar[2] && s->previous.fbar[2] <= 1.7976931348623157e+308 && -s->previous.fbar[2] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.fbar[3]) && s->previous.fbar[3] == s->previous.fbar[3] && s->previous.fbar[3] <= 1.7976931348623157e+308 && -s->previous.fbar[3] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.bg[1]) && s->previous.bg[1] == s->previous.bg[1] && s->previous.bg[1] <= 1.7976931348623157e+308 && -s->previous.bg[1] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.bg[2]) && s->previous.bg[2] == s->previous.bg[2] && s->previous.bg[2] <= 1.7976931348623157e+308 && -s->previous.bg[2] <= 1.7976931348623157e+308 && higher_order_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+    if (!(HIGHER_ORDER_FINITE(s->previous.fbar[0]) && HIGHER_ORDER_FINITE(s->previous.fbar[1]) && HIGHER_ORDER_FINITE(s->previous.fbar[2]) && HIGHER_ORDER_FINITE(s->previous.fbar[3]) && HIGHER_ORDER_FINITE(s->previous.bg[0]) && HIGHER_ORDER_FINITE(s->previous.bg[1]) && HIGHER_ORDER_FINITE(s->previous.bg[2]) && HIGHER_ORDER_FINITE(s->previous.divisor))) {
         s->previous = cleared; /* never stored: init_at falls back to init */
         finite = 0;
     }
@@ -243,7 +254,7 @@ void higher_order_init(higher_order_state *s)
 void higher_order_init_at(higher_order_state *s, higher_order_real y0, higher_order_real u0)
 {
     higher_order_sample sample = {0}; /* every member defined before use */
-    if (!(higher_order_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && higher_order_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
+    if (!(HIGHER_ORDER_FINITE(y0) && HIGHER_ORDER_FINITE(u0))) {
         higher_order_init(s);
         s->status = HIGHER_ORDER_STATUS_INPUT_FAULT;
     } else if (!higher_order_settle(s, y0, u0, &sample)) {
@@ -263,7 +274,7 @@ higher_order_real higher_order_step(higher_order_state *s, higher_order_real y, 
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.0088200000000002721*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.bg[2]*(-s->u[2] + s->u[3]) + s->u[3]*(-sample.gains.bg[2] + s->previous.bg[2])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2])) + (sample.gains.fbar[3]*(-s->y[2] + s->y[3]) + s->y[3]*(-sample.gains.fbar[3] + s->previous.fbar[3]))) / sample.gains.divisor;
-    if (!(higher_order_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
+    if (!(HIGHER_ORDER_FINITE(u))) {
         u = s->u[0];
         status |= HIGHER_ORDER_STATUS_NUMERIC_FAULT;
     }
@@ -277,7 +288,7 @@ void higher_order_track(higher_order_state *s, higher_order_real y, higher_order
     higher_order_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = higher_order_prepare(s, &y, &r, &sample);
-    if (!(higher_order_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
+    if (!(HIGHER_ORDER_FINITE(u_applied))) {
         u_applied = s->u[0];
         status |= HIGHER_ORDER_STATUS_INPUT_FAULT;
     }

@@ -25,6 +25,13 @@ typedef union hydraulic_manipulator_bits {
     uint64_t bits;
 } hydraulic_manipulator_bits;
 
+/* The finiteness test of every value the controller reads, stores or applies.
+ * An IEEE 754 build compares (x == x fails for NaN, the bounds for the
+ * infinities): cheaper than the bit test plus comparisons, and the form
+ * Frama-C EVA reasons with (sdpgen prove). Under finite math (-ffast-math,
+ * -ffinite-math-only, -Ofast set __FINITE_MATH_ONLY__ to 1) a compiler may fold
+ * those comparisons to true, so the bit test decides there. */
+#if defined(__FINITE_MATH_ONLY__) && (__FINITE_MATH_ONLY__ != 0)
 /* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
 static int hydraulic_manipulator_isfinite(hydraulic_manipulator_real x)
 {
@@ -32,6 +39,10 @@ static int hydraulic_manipulator_isfinite(hydraulic_manipulator_real x)
     b.value = x;
     return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
 }
+#define HYDRAULIC_MANIPULATOR_FINITE(x) (hydraulic_manipulator_isfinite(x) != 0)
+#else
+#define HYDRAULIC_MANIPULATOR_FINITE(x) (((x) == (x)) && ((x) <= 1.7976931348623157e+308) && (-(x) <= 1.7976931348623157e+308))
+#endif
 
 /* 1 if x is NaN: exponent all ones and a non-zero fraction. */
 static int hydraulic_manipulator_isnan(hydraulic_manipulator_real x)
@@ -47,12 +58,12 @@ static unsigned hydraulic_manipulator_condition(const hydraulic_manipulator_stat
 {
     unsigned status = 0u;
     (void)sample;
-    if (!(hydraulic_manipulator_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
+    if (!(HYDRAULIC_MANIPULATOR_FINITE(*y))) {
         const hydraulic_manipulator_real predicted = s->sdp[0][1]*s->u[1] + 1.0*s->y[0];
-        *y = (hydraulic_manipulator_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
+        *y = (HYDRAULIC_MANIPULATOR_FINITE(predicted)) ? predicted : s->y[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
-    if (!(hydraulic_manipulator_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
+    if (!(HYDRAULIC_MANIPULATOR_FINITE(*r))) {
         *r = s->r;
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }
@@ -98,12 +109,12 @@ static unsigned hydraulic_manipulator_commit(hydraulic_manipulator_state *s, con
     unsigned status = 0u;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
     s->sdp[0][1] = s->sdp[0][0];
-    if (hydraulic_manipulator_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+    if (HYDRAULIC_MANIPULATOR_FINITE(sample->sdp[0])) {
         s->sdp[0][0] = sample->sdp[0];
     } else {
         status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
     }
-    if (hydraulic_manipulator_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+    if (HYDRAULIC_MANIPULATOR_FINITE(sample->gains.fbar[0]) && HYDRAULIC_MANIPULATOR_FINITE(sample->gains.bg[0]) && HYDRAULIC_MANIPULATOR_FINITE(sample->gains.divisor)) {
         s->previous.fbar[0] = sample->gains.fbar[0];
         s->previous.bg[0] = sample->gains.bg[0];
         s->previous.divisor = sample->gains.divisor;
@@ -139,7 +150,7 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
     /* first pass: the SDPs at the constant state */
     hydraulic_manipulator_gains(s, y0, sample);
     for (j = 0; j < 1; ++j) {
-        if (!(hydraulic_manipulator_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+        if (!(HYDRAULIC_MANIPULATOR_FINITE(sample->sdp[j]))) {
             sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
@@ -150,7 +161,7 @@ static int hydraulic_manipulator_settle(hydraulic_manipulator_state *s, hydrauli
     /* second pass: the gains with every shift at the constant state */
     hydraulic_manipulator_gains(s, y0, sample);
     s->previous = sample->gains;
-    if (!(hydraulic_manipulator_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+    if (!(HYDRAULIC_MANIPULATOR_FINITE(s->previous.fbar[0]) && HYDRAULIC_MANIPULATOR_FINITE(s->previous.bg[0]) && HYDRAULIC_MANIPULATOR_FINITE(s->previous.divisor))) {
         s->previous = cleared; /* never stored: init_at falls back to init */
         finite = 0;
     }
@@ -167,7 +178,7 @@ void hydraulic_manipulator_init(hydraulic_manipulator_state *s)
 void hydraulic_manipulator_init_at(hydraulic_manipulator_state *s, hydraulic_manipulator_real y0, hydraulic_manipulator_real u0)
 {
     hydraulic_manipulator_sample sample = {0}; /* every member defined before use */
-    if (!(hydraulic_manipulator_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && hydraulic_manipulator_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
+    if (!(HYDRAULIC_MANIPULATOR_FINITE(y0) && HYDRAULIC_MANIPULATOR_FINITE(u0))) {
         hydraulic_manipulator_init(s);
         s->status = HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     } else if (!hydraulic_manipulator_settle(s, y0, u0, &sample)) {
@@ -187,7 +198,7 @@ hydraulic_manipulator_real hydraulic_manipulator_step(hydraulic_manipulator_stat
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.080000000000000071*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (s->y[0]*(s->previous.fbar[0] - 0.48000000000000004) + 0.48000000000000004*(s->y[0] - y))) / sample.gains.divisor;
-    if (!(hydraulic_manipulator_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
+    if (!(HYDRAULIC_MANIPULATOR_FINITE(u))) {
         u = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_NUMERIC_FAULT;
     }
@@ -203,7 +214,7 @@ void hydraulic_manipulator_track(hydraulic_manipulator_state *s, hydraulic_manip
     hydraulic_manipulator_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = hydraulic_manipulator_prepare(s, &y, &r, &sample);
-    if (!(hydraulic_manipulator_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
+    if (!(HYDRAULIC_MANIPULATOR_FINITE(u_applied))) {
         u_applied = s->u[0];
         status |= HYDRAULIC_MANIPULATOR_STATUS_INPUT_FAULT;
     }

@@ -25,6 +25,13 @@ typedef union identified_tables_bits {
     uint64_t bits;
 } identified_tables_bits;
 
+/* The finiteness test of every value the controller reads, stores or applies.
+ * An IEEE 754 build compares (x == x fails for NaN, the bounds for the
+ * infinities): cheaper than the bit test plus comparisons, and the form
+ * Frama-C EVA reasons with (sdpgen prove). Under finite math (-ffast-math,
+ * -ffinite-math-only, -Ofast set __FINITE_MATH_ONLY__ to 1) a compiler may fold
+ * those comparisons to true, so the bit test decides there. */
+#if defined(__FINITE_MATH_ONLY__) && (__FINITE_MATH_ONLY__ != 0)
 /* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
 static int identified_tables_isfinite(identified_tables_real x)
 {
@@ -32,6 +39,10 @@ static int identified_tables_isfinite(identified_tables_real x)
     b.value = x;
     return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
 }
+#define IDENTIFIED_TABLES_FINITE(x) (identified_tables_isfinite(x) != 0)
+#else
+#define IDENTIFIED_TABLES_FINITE(x) (((x) == (x)) && ((x) <= 1.7976931348623157e+308) && (-(x) <= 1.7976931348623157e+308))
+#endif
 
 /* 1 if x is NaN: exponent all ones and a non-zero fraction. */
 static int identified_tables_isnan(identified_tables_real x)
@@ -131,12 +142,12 @@ static unsigned identified_tables_condition(const identified_tables_state *s, id
 {
     unsigned status = 0u;
     (void)sample;
-    if (!(identified_tables_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
+    if (!(IDENTIFIED_TABLES_FINITE(*y))) {
         const identified_tables_real predicted = -s->sdp[0][1]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][1]*s->u[1];
-        *y = (identified_tables_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
+        *y = (IDENTIFIED_TABLES_FINITE(predicted)) ? predicted : s->y[0];
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
-    if (!(identified_tables_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
+    if (!(IDENTIFIED_TABLES_FINITE(*r))) {
         *r = s->r;
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }
@@ -195,22 +206,22 @@ static unsigned identified_tables_commit(identified_tables_state *s, const ident
     s->sdp[0][1] = s->sdp[0][0];
     s->sdp[1][1] = s->sdp[1][0];
     s->sdp[2][1] = s->sdp[2][0];
-    if (identified_tables_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+    if (IDENTIFIED_TABLES_FINITE(sample->sdp[0])) {
         s->sdp[0][0] = sample->sdp[0];
     } else {
         status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
-    if (identified_tables_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 1.7976931348623157e+308 && -sample->sdp[1] <= 1.7976931348623157e+308) {
+    if (IDENTIFIED_TABLES_FINITE(sample->sdp[1])) {
         s->sdp[1][0] = sample->sdp[1];
     } else {
         status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
-    if (identified_tables_isfinite(sample->sdp[2]) && sample->sdp[2] == sample->sdp[2] && sample->sdp[2] <= 1.7976931348623157e+308 && -sample->sdp[2] <= 1.7976931348623157e+308) {
+    if (IDENTIFIED_TABLES_FINITE(sample->sdp[2])) {
         s->sdp[2][0] = sample->sdp[2];
     } else {
         status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
-    if (identified_tables_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 1.7976931348623157e+308 && -sample->gains.fbar[1] <= 1.7976931348623157e+308 && identified_tables_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+    if (IDENTIFIED_TABLES_FINITE(sample->gains.fbar[0]) && IDENTIFIED_TABLES_FINITE(sample->gains.fbar[1]) && IDENTIFIED_TABLES_FINITE(sample->gains.bg[0]) && IDENTIFIED_TABLES_FINITE(sample->gains.divisor)) {
         s->previous.fbar[0] = sample->gains.fbar[0];
         s->previous.fbar[1] = sample->gains.fbar[1];
         s->previous.bg[0] = sample->gains.bg[0];
@@ -248,7 +259,7 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
     /* first pass: the SDPs at the constant state */
     identified_tables_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!(identified_tables_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+        if (!(IDENTIFIED_TABLES_FINITE(sample->sdp[j]))) {
             sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
@@ -259,7 +270,7 @@ static int identified_tables_settle(identified_tables_state *s, identified_table
     /* second pass: the gains with every shift at the constant state */
     identified_tables_gains(s, y0, sample);
     s->previous = sample->gains;
-    if (!(identified_tables_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 1.7976931348623157e+308 && -s->previous.fbar[1] <= 1.7976931348623157e+308 && identified_tables_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && identified_tables_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+    if (!(IDENTIFIED_TABLES_FINITE(s->previous.fbar[0]) && IDENTIFIED_TABLES_FINITE(s->previous.fbar[1]) && IDENTIFIED_TABLES_FINITE(s->previous.bg[0]) && IDENTIFIED_TABLES_FINITE(s->previous.divisor))) {
         s->previous = cleared; /* never stored: init_at falls back to init */
         finite = 0;
     }
@@ -276,7 +287,7 @@ void identified_tables_init(identified_tables_state *s)
 void identified_tables_init_at(identified_tables_state *s, identified_tables_real y0, identified_tables_real u0)
 {
     identified_tables_sample sample = {0}; /* every member defined before use */
-    if (!(identified_tables_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && identified_tables_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
+    if (!(IDENTIFIED_TABLES_FINITE(y0) && IDENTIFIED_TABLES_FINITE(u0))) {
         identified_tables_init(s);
         s->status = IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     } else if (!identified_tables_settle(s, y0, u0, &sample)) {
@@ -296,7 +307,7 @@ identified_tables_real identified_tables_step(identified_tables_state *s, identi
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.099999999999999978*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1]))) / sample.gains.divisor;
-    if (!(identified_tables_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
+    if (!(IDENTIFIED_TABLES_FINITE(u))) {
         u = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_NUMERIC_FAULT;
     }
@@ -310,7 +321,7 @@ void identified_tables_track(identified_tables_state *s, identified_tables_real 
     identified_tables_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = identified_tables_prepare(s, &y, &r, &sample);
-    if (!(identified_tables_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
+    if (!(IDENTIFIED_TABLES_FINITE(u_applied))) {
         u_applied = s->u[0];
         status |= IDENTIFIED_TABLES_STATUS_INPUT_FAULT;
     }

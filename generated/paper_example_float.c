@@ -25,6 +25,13 @@ typedef union paper_example_float_bits {
     uint32_t bits;
 } paper_example_float_bits;
 
+/* The finiteness test of every value the controller reads, stores or applies.
+ * An IEEE 754 build compares (x == x fails for NaN, the bounds for the
+ * infinities): cheaper than the bit test plus comparisons, and the form
+ * Frama-C EVA reasons with (sdpgen prove). Under finite math (-ffast-math,
+ * -ffinite-math-only, -Ofast set __FINITE_MATH_ONLY__ to 1) a compiler may fold
+ * those comparisons to true, so the bit test decides there. */
+#if defined(__FINITE_MATH_ONLY__) && (__FINITE_MATH_ONLY__ != 0)
 /* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
 static int paper_example_float_isfinite(paper_example_float_real x)
 {
@@ -32,6 +39,10 @@ static int paper_example_float_isfinite(paper_example_float_real x)
     b.value = x;
     return (b.bits & UINT32_C(0x7F800000)) != UINT32_C(0x7F800000);
 }
+#define PAPER_EXAMPLE_FLOAT_FINITE(x) (paper_example_float_isfinite(x) != 0)
+#else
+#define PAPER_EXAMPLE_FLOAT_FINITE(x) (((x) == (x)) && ((x) <= 3.4028234663852886e+38f) && (-(x) <= 3.4028234663852886e+38f))
+#endif
 
 /* 1 if x is NaN: exponent all ones and a non-zero fraction. */
 static int paper_example_float_isnan(paper_example_float_real x)
@@ -47,12 +58,12 @@ static unsigned paper_example_float_condition(const paper_example_float_state *s
 {
     unsigned status = 0u;
     (void)sample;
-    if (!(paper_example_float_isfinite(*y) && *y == *y && *y <= 3.4028234663852886e+38f && -*y <= 3.4028234663852886e+38f)) {
+    if (!(PAPER_EXAMPLE_FLOAT_FINITE(*y))) {
         const paper_example_float_real predicted = -s->sdp[0][2]*s->y[0] - s->sdp[1][2]*s->y[1] - s->sdp[2][2]*s->y[2] + s->sdp[3][2]*s->u[2];
-        *y = (paper_example_float_isfinite(predicted) && predicted == predicted && predicted <= 3.4028234663852886e+38f && -predicted <= 3.4028234663852886e+38f) ? predicted : s->y[0];
+        *y = (PAPER_EXAMPLE_FLOAT_FINITE(predicted)) ? predicted : s->y[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
     }
-    if (!(paper_example_float_isfinite(*r) && *r == *r && *r <= 3.4028234663852886e+38f && -*r <= 3.4028234663852886e+38f)) {
+    if (!(PAPER_EXAMPLE_FLOAT_FINITE(*r))) {
         *r = s->r;
         status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
     }
@@ -126,27 +137,27 @@ static unsigned paper_example_float_commit(paper_example_float_state *s, const p
     s->sdp[2][1] = s->sdp[2][0];
     s->sdp[3][2] = s->sdp[3][1];
     s->sdp[3][1] = s->sdp[3][0];
-    if (paper_example_float_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 3.4028234663852886e+38f && -sample->sdp[0] <= 3.4028234663852886e+38f) {
+    if (PAPER_EXAMPLE_FLOAT_FINITE(sample->sdp[0])) {
         s->sdp[0][0] = sample->sdp[0];
     } else {
         status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
     }
-    if (paper_example_float_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 3.4028234663852886e+38f && -sample->sdp[1] <= 3.4028234663852886e+38f) {
+    if (PAPER_EXAMPLE_FLOAT_FINITE(sample->sdp[1])) {
         s->sdp[1][0] = sample->sdp[1];
     } else {
         status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
     }
-    if (paper_example_float_isfinite(sample->sdp[2]) && sample->sdp[2] == sample->sdp[2] && sample->sdp[2] <= 3.4028234663852886e+38f && -sample->sdp[2] <= 3.4028234663852886e+38f) {
+    if (PAPER_EXAMPLE_FLOAT_FINITE(sample->sdp[2])) {
         s->sdp[2][0] = sample->sdp[2];
     } else {
         status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
     }
-    if (paper_example_float_isfinite(sample->sdp[3]) && sample->sdp[3] == sample->sdp[3] && sample->sdp[3] <= 3.4028234663852886e+38f && -sample->sdp[3] <= 3.4028234663852886e+38f) {
+    if (PAPER_EXAMPLE_FLOAT_FINITE(sample->sdp[3])) {
         s->sdp[3][0] = sample->sdp[3];
     } else {
         status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
     }
-    if (paper_example_float_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 3.4028234663852886e+38f && -sample->gains.fbar[0] <= 3.4028234663852886e+38f && paper_example_float_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 3.4028234663852886e+38f && -sample->gains.fbar[1] <= 3.4028234663852886e+38f && paper_example_float_isfinite(sample->gains.fbar[2]) && sample->gains.fbar[2] == sample->gains.fbar[2] && sample->gains.fbar[2] <= 3.4028234663852886e+38f && -sample->gains.fbar[2] <= 3.4028234663852886e+38f && paper_example_float_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 3.4028234663852886e+38f && -sample->gains.bg[0] <= 3.4028234663852886e+38f && paper_example_float_isfinite(sample->gains.bg[1]) && sample->gains.bg[1] == sample->gains.bg[1] && sample->gains.bg[1] <= 3.4028234663852886e+38f && -sample->gains.bg[1] <= 3.4028234663852886e+38f && paper_example_float_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 3.4028234663852886e+38f && -sample->gains.divisor <= 3.4028234663852886e+38f) {
+    if (PAPER_EXAMPLE_FLOAT_FINITE(sample->gains.fbar[0]) && PAPER_EXAMPLE_FLOAT_FINITE(sample->gains.fbar[1]) && PAPER_EXAMPLE_FLOAT_FINITE(sample->gains.fbar[2]) && PAPER_EXAMPLE_FLOAT_FINITE(sample->gains.bg[0]) && PAPER_EXAMPLE_FLOAT_FINITE(sample->gains.bg[1]) && PAPER_EXAMPLE_FLOAT_FINITE(sample->gains.divisor)) {
         s->previous.fbar[0] = sample->gains.fbar[0];
         s->previous.fbar[1] = sample->gains.fbar[1];
         s->previous.fbar[2] = sample->gains.fbar[2];
@@ -188,7 +199,7 @@ static int paper_example_float_settle(paper_example_float_state *s, paper_exampl
     /* first pass: the SDPs at the constant state */
     paper_example_float_gains(s, y0, sample);
     for (j = 0; j < 4; ++j) {
-        if (!(paper_example_float_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 3.4028234663852886e+38f && -sample->sdp[j] <= 3.4028234663852886e+38f)) {
+        if (!(PAPER_EXAMPLE_FLOAT_FINITE(sample->sdp[j]))) {
             sample->sdp[j] = 0.0f; /* never stored: init_at falls back to init */
             finite = 0;
         }
@@ -199,7 +210,7 @@ static int paper_example_float_settle(paper_example_float_state *s, paper_exampl
     /* second pass: the gains with every shift at the constant state */
     paper_example_float_gains(s, y0, sample);
     s->previous = sample->gains;
-    if (!(paper_example_float_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 3.4028234663852886e+38f && -s->previous.fbar[0] <= 3.4028234663852886e+38f && paper_example_float_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 3.4028234663852886e+38f && -s->previous.fbar[1] <= 3.4028234663852886e+38f && paper_example_float_isfinite(s->previous.fbar[2]) && s->previous.fbar[2] == s->previous.fbar[2] && s->previous.fbar[2] <= 3.4028234663852886e+38f && -s->previous.fbar[2] <= 3.4028234663852886e+38f && paper_example_float_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 3.4028234663852886e+38f && -s->previous.bg[0] <= 3.4028234663852886e+38f && paper_example_float_isfinite(s->previous.bg[1]) && s->previous.bg[1] == s->previous.bg[1] && s->previous.bg[1] <= 3.4028234663852886e+38f && -s->previous.bg[1] <= 3.4028234663852886e+38f && paper_example_float_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 3.4028234663852886e+38f && -s->previous.divisor <= 3.4028234663852886e+38f)) {
+    if (!(PAPER_EXAMPLE_FLOAT_FINITE(s->previous.fbar[0]) && PAPER_EXAMPLE_FLOAT_FINITE(s->previous.fbar[1]) && PAPER_EXAMPLE_FLOAT_FINITE(s->previous.fbar[2]) && PAPER_EXAMPLE_FLOAT_FINITE(s->previous.bg[0]) && PAPER_EXAMPLE_FLOAT_FINITE(s->previous.bg[1]) && PAPER_EXAMPLE_FLOAT_FINITE(s->previous.divisor))) {
         s->previous = cleared; /* never stored: init_at falls back to init */
         finite = 0;
     }
@@ -216,7 +227,7 @@ void paper_example_float_init(paper_example_float_state *s)
 void paper_example_float_init_at(paper_example_float_state *s, paper_example_float_real y0, paper_example_float_real u0)
 {
     paper_example_float_sample sample = {0}; /* every member defined before use */
-    if (!(paper_example_float_isfinite(y0) && y0 == y0 && y0 <= 3.4028234663852886e+38f && -y0 <= 3.4028234663852886e+38f && paper_example_float_isfinite(u0) && u0 == u0 && u0 <= 3.4028234663852886e+38f && -u0 <= 3.4028234663852886e+38f)) {
+    if (!(PAPER_EXAMPLE_FLOAT_FINITE(y0) && PAPER_EXAMPLE_FLOAT_FINITE(u0))) {
         paper_example_float_init(s);
         s->status = PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
     } else if (!paper_example_float_settle(s, y0, u0, &sample)) {
@@ -236,7 +247,7 @@ paper_example_float_real paper_example_float_step(paper_example_float_state *s, 
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.02361599999999997f*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1])) + (sample.gains.fbar[2]*(-s->y[1] + s->y[2]) + s->y[2]*(-sample.gains.fbar[2] + s->previous.fbar[2]))) / sample.gains.divisor;
-    if (!(paper_example_float_isfinite(u) && u == u && u <= 3.4028234663852886e+38f && -u <= 3.4028234663852886e+38f)) {
+    if (!(PAPER_EXAMPLE_FLOAT_FINITE(u))) {
         u = s->u[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_NUMERIC_FAULT;
     }
@@ -250,7 +261,7 @@ void paper_example_float_track(paper_example_float_state *s, paper_example_float
     paper_example_float_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = paper_example_float_prepare(s, &y, &r, &sample);
-    if (!(paper_example_float_isfinite(u_applied) && u_applied == u_applied && u_applied <= 3.4028234663852886e+38f && -u_applied <= 3.4028234663852886e+38f)) {
+    if (!(PAPER_EXAMPLE_FLOAT_FINITE(u_applied))) {
         u_applied = s->u[0];
         status |= PAPER_EXAMPLE_FLOAT_STATUS_INPUT_FAULT;
     }

@@ -26,6 +26,13 @@ typedef union scheduled_fan_bits {
     uint64_t bits;
 } scheduled_fan_bits;
 
+/* The finiteness test of every value the controller reads, stores or applies.
+ * An IEEE 754 build compares (x == x fails for NaN, the bounds for the
+ * infinities): cheaper than the bit test plus comparisons, and the form
+ * Frama-C EVA reasons with (sdpgen prove). Under finite math (-ffast-math,
+ * -ffinite-math-only, -Ofast set __FINITE_MATH_ONLY__ to 1) a compiler may fold
+ * those comparisons to true, so the bit test decides there. */
+#if defined(__FINITE_MATH_ONLY__) && (__FINITE_MATH_ONLY__ != 0)
 /* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
 static int scheduled_fan_isfinite(scheduled_fan_real x)
 {
@@ -33,6 +40,10 @@ static int scheduled_fan_isfinite(scheduled_fan_real x)
     b.value = x;
     return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
 }
+#define SCHEDULED_FAN_FINITE(x) (scheduled_fan_isfinite(x) != 0)
+#else
+#define SCHEDULED_FAN_FINITE(x) (((x) == (x)) && ((x) <= 1.7976931348623157e+308) && (-(x) <= 1.7976931348623157e+308))
+#endif
 
 /* 1 if x is NaN: exponent all ones and a non-zero fraction. */
 static int scheduled_fan_isnan(scheduled_fan_real x)
@@ -48,16 +59,16 @@ static int scheduled_fan_isnan(scheduled_fan_real x)
 static unsigned scheduled_fan_condition(const scheduled_fan_state *s, scheduled_fan_real *y, scheduled_fan_real *r, scheduled_fan_sample *sample)
 {
     unsigned status = 0u;
-    if (!(scheduled_fan_isfinite(sample->signal[0]) && sample->signal[0] == sample->signal[0] && sample->signal[0] <= 1.7976931348623157e+308 && -sample->signal[0] <= 1.7976931348623157e+308)) {
+    if (!(SCHEDULED_FAN_FINITE(sample->signal[0]))) {
         sample->signal[0] = s->signal_w[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    if (!(scheduled_fan_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
+    if (!(SCHEDULED_FAN_FINITE(*y))) {
         const scheduled_fan_real predicted = -s->sdp[0][1]*s->y[0] + s->sdp[1][1]*s->u[1];
-        *y = (scheduled_fan_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
+        *y = (SCHEDULED_FAN_FINITE(predicted)) ? predicted : s->y[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
-    if (!(scheduled_fan_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
+    if (!(SCHEDULED_FAN_FINITE(*r))) {
         *r = s->r;
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }
@@ -109,17 +120,17 @@ static unsigned scheduled_fan_commit(scheduled_fan_state *s, const scheduled_fan
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
     s->sdp[0][1] = s->sdp[0][0];
     s->sdp[1][1] = s->sdp[1][0];
-    if (scheduled_fan_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+    if (SCHEDULED_FAN_FINITE(sample->sdp[0])) {
         s->sdp[0][0] = sample->sdp[0];
     } else {
         status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
-    if (scheduled_fan_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 1.7976931348623157e+308 && -sample->sdp[1] <= 1.7976931348623157e+308) {
+    if (SCHEDULED_FAN_FINITE(sample->sdp[1])) {
         s->sdp[1][0] = sample->sdp[1];
     } else {
         status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
-    if (scheduled_fan_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+    if (SCHEDULED_FAN_FINITE(sample->gains.fbar[0]) && SCHEDULED_FAN_FINITE(sample->gains.bg[0]) && SCHEDULED_FAN_FINITE(sample->gains.divisor)) {
         s->previous.fbar[0] = sample->gains.fbar[0];
         s->previous.bg[0] = sample->gains.bg[0];
         s->previous.divisor = sample->gains.divisor;
@@ -159,7 +170,7 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
     /* first pass: the SDPs at the constant state */
     scheduled_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!(scheduled_fan_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+        if (!(SCHEDULED_FAN_FINITE(sample->sdp[j]))) {
             sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
@@ -170,7 +181,7 @@ static int scheduled_fan_settle(scheduled_fan_state *s, scheduled_fan_real y0, s
     /* second pass: the gains with every shift at the constant state */
     scheduled_fan_gains(s, y0, sample);
     s->previous = sample->gains;
-    if (!(scheduled_fan_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && scheduled_fan_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+    if (!(SCHEDULED_FAN_FINITE(s->previous.fbar[0]) && SCHEDULED_FAN_FINITE(s->previous.bg[0]) && SCHEDULED_FAN_FINITE(s->previous.divisor))) {
         s->previous = cleared; /* never stored: init_at falls back to init */
         finite = 0;
     }
@@ -189,7 +200,7 @@ void scheduled_fan_init_at(scheduled_fan_state *s, scheduled_fan_real y0, schedu
 {
     scheduled_fan_sample sample = {0}; /* every member defined before use */
     sample.signal[0] = w;
-    if (!(scheduled_fan_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && scheduled_fan_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308 && scheduled_fan_isfinite(w) && w == w && w <= 1.7976931348623157e+308 && -w <= 1.7976931348623157e+308)) {
+    if (!(SCHEDULED_FAN_FINITE(y0) && SCHEDULED_FAN_FINITE(u0) && SCHEDULED_FAN_FINITE(w))) {
         scheduled_fan_init(s);
         s->status = SCHEDULED_FAN_STATUS_INPUT_FAULT;
     } else if (!scheduled_fan_settle(s, y0, u0, &sample)) {
@@ -211,7 +222,7 @@ scheduled_fan_real scheduled_fan_step(scheduled_fan_state *s, scheduled_fan_real
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.15000000000000013*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
-    if (!(scheduled_fan_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
+    if (!(SCHEDULED_FAN_FINITE(u))) {
         u = s->u[0];
         status |= SCHEDULED_FAN_STATUS_NUMERIC_FAULT;
     }
@@ -227,7 +238,7 @@ void scheduled_fan_track(scheduled_fan_state *s, scheduled_fan_real y, scheduled
     sample.gains.divisor = 0.0; /* overwritten by NAME_gains; a scalar member set first lets cppcheck's whole-program check see the signals below as set */
     sample.signal[0] = w;
     status = scheduled_fan_prepare(s, &y, &r, &sample);
-    if (!(scheduled_fan_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
+    if (!(SCHEDULED_FAN_FINITE(u_applied))) {
         u_applied = s->u[0];
         status |= SCHEDULED_FAN_STATUS_INPUT_FAULT;
     }

@@ -25,6 +25,13 @@ typedef union short_lag_prediction_bits {
     uint64_t bits;
 } short_lag_prediction_bits;
 
+/* The finiteness test of every value the controller reads, stores or applies.
+ * An IEEE 754 build compares (x == x fails for NaN, the bounds for the
+ * infinities): cheaper than the bit test plus comparisons, and the form
+ * Frama-C EVA reasons with (sdpgen prove). Under finite math (-ffast-math,
+ * -ffinite-math-only, -Ofast set __FINITE_MATH_ONLY__ to 1) a compiler may fold
+ * those comparisons to true, so the bit test decides there. */
+#if defined(__FINITE_MATH_ONLY__) && (__FINITE_MATH_ONLY__ != 0)
 /* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
 static int short_lag_prediction_isfinite(short_lag_prediction_real x)
 {
@@ -32,6 +39,10 @@ static int short_lag_prediction_isfinite(short_lag_prediction_real x)
     b.value = x;
     return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
 }
+#define SHORT_LAG_PREDICTION_FINITE(x) (short_lag_prediction_isfinite(x) != 0)
+#else
+#define SHORT_LAG_PREDICTION_FINITE(x) (((x) == (x)) && ((x) <= 1.7976931348623157e+308) && (-(x) <= 1.7976931348623157e+308))
+#endif
 
 /* 1 if x is NaN: exponent all ones and a non-zero fraction. */
 static int short_lag_prediction_isnan(short_lag_prediction_real x)
@@ -47,12 +58,12 @@ static unsigned short_lag_prediction_condition(const short_lag_prediction_state 
 {
     unsigned status = 0u;
     (void)sample;
-    if (!(short_lag_prediction_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
+    if (!(SHORT_LAG_PREDICTION_FINITE(*y))) {
         const short_lag_prediction_real predicted = -s->sdp[0][0]*s->y[0] - s->sdp[1][1]*s->y[1] + s->sdp[2][0]*s->u[2];
-        *y = (short_lag_prediction_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
+        *y = (SHORT_LAG_PREDICTION_FINITE(predicted)) ? predicted : s->y[0];
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
-    if (!(short_lag_prediction_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
+    if (!(SHORT_LAG_PREDICTION_FINITE(*r))) {
         *r = s->r;
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }
@@ -126,22 +137,22 @@ static unsigned short_lag_prediction_commit(short_lag_prediction_state *s, const
     s->sdp[1][1] = s->sdp[1][0];
     s->sdp[2][2] = s->sdp[2][1];
     s->sdp[2][1] = s->sdp[2][0];
-    if (short_lag_prediction_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+    if (SHORT_LAG_PREDICTION_FINITE(sample->sdp[0])) {
         s->sdp[0][0] = sample->sdp[0];
     } else {
         status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
-    if (short_lag_prediction_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 1.7976931348623157e+308 && -sample->sdp[1] <= 1.7976931348623157e+308) {
+    if (SHORT_LAG_PREDICTION_FINITE(sample->sdp[1])) {
         s->sdp[1][0] = sample->sdp[1];
     } else {
         status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
-    if (short_lag_prediction_isfinite(sample->sdp[2]) && sample->sdp[2] == sample->sdp[2] && sample->sdp[2] <= 1.7976931348623157e+308 && -sample->sdp[2] <= 1.7976931348623157e+308) {
+    if (SHORT_LAG_PREDICTION_FINITE(sample->sdp[2])) {
         s->sdp[2][0] = sample->sdp[2];
     } else {
         status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
-    if (short_lag_prediction_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.fbar[1]) && sample->gains.fbar[1] == sample->gains.fbar[1] && sample->gains.fbar[1] <= 1.7976931348623157e+308 && -sample->gains.fbar[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.bg[0]) && sample->gains.bg[0] == sample->gains.bg[0] && sample->gains.bg[0] <= 1.7976931348623157e+308 && -sample->gains.bg[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.bg[1]) && sample->gains.bg[1] == sample->gains.bg[1] && sample->gains.bg[1] <= 1.7976931348623157e+308 && -sample->gains.bg[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+    if (SHORT_LAG_PREDICTION_FINITE(sample->gains.fbar[0]) && SHORT_LAG_PREDICTION_FINITE(sample->gains.fbar[1]) && SHORT_LAG_PREDICTION_FINITE(sample->gains.bg[0]) && SHORT_LAG_PREDICTION_FINITE(sample->gains.bg[1]) && SHORT_LAG_PREDICTION_FINITE(sample->gains.divisor)) {
         s->previous.fbar[0] = sample->gains.fbar[0];
         s->previous.fbar[1] = sample->gains.fbar[1];
         s->previous.bg[0] = sample->gains.bg[0];
@@ -181,7 +192,7 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
     /* first pass: the SDPs at the constant state */
     short_lag_prediction_gains(s, y0, sample);
     for (j = 0; j < 3; ++j) {
-        if (!(short_lag_prediction_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+        if (!(SHORT_LAG_PREDICTION_FINITE(sample->sdp[j]))) {
             sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
@@ -192,7 +203,7 @@ static int short_lag_prediction_settle(short_lag_prediction_state *s, short_lag_
     /* second pass: the gains with every shift at the constant state */
     short_lag_prediction_gains(s, y0, sample);
     s->previous = sample->gains;
-    if (!(short_lag_prediction_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.fbar[1]) && s->previous.fbar[1] == s->previous.fbar[1] && s->previous.fbar[1] <= 1.7976931348623157e+308 && -s->previous.fbar[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.bg[0]) && s->previous.bg[0] == s->previous.bg[0] && s->previous.bg[0] <= 1.7976931348623157e+308 && -s->previous.bg[0] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.bg[1]) && s->previous.bg[1] == s->previous.bg[1] && s->previous.bg[1] <= 1.7976931348623157e+308 && -s->previous.bg[1] <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+    if (!(SHORT_LAG_PREDICTION_FINITE(s->previous.fbar[0]) && SHORT_LAG_PREDICTION_FINITE(s->previous.fbar[1]) && SHORT_LAG_PREDICTION_FINITE(s->previous.bg[0]) && SHORT_LAG_PREDICTION_FINITE(s->previous.bg[1]) && SHORT_LAG_PREDICTION_FINITE(s->previous.divisor))) {
         s->previous = cleared; /* never stored: init_at falls back to init */
         finite = 0;
     }
@@ -209,7 +220,7 @@ void short_lag_prediction_init(short_lag_prediction_state *s)
 void short_lag_prediction_init_at(short_lag_prediction_state *s, short_lag_prediction_real y0, short_lag_prediction_real u0)
 {
     short_lag_prediction_sample sample = {0}; /* every member defined before use */
-    if (!(short_lag_prediction_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && short_lag_prediction_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
+    if (!(SHORT_LAG_PREDICTION_FINITE(y0) && SHORT_LAG_PREDICTION_FINITE(u0))) {
         short_lag_prediction_init(s);
         s->status = SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     } else if (!short_lag_prediction_settle(s, y0, u0, &sample)) {
@@ -229,7 +240,7 @@ short_lag_prediction_real short_lag_prediction_step(short_lag_prediction_state *
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.1512*(r - y) + (sample.gains.bg[0]*(-s->u[0] + s->u[1]) + s->u[1]*(-sample.gains.bg[0] + s->previous.bg[0])) + (sample.gains.bg[1]*(-s->u[1] + s->u[2]) + s->u[2]*(-sample.gains.bg[1] + s->previous.bg[1])) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0])) + (sample.gains.fbar[1]*(-s->y[0] + s->y[1]) + s->y[1]*(-sample.gains.fbar[1] + s->previous.fbar[1]))) / sample.gains.divisor;
-    if (!(short_lag_prediction_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
+    if (!(SHORT_LAG_PREDICTION_FINITE(u))) {
         u = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_NUMERIC_FAULT;
     }
@@ -243,7 +254,7 @@ void short_lag_prediction_track(short_lag_prediction_state *s, short_lag_predict
     short_lag_prediction_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = short_lag_prediction_prepare(s, &y, &r, &sample);
-    if (!(short_lag_prediction_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
+    if (!(SHORT_LAG_PREDICTION_FINITE(u_applied))) {
         u_applied = s->u[0];
         status |= SHORT_LAG_PREDICTION_STATUS_INPUT_FAULT;
     }

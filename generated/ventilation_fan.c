@@ -25,6 +25,13 @@ typedef union ventilation_fan_bits {
     uint64_t bits;
 } ventilation_fan_bits;
 
+/* The finiteness test of every value the controller reads, stores or applies.
+ * An IEEE 754 build compares (x == x fails for NaN, the bounds for the
+ * infinities): cheaper than the bit test plus comparisons, and the form
+ * Frama-C EVA reasons with (sdpgen prove). Under finite math (-ffast-math,
+ * -ffinite-math-only, -Ofast set __FINITE_MATH_ONLY__ to 1) a compiler may fold
+ * those comparisons to true, so the bit test decides there. */
+#if defined(__FINITE_MATH_ONLY__) && (__FINITE_MATH_ONLY__ != 0)
 /* 1 unless x is NaN or an infinity: the exponent field is not all ones. */
 static int ventilation_fan_isfinite(ventilation_fan_real x)
 {
@@ -32,6 +39,10 @@ static int ventilation_fan_isfinite(ventilation_fan_real x)
     b.value = x;
     return (b.bits & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
 }
+#define VENTILATION_FAN_FINITE(x) (ventilation_fan_isfinite(x) != 0)
+#else
+#define VENTILATION_FAN_FINITE(x) (((x) == (x)) && ((x) <= 1.7976931348623157e+308) && (-(x) <= 1.7976931348623157e+308))
+#endif
 
 /* 1 if x is NaN: exponent all ones and a non-zero fraction. */
 static int ventilation_fan_isnan(ventilation_fan_real x)
@@ -47,12 +58,12 @@ static unsigned ventilation_fan_condition(const ventilation_fan_state *s, ventil
 {
     unsigned status = 0u;
     (void)sample;
-    if (!(ventilation_fan_isfinite(*y) && *y == *y && *y <= 1.7976931348623157e+308 && -*y <= 1.7976931348623157e+308)) {
+    if (!(VENTILATION_FAN_FINITE(*y))) {
         const ventilation_fan_real predicted = -s->sdp[0][0]*s->y[0] + s->sdp[1][0]*s->u[0];
-        *y = (ventilation_fan_isfinite(predicted) && predicted == predicted && predicted <= 1.7976931348623157e+308 && -predicted <= 1.7976931348623157e+308) ? predicted : s->y[0];
+        *y = (VENTILATION_FAN_FINITE(predicted)) ? predicted : s->y[0];
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
-    if (!(ventilation_fan_isfinite(*r) && *r == *r && *r <= 1.7976931348623157e+308 && -*r <= 1.7976931348623157e+308)) {
+    if (!(VENTILATION_FAN_FINITE(*r))) {
         *r = s->r;
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }
@@ -98,17 +109,17 @@ static unsigned ventilation_fan_commit(ventilation_fan_state *s, const ventilati
 {
     unsigned status = 0u;
     /* SDP histories and gains: a non-finite new value keeps the newest stored one */
-    if (ventilation_fan_isfinite(sample->sdp[0]) && sample->sdp[0] == sample->sdp[0] && sample->sdp[0] <= 1.7976931348623157e+308 && -sample->sdp[0] <= 1.7976931348623157e+308) {
+    if (VENTILATION_FAN_FINITE(sample->sdp[0])) {
         s->sdp[0][0] = sample->sdp[0];
     } else {
         status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
-    if (ventilation_fan_isfinite(sample->sdp[1]) && sample->sdp[1] == sample->sdp[1] && sample->sdp[1] <= 1.7976931348623157e+308 && -sample->sdp[1] <= 1.7976931348623157e+308) {
+    if (VENTILATION_FAN_FINITE(sample->sdp[1])) {
         s->sdp[1][0] = sample->sdp[1];
     } else {
         status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
-    if (ventilation_fan_isfinite(sample->gains.fbar[0]) && sample->gains.fbar[0] == sample->gains.fbar[0] && sample->gains.fbar[0] <= 1.7976931348623157e+308 && -sample->gains.fbar[0] <= 1.7976931348623157e+308 && ventilation_fan_isfinite(sample->gains.divisor) && sample->gains.divisor == sample->gains.divisor && sample->gains.divisor <= 1.7976931348623157e+308 && -sample->gains.divisor <= 1.7976931348623157e+308) {
+    if (VENTILATION_FAN_FINITE(sample->gains.fbar[0]) && VENTILATION_FAN_FINITE(sample->gains.divisor)) {
         s->previous.fbar[0] = sample->gains.fbar[0];
         s->previous.divisor = sample->gains.divisor;
     } else {
@@ -142,7 +153,7 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
     /* first pass: the SDPs at the constant state */
     ventilation_fan_gains(s, y0, sample);
     for (j = 0; j < 2; ++j) {
-        if (!(ventilation_fan_isfinite(sample->sdp[j]) && sample->sdp[j] == sample->sdp[j] && sample->sdp[j] <= 1.7976931348623157e+308 && -sample->sdp[j] <= 1.7976931348623157e+308)) {
+        if (!(VENTILATION_FAN_FINITE(sample->sdp[j]))) {
             sample->sdp[j] = 0.0; /* never stored: init_at falls back to init */
             finite = 0;
         }
@@ -153,7 +164,7 @@ static int ventilation_fan_settle(ventilation_fan_state *s, ventilation_fan_real
     /* second pass: the gains with every shift at the constant state */
     ventilation_fan_gains(s, y0, sample);
     s->previous = sample->gains;
-    if (!(ventilation_fan_isfinite(s->previous.fbar[0]) && s->previous.fbar[0] == s->previous.fbar[0] && s->previous.fbar[0] <= 1.7976931348623157e+308 && -s->previous.fbar[0] <= 1.7976931348623157e+308 && ventilation_fan_isfinite(s->previous.divisor) && s->previous.divisor == s->previous.divisor && s->previous.divisor <= 1.7976931348623157e+308 && -s->previous.divisor <= 1.7976931348623157e+308)) {
+    if (!(VENTILATION_FAN_FINITE(s->previous.fbar[0]) && VENTILATION_FAN_FINITE(s->previous.divisor))) {
         s->previous = cleared; /* never stored: init_at falls back to init */
         finite = 0;
     }
@@ -170,7 +181,7 @@ void ventilation_fan_init(ventilation_fan_state *s)
 void ventilation_fan_init_at(ventilation_fan_state *s, ventilation_fan_real y0, ventilation_fan_real u0)
 {
     ventilation_fan_sample sample = {0}; /* every member defined before use */
-    if (!(ventilation_fan_isfinite(y0) && y0 == y0 && y0 <= 1.7976931348623157e+308 && -y0 <= 1.7976931348623157e+308 && ventilation_fan_isfinite(u0) && u0 == u0 && u0 <= 1.7976931348623157e+308 && -u0 <= 1.7976931348623157e+308)) {
+    if (!(VENTILATION_FAN_FINITE(y0) && VENTILATION_FAN_FINITE(u0))) {
         ventilation_fan_init(s);
         s->status = VENTILATION_FAN_STATUS_INPUT_FAULT;
     } else if (!ventilation_fan_settle(s, y0, u0, &sample)) {
@@ -190,7 +201,7 @@ ventilation_fan_real ventilation_fan_step(ventilation_fan_state *s, ventilation_
     /* incremental control law (general eq. 18), multiplied through by b_tau: the one division per sample;
      * every term is a difference, exactly 0 at steady state, so u_k = u_{k-1} there at any operating point */
     u = s->u[0] + (s->u[0]*(-sample.gains.divisor + s->previous.divisor) + 0.11999999999999988*(r - y) + (sample.gains.fbar[0]*(s->y[0] - y) + s->y[0]*(-sample.gains.fbar[0] + s->previous.fbar[0]))) / sample.gains.divisor;
-    if (!(ventilation_fan_isfinite(u) && u == u && u <= 1.7976931348623157e+308 && -u <= 1.7976931348623157e+308)) {
+    if (!(VENTILATION_FAN_FINITE(u))) {
         u = s->u[0];
         status |= VENTILATION_FAN_STATUS_NUMERIC_FAULT;
     }
@@ -204,7 +215,7 @@ void ventilation_fan_track(ventilation_fan_state *s, ventilation_fan_real y, ven
     ventilation_fan_sample sample; /* every member is written (signals here, the rest by NAME_gains) before it is read */
     unsigned status;
     status = ventilation_fan_prepare(s, &y, &r, &sample);
-    if (!(ventilation_fan_isfinite(u_applied) && u_applied == u_applied && u_applied <= 1.7976931348623157e+308 && -u_applied <= 1.7976931348623157e+308)) {
+    if (!(VENTILATION_FAN_FINITE(u_applied))) {
         u_applied = s->u[0];
         status |= VENTILATION_FAN_STATUS_INPUT_FAULT;
     }

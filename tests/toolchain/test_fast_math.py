@@ -145,7 +145,8 @@ _ALLOWED = {"atan", "atanf", "fabs", "fabsf", "exp", "expf", "sqrt", "sqrtf", "t
 @pytest.mark.parametrize("model_name, real", MODELS, ids=[f"{m}-{r}" for m, r in MODELS])
 def test_classification_calls_nothing(compiler, flags, model_name, real, tmp_path):
     """The bit tests compile to register moves and masks: compiled out of line (-fno-inline),
-    NAME_isfinite and NAME_isnan contain no call, and the object calls no classifier."""
+    NAME_isfinite (finite-math builds only) and NAME_isnan contain no call, and the object calls
+    no classifier."""
     tool = require(compiler)
     prefix = "arm-none-eabi-" if compiler.startswith("arm") else ""
     nm, objdump = require(prefix + "nm"), require(prefix + "objdump")
@@ -163,7 +164,12 @@ def test_classification_calls_nothing(compiler, flags, model_name, real, tmp_pat
         unexpected |= {name for name in called if "cmpun" in name}  # a NaN compare: the bit test is not one
         assert not unexpected, f"{compiler} {' '.join(flags + extra)}: calls {sorted(unexpected)}"
     listing = subprocess.run([objdump, "-d", "out.o"], cwd=tmp_path, capture_output=True, text=True, check=True).stdout
-    for helper in (f"{spec.name}_isfinite", f"{spec.name}_isnan"):
+    finite_math = any(flag in ("-ffast-math", "-Ofast", "-ffinite-math-only") for flag in flags)
+    # NAME_isfinite exists only under finite math; an IEEE build tests finiteness by comparisons (NAME_FINITE)
+    helpers = (f"{spec.name}_isfinite", f"{spec.name}_isnan") if finite_math else (f"{spec.name}_isnan",)
+    if not finite_math:
+        assert f"{spec.name}_isfinite" not in listing, "an IEEE build compiled the bit test it does not need"
+    for helper in helpers:
         body = re.search(rf"<{helper}>:\n(.*?)(?:\n\n|\Z)", listing, re.DOTALL)
         assert body, f"{helper} not emitted with -fno-inline"
         assert not re.search(r"\s(call|bl|blx|jmp|b\.w)\s", body.group(1)), f"{compiler}: {helper} calls something:\n{body.group(1)}"

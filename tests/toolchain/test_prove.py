@@ -51,7 +51,7 @@ def test_a_product_without_its_widening_is_an_overflow_alarm(tmp_path):
     # one fixed-point product of two values in 32 bits instead of 64: EVA must see the signed overflow
     spec = sdpgen.load_model(EXAMPLES / "paper_example_q.toml")
     routine, sources = controller_sources(spec)
-    source, count = re.subn(r"\(paper_example_q_wide\)s->y\[0\] \* (v\d+)", r"(paper_example_q_wide)(s->y[0] * \1)", sources.source, count=1)
+    source, count = re.subn(r"paper_example_q_mul\(s->y\[0\], (v\d+)\)", r"(paper_example_q_wide)(s->y[0] * \1)", sources.source, count=1)
     assert count == 1
     proof = prove_sources(routine, replace(sources, source=source), spec.codegen.real, workdir=tmp_path)
     assert not proof.proven
@@ -63,7 +63,7 @@ def test_a_missing_finite_check_leaves_a_property_unproven(tmp_path):
     # the step returns u without replacing a non-finite one: u_finite must not be proven
     spec = sdpgen.load_model(EXAMPLES / "paper_example.toml")
     routine, sources = controller_sources(spec)
-    source = re.sub(r"    if \(!\(paper_example_isfinite\(u\) [^\n]*\n        u = s->u\[0\];", "    if (0) {\n        u = s->u[0];", sources.source)
+    source = re.sub(r"    if \(!\(PAPER_EXAMPLE_FINITE\(u\)\)\) \{\n        u = s->u\[0\];", "    if (0) {\n        u = s->u[0];", sources.source)
     assert source != sources.source
     proof = prove_sources(routine, replace(sources, source=source), "double", workdir=tmp_path)
     assert not proof.proven
