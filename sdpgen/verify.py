@@ -218,6 +218,21 @@ def _failure(bound: str, violated: np.ndarray, measure: np.ndarray | None, limit
     )
 
 
+def _limit_warnings(trace: Trace) -> tuple[str, ...]:
+    """The plant's output reached its saturation (``y_min``/``y_max`` of the simulated section):
+    from there y is clamped and departs from the design response, so the Theorem-2 check fails."""
+    section = trace.spec.plant or trace.spec.model
+    label = "plant" if trace.spec.plant is not None else "model"
+    found = []
+    for key, hit in (("y_max", lambda v: trace.y >= v), ("y_min", lambda v: trace.y <= v)):
+        value = getattr(section, key)
+        if value is not None and len(trace.y) and np.any(hit(value)):
+            first = int(np.flatnonzero(hit(value))[0])
+            found.append(f"y reached {label}.{key} = {value!r} (the plant's output saturation) at sample {first}: from there y is "
+                         "clamped and cannot follow the design response; keep the [simulation] reference inside the limits")
+    return tuple(found)
+
+
 def excitation_warnings(trace: Trace) -> tuple[str, ...]:
     """Why a run may test little: the reference never changes inside it (from the zero history the
     controller starts from), or the run ends before the design response to the last reference step
@@ -299,7 +314,7 @@ def _judge(trace: Trace, u_error: np.ndarray, fixed: dict | None = None, saturat
         diverged_at=failures[0].first_sample if failures and failures[0].bound == "divergence" else None,
         failures=tuple(failures),
         flag_counts=_flag_counts(status, real),
-        warnings=excitation_warnings(trace),
+        warnings=excitation_warnings(trace) + _limit_warnings(trace),
         sample_time=spec.sample_time,
         **extra,
     )

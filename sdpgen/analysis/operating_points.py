@@ -141,5 +141,7 @@ def linearize(spec: Spec, y0: float, u0: float) -> Spec:
         a_text=tuple(repr(at(tree).value) for tree in section.a),
         b_text=repr(at(section.b).value),
         signals=section.signals,
+        y_min=section.y_min,
+        y_max=section.y_max,
     )
     return replace(spec, name=f"{spec.name}_linear", model=linear, plant=spec.plant or section)

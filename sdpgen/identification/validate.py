@@ -10,7 +10,9 @@ the delay (:func:`initial_samples`); from then on the recursion
 y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-delay} uses only its own
 outputs, driven by the measured input and signals. The one-step prediction
 evaluates the same recursion on the measured outputs. Both are compared
-with the measured y over samples L ... N-1. Expressions are evaluated with
+with the measured y over samples L ... N-1. With the section's output
+limits ``y_min``/``y_max`` (the plant's saturation) every value of both is
+clamped to them, as the model plant of a closed loop is. Expressions are evaluated with
 C's floating-point semantics (:func:`sdpgen.expr.compile_numeric`): a
 simulation that diverges goes on with infinities or NaN, which are counted
 and reported, never raised.
@@ -134,7 +136,7 @@ def _recursion(section: ModelSection, u: np.ndarray, y: np.ndarray, signals: dic
         now[0] = k
         total = -sum(f(lookup) * ys[k - m] for m, f in enumerate(a, start=1))
         total += b(lookup) * us[k - delay]
-        results[k] = total
+        results[k] = section.clamp(total)
     return np.array(results, dtype=float)
 
 

@@ -78,7 +78,8 @@ def perturbed_closed_loops(
     Each run scales every floating-point coefficient of the plant's a and b
     (and every table value) by an independent factor uniform in
     [1 - spread, 1 + spread], and adds Gaussian measurement noise of standard
-    deviation ``noise``; the model file's run is followed. The plant is
+    deviation ``noise``; the plant's output is clamped to its ``y_min``/``y_max``
+    (not perturbed); the model file's run is followed. The plant is
     simulated for all runs at once (numpy). The same seed gives the same
     result. Returns y and u, each of shape (runs, steps).
     """
@@ -117,6 +118,8 @@ def perturbed_closed_loops(
         with np.errstate(all="ignore"):
             y_k = -sum(f(lookup) * lookup("y", m) for m, f in enumerate(a_functions, start=1))
             y_k = y_k + b_function(lookup) * lookup("u", section.delay)
+            if section.y_min is not None or section.y_max is not None:  # the plant's output saturation (NaN stays NaN)
+                y_k = np.clip(y_k, section.y_min, section.y_max)
         y[:, k] = y_k
         measured = y_k + noise_samples[:, k]
         extra = [signals[name][k] for name in spec.model.signals]

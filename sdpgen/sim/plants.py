@@ -86,7 +86,8 @@ class Plant:
     @staticmethod
     def from_model(model: Spec, signals: dict[str, Any] | None = None) -> "ModelPlant":
         """The model file's plant: its ``[plant]`` section if it has one, else its SDP model
-        (zero mismatch). Measured signals follow ``signals`` (name -> [sample, value]
+        (zero mismatch), its output clamped to that section's ``y_min``/``y_max`` (the
+        plant's saturation) when given. Measured signals follow ``signals`` (name -> [sample, value]
         pairs or array), by default the file's ``[simulation] signals``. It starts at rest
         at the ``[operating_point]`` when the file has one (y, u and the signals before
         sample 0 at their values there), else from zero history."""
@@ -106,7 +107,8 @@ class Plant:
 
 
 class ModelPlant(Plant):
-    """An SDP model as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau}."""
+    """An SDP model as a plant: y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-tau},
+    clamped to the section's output limits ``[y_min, y_max]`` when it has them."""
 
     def __init__(self, spec: Spec, signals: dict[str, Any] | None = None):
         self.spec = spec
@@ -133,6 +135,7 @@ class ModelPlant(Plant):
 
         y = -sum(f(lookup) * history.at("y", k - m) for m, f in enumerate(self._a, start=1))
         y += self._b(lookup) * history.at("u", k - self.section.delay)
+        y = self.section.clamp(y)  # the section's output limits (y_min, y_max), if any
         history.values["y"].append(y)
         return y
 

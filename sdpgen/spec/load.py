@@ -147,6 +147,8 @@ def _parse_expressions(raw: RawSpec, parameters: RawParameters, section: str, so
         a_text=tuple(str(entry) for entry in parameters.a),
         b_text=str(parameters.b),
         signals=raw.signals,
+        y_min=parameters.y_min,
+        y_max=parameters.y_max,
     )
 
 

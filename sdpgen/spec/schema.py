@@ -46,6 +46,16 @@ class ModelSection:
     a_text: tuple[str, ...] = ()  # a_1 .. a_n as written, for messages and `show`
     b_text: str = ""  # b_tau as written
     signals: tuple[str, ...] = ()  # declared measured scheduling signals, usable as name[k-L]
+    y_min: float | None = None  # output saturation: a simulated y below it is clamped to it (None: no limit)
+    y_max: float | None = None  # output saturation: a simulated y above it is clamped to it (None: no limit)
+
+    def clamp(self, y: float) -> float:
+        """``y`` clamped to [y_min, y_max], the section's output limits (NaN stays NaN)."""
+        if self.y_max is not None and y > self.y_max:
+            return self.y_max
+        if self.y_min is not None and y < self.y_min:
+            return self.y_min
+        return y
 
 
 @dataclass(frozen=True)

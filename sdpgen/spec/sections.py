@@ -30,6 +30,8 @@ class RawParameters:
     delay: int
     a: tuple[Any, ...]  # expression strings or numbers
     b: Any
+    y_min: float | None = None  # output limits, finite and in order
+    y_max: float | None = None
 
 
 @dataclass(frozen=True)
@@ -69,12 +71,12 @@ def read_sections(data: dict[str, Any], source: str) -> RawSpec:
     name = top.get("name", "a string: the C prefix and file stem", lambda v: isinstance(v, str))
     check_name(source, name)
 
-    model = Reader(source, top.get("model", "a [model] table", lambda v: True), "model", ("n", "delay", "a", "b", "signals"))
+    model = Reader(source, top.get("model", "a [model] table", lambda v: True), "model", ("n", "delay", "a", "b", "signals", "y_min", "y_max"))
     parameters = _read_parameters(model)
     signals = check_signal_names(source, name, model.get("signals", "an array of signal names", lambda v: isinstance(v, list), []))
     plant = None
     if "plant" in top.table:
-        plant = _read_parameters(Reader(source, top.table["plant"], "plant", ("n", "delay", "a", "b")))
+        plant = _read_parameters(Reader(source, top.table["plant"], "plant", ("n", "delay", "a", "b", "y_min", "y_max")))
 
     design = Reader(source, top.get("design", "a [design] table", lambda v: True), "design", ("poles", "future_outputs"))
     poles_raw = design.get("poles", f"an array of n + delay = {parameters.n + parameters.delay} poles", lambda v: isinstance(v, list))
@@ -82,6 +84,7 @@ def read_sections(data: dict[str, Any], source: str) -> RawSpec:
     poles = tuple(_parse_pole(source, f"design.poles[{i}]", p) for i, p in enumerate(poles_raw))
 
     point = _read_operating_point(top, signals)
+    _check_point_in_limits(source, point, (("model", parameters), ("plant", plant)))
     return RawSpec(
         format=version, name=name, model=parameters, signals=signals, plant=plant, poles=poles, future_outputs=future,
         design=design, codegen=_read_codegen(top, signals), simulation=_read_simulation(top, signals, point),
@@ -99,6 +102,22 @@ def _read_operating_point(top: Reader, signals: tuple[str, ...]) -> RawOperating
     u = point.get("u", "a finite number: the input u0 holding y0 (omit it to solve it from the model)", finite, None)
     values = tuple((signal, float(point.get(signal, f"a finite number: the value of {signal} at rest", finite, 0.0))) for signal in signals)
     return RawOperatingPoint(float(y), None if u is None else float(u), values)
+
+
+def _check_point_in_limits(source: str, point: RawOperatingPoint | None, sections: tuple[tuple[str, RawParameters | None], ...]) -> None:
+    """The operating point's y0 inside each section's output limits (a plant at rest cannot sit outside them)."""
+    if point is None:
+        return
+    for label, section in sections:
+        if section is None:
+            continue
+        low = -math.inf if section.y_min is None else section.y_min
+        high = math.inf if section.y_max is None else section.y_max
+        if not low <= point.y <= high:
+            raise SpecError(located(source, "operating_point.y", (
+                f"outside the {label}'s output limits (expected {label}.y_min <= y <= {label}.y_max, "
+                f"[{section.y_min}, {section.y_max}], got {point.y!r})"
+            )))
 
 
 def default_reference(y0: float, steps: int) -> tuple[tuple[int, float], ...]:
@@ -134,7 +153,12 @@ def _read_parameters(reader: Reader) -> RawParameters:
         if not is_expression(entry):
             raise reader.error(f"a[{index}]", f"wrong type (expected an expression string or a number, got {describe(entry)})")
     b_raw = reader.get("b", "an expression string or a number", is_expression)
-    return RawParameters(n, delay, tuple(a_raw), b_raw)
+    finite = lambda v: is_number(v) and is_finite(v)  # noqa: E731
+    y_min = reader.get("y_min", "a finite number: the lowest output the plant can give", finite, None)
+    y_max = reader.get("y_max", "a finite number: the highest output the plant can give", finite, None)
+    if y_min is not None and y_max is not None and not y_min < y_max:
+        raise reader.error("y_max", f"output limits out of order (expected y_max > y_min = {y_min}, got {y_max})")
+    return RawParameters(n, delay, tuple(a_raw), b_raw, None if y_min is None else float(y_min), None if y_max is None else float(y_max))
 
 
 def _parse_pole(source: str, field_name: str, value: Any) -> complex:

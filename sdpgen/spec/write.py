@@ -41,6 +41,7 @@ def model_file_text(spec: Spec) -> str:
         lines.append(f"b = {_entry(part.b, part.b_text)}")
         if label == "model" and part.signals:
             lines.append("signals = [" + ", ".join(_toml_string(name) for name in part.signals) + "]")
+        lines += [f"{key} = {getattr(part, key)!r}" for key in ("y_min", "y_max") if getattr(part, key) is not None]
         return lines + [""]
 
     options = spec.codegen
