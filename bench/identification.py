@@ -37,12 +37,14 @@ def synthetic(N: int, seed: int = 1):
 
 
 def heldout_rmse(result, u, y, cut: int) -> tuple[float, float]:
-    """(RMSE from the start of the record, RMSE of a free run started at cut from measured samples), on y[cut:]."""
+    """(RMSE from the start of the record, RMSE of a free run started at cut from measured samples), on y[cut:];
+    the free runs clamped to the model's output limits, as the written model file simulates."""
     sdps = result.sdps
     values = [t.v[None, :] for t in sdps]
-    whole = free_run(result.structure, sdps, values, y, u, {}, (1, len(y)))[0, 0]
+    limits = getattr(result, "limits", (None, None))
+    whole = free_run(result.structure, sdps, values, y, u, {}, (1, len(y)), limits=limits)[0, 0]
     L = result.structure.start
-    tail = free_run(result.structure, sdps, values, y[cut - L:], u[cut - L:], {}, (1, len(y) - cut + L))[0, 0][L:]
+    tail = free_run(result.structure, sdps, values, y[cut - L:], u[cut - L:], {}, (1, len(y) - cut + L), limits=limits)[0, 0][L:]
     return float(np.sqrt(np.mean((whole[cut:] - y[cut:]) ** 2))), float(np.sqrt(np.mean((tail - y[cut:]) ** 2)))
 
 

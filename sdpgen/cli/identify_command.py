@@ -34,6 +34,10 @@ def add_identify(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--name", default="identified", help="model name (C prefix), default 'identified'")
     parser.add_argument("--poles", metavar="P,P,...", help="closed-loop poles instead of the default design")
     parser.add_argument("--kind", choices=("RW", "IRW"), default="RW", help="random walk (default) or integrated random walk")
+    parser.add_argument("--y-min", type=float, metavar="V", help="the output's lower saturation (default: detected in the data)")
+    parser.add_argument("--y-max", type=float, metavar="V", help="the output's upper saturation (default: detected in the data)")
+    parser.add_argument("--no-output-limits", action="store_true",
+                        help="do not detect an output saturation (only --y-min/--y-max are written)")
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     parser.add_argument("--plot", metavar="PNG", help="each SDP against its state with its +-2 sigma band")
     parser.set_defaults(run=run_identify, needs_spec=False)
@@ -52,7 +56,8 @@ def run_identify(arguments: argparse.Namespace, spec: object = None) -> int:
         figure_format(arguments.plot)  # refused before any work
     log = read_log(arguments.data, signal_names)
     result = identify(log.u, log.y, signals=log.signals, n=arguments.n, delay=arguments.delay, sdp=sdp,
-                      name=arguments.name, poles=poles, source=log.source, kind=arguments.kind)
+                      name=arguments.name, poles=poles, source=log.source, kind=arguments.kind,
+                      detect_limits=not arguments.no_output_limits, y_min=arguments.y_min, y_max=arguments.y_max)
     written = write_text(arguments.output, result.text)
     if arguments.plot:
         from ..identification.plots_sdp import plot_identified_sdps
@@ -63,6 +68,9 @@ def run_identify(arguments: argparse.Namespace, spec: object = None) -> int:
         sys.stdout.write(result.ranking_text())
         figures = result.figures
         print(f"chosen: {result.structure.label()}")
+        for key, value in zip(("y_min", "y_max"), result.limits):
+            if value is not None:
+                print(f"output saturation: {key} = {value!r} ({figures[f'samples_at_{key}']} samples at it)")
         print(f"one-step RMSE {figures['prediction_rmse']:.4g}, simulation RMSE {figures['simulation_rmse']:.4g}, "
               f"R_T^2 {figures['rt2']:.4f}, {figures['samples']} samples, {figures['seconds']:.1f} s")
         print(f"wrote {written}")

@@ -8,6 +8,15 @@ simulates the held-out last third best, with parsimony: the smallest n within
 on the whole record (control design needs a model that simulates well, and
 stage (a) ranks with unrefined tables). Nothing the user wrote is evaluated as code:
 ``--sdp`` values go through the model file's expression parser.
+
+Output saturation (:func:`output_limits`): when the record's largest (smallest)
+y recurs exactly on at least SATURATION_FRACTION = 1 % of the samples and at
+least SATURATION_SAMPLES = 3, and at least SATURATION_RATIO = 3 times as often
+as any value of y between the two extremes, the sensor or the process saturated there: it is
+written as ``y_max`` (``y_min``) into ``[model]`` and every free run of the
+search, the refinement and the figures is clamped to it. A noisy signal that
+is not clipped never repeats its extreme exactly; the ratio keeps a coarsely
+quantised one, whose every level recurs, from counting.
 """
 
 from __future__ import annotations
@@ -25,14 +34,17 @@ from ..spec import spec_from_mapping
 from .estimate import KINDS, SdpCurve, Structure, backfit
 from .model_text import default_poles, model_text
 from .search import Candidate, search, simulation_error, split_point
-from .tables import TableSdp, free_run, refine
+from .tables import NO_LIMITS, Limits, TableSdp, free_run, refine
 
-__all__ = ["Identification", "identify", "identify_log", "parse_sdp", "parse_poles", "FINAL_CANDIDATES"]
+__all__ = ["Identification", "identify", "identify_log", "parse_sdp", "parse_poles", "output_limits", "FINAL_CANDIDATES"]
 
 FINAL_CANDIDATES = 4
 PARSIMONY = 0.1
 NOISE_FLOOR = 0.01
 MIN_SAMPLES = 30
+SATURATION_FRACTION = 0.01
+SATURATION_SAMPLES = 3
+SATURATION_RATIO = 3.0
 
 Var = tuple[str, int]
 
@@ -48,6 +60,7 @@ class Identification:
     sdps: list[TableSdp]
     poles: list[complex]
     figures: dict[str, Any] = field(default_factory=dict)
+    limits: Limits = NO_LIMITS  # (y_min, y_max) written into [model]: the output saturation, None where there is none
 
     def ranking_text(self, limit: int = 10) -> str:
         lines = ["rank  held-out sim. RMSE  pred. RMSE    P   edf  structure (stage (a) on the first 2/3, tables not refined)"]
@@ -90,6 +103,42 @@ def parse_poles(text: str) -> list[complex]:
         except ValueError:
             raise UsageError(f"--poles: expected numbers or complex literals like 0.5+0.4j, got {item.strip()[:20]!r}") from None
     return poles
+
+
+def output_limits(y) -> Limits:
+    """(y_min, y_max): the output saturation the record shows (module docstring), None on a side without one."""
+    y = np.asarray(y, dtype=float).ravel()
+    values, counts = np.unique(y, return_counts=True)
+    needed = max(SATURATION_SAMPLES, SATURATION_FRACTION * len(y))
+
+    if len(values) < 2:
+        return NO_LIMITS
+    most = float(np.max(counts[1:-1])) if len(values) > 2 else 0.0  # the most frequent value between the extremes
+
+    def saturated(index: int) -> float | None:
+        return float(values[index]) if counts[index] >= needed and counts[index] >= SATURATION_RATIO * most else None
+
+    return saturated(0), saturated(len(values) - 1)
+
+
+def _limits(y, detect: bool, y_min: float | None, y_max: float | None) -> tuple[Limits, Limits]:
+    """(the limits used, the detected ones): forced values win over detected ones, each side on its own."""
+    for label, value, ok in (("--y-min", y_min, lambda v: v <= float(np.min(y))), ("--y-max", y_max, lambda v: v >= float(np.max(y)))):
+        if value is None:
+            continue
+        if not isinstance(value, (int, float, np.floating, np.integer)) or not np.isfinite(value):
+            raise UsageError(f"{label}: expected a finite number, got {value!r:.20}")
+        if not ok(float(value)):
+            extreme = "min(y)" if label == "--y-min" else "max(y)"
+            relation = "<=" if label == "--y-min" else ">="
+            value_at = float(np.min(y)) if label == "--y-min" else float(np.max(y))
+            raise UsageError(f"{label}: the record passes it (expected {relation} {extreme} = {value_at!r}, got {float(value)!r})")
+    detected = output_limits(y) if detect else NO_LIMITS
+    low = float(y_min) if y_min is not None else detected[0]
+    high = float(y_max) if y_max is not None else detected[1]
+    if low is not None and high is not None and not low < high:
+        raise UsageError(f"--y-max: output limits out of order (expected y_max > y_min = {low!r}, got {high!r})")
+    return (low, high), detected
 
 
 def _check_data(u, y, signals) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
@@ -143,10 +192,17 @@ def _allowed(fixed: dict[str, Var], n: int | None, delay: int | None) -> tuple[i
 
 def identify(u, y, *, signals: Mapping[str, Any] | None = None, n: int | None = None, delay: int | None = None,
              sdp: Mapping[str, Any] | Sequence[str] | None = None, name: str = "identified",
-             poles: Sequence[complex] | str | None = None, source: str = "<memory>", kind: str = "RW") -> Identification:
-    """Identify an SDP model from u, y (and measured signals) and write its model file text."""
+             poles: Sequence[complex] | str | None = None, source: str = "<memory>", kind: str = "RW",
+             detect_limits: bool = True, y_min: float | None = None, y_max: float | None = None) -> Identification:
+    """Identify an SDP model from u, y (and measured signals) and write its model file text.
+
+    ``detect_limits`` looks for an output saturation in y (:func:`output_limits`);
+    ``y_min``/``y_max`` force a limit on that side (they must not cut the record).
+    The limits found or given are written into ``[model]`` and clamp every free run.
+    """
     started = time.perf_counter()
     u, y, signals = _check_data(u, y, signals)
+    limits, detected = _limits(y, detect_limits, y_min, y_max)
     if kind not in KINDS:
         raise UsageError(f"kind: expected one of {', '.join(KINDS)}, got {str(kind)[:20]!r}")
     for label, value in (("n", n), ("delay", delay)):
@@ -155,27 +211,34 @@ def identify(u, y, *, signals: Mapping[str, Any] | None = None, n: int | None = 
     fixed = _fixed_states(sdp, tuple(signals))
     _, orders = _allowed(fixed, n, delay)
     ns = None if n is not None or not orders else max(orders)
-    ranking = _ranking(y, u, signals, n, delay, fixed, kind, ns)
+    ranking = _ranking(y, u, signals, n, delay, fixed, kind, ns, limits)
     searched = time.perf_counter()
-    chosen, score, finals = _final_choice(y, u, signals, ranking, kind)
+    chosen, score, finals = _final_choice(y, u, signals, ranking, kind, limits)
     structure = chosen.structure
     stage_a = backfit(y, u, signals, structure, kind=kind)
-    stage_b = refine(stage_a, y, u, signals)
+    stage_b = refine(stage_a, y, u, signals, limits=limits)
     medians = {"y": float(np.median(y)), "u": float(np.median(u)), **{k: float(np.median(v)) for k, v in signals.items()}}
     if isinstance(poles, str):
         poles = parse_poles(poles)
     chosen_poles = [complex(p) for p in poles] if poles is not None else default_poles(structure, stage_b.sdps, medians)
-    figures = _figures(y, u, signals, structure, stage_a, stage_b, chosen, score)
+    figures = _figures(y, u, signals, structure, stage_a, stage_b, chosen, score, limits)
     figures.update(seconds_search=searched - started, seconds=time.perf_counter() - started,
-                   final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value} for value, c in finals])
+                   final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value} for value, c in finals],
+                   y_min=limits[0], y_max=limits[1], y_min_detected=detected[0], y_max_detected=detected[1],
+                   samples_at_y_min=_at(y, limits[0]), samples_at_y_max=_at(y, limits[1]))
     header = _header(source, len(y), structure, figures, poles is None, chosen_poles)
     text = model_text(name=name, structure=structure, sdps=stage_b.sdps, poles=chosen_poles, y=y,
-                      signal_levels={k: medians[k] for k in signals}, header=header)
+                      signal_levels={k: medians[k] for k in signals}, header=header, limits=limits)
     spec_from_mapping(tomllib.loads(text), source=f"model identified from {source}")  # it must read back
-    return Identification(text, structure, ranking, stage_a.curves, stage_b.sdps, chosen_poles, figures)
+    return Identification(text, structure, ranking, stage_a.curves, stage_b.sdps, chosen_poles, figures, limits)
 
 
-def _final_choice(y, u, signals, ranking, kind) -> tuple[Candidate, float, list[tuple[float, Candidate]]]:
+def _at(y: np.ndarray, limit: float | None) -> int:
+    """How many samples of y sit exactly at ``limit`` (0 without one)."""
+    return 0 if limit is None else int(np.count_nonzero(y == limit))
+
+
+def _final_choice(y, u, signals, ranking, kind, limits=NO_LIMITS) -> tuple[Candidate, float, list[tuple[float, Candidate]]]:
     """Of the best structure of each n, the one whose refined tables (fitted on the first part)
     simulate the held-out part best, with parsimony (module docstring)."""
     if len(ranking) == 1:
@@ -190,8 +253,8 @@ def _final_choice(y, u, signals, ranking, kind) -> tuple[Candidate, float, list[
     start = max(c.structure.start for c in finals)
     scores = []
     for candidate in finals:
-        stage_b = refine(backfit(y[:cut], u[:cut], head, candidate.structure, kind=kind), y[:cut], u[:cut], head)
-        error = simulation_error(candidate.structure, stage_b.sdps, y, u, signals, start)[cut - start:]
+        stage_b = refine(backfit(y[:cut], u[:cut], head, candidate.structure, kind=kind), y[:cut], u[:cut], head, limits=limits)
+        error = simulation_error(candidate.structure, stage_b.sdps, y, u, signals, start, limits)[cut - start:]
         scores.append((float(np.sqrt(np.mean(error ** 2))), candidate))
     best = min(score for score, _ in scores)
     # parsimony for control: the smallest n (then the fewest parameters) within PARSIMONY of the best
@@ -207,12 +270,12 @@ def identify_log(log, **options) -> Identification:
     return identify(log.u, log.y, signals=log.signals, source=log.source, **options)
 
 
-def _ranking(y, u, signals, n, delay, fixed, kind, at_least) -> list[Candidate]:
+def _ranking(y, u, signals, n, delay, fixed, kind, at_least, limits=NO_LIMITS) -> list[Candidate]:
     if at_least is not None:
         from .search import N_RANGE
         if at_least > max(N_RANGE):
             raise UsageError(f"--sdp: a{at_least} needs --n (the search covers n = 1..{max(N_RANGE)})")
-    ranking = search(y, u, signals, n=n, delay=delay, fixed=fixed, kind=kind)
+    ranking = search(y, u, signals, n=n, delay=delay, fixed=fixed, kind=kind, limits=limits)
     if at_least is not None:
         ranking = [c for c in ranking if c.structure.n >= at_least]
     ranking = [c for c in ranking if _causal(c.structure)]
@@ -232,9 +295,9 @@ def _causal(structure: Structure) -> bool:
     return True
 
 
-def _figures(y, u, signals, structure, stage_a, stage_b, chosen, score) -> dict[str, Any]:
+def _figures(y, u, signals, structure, stage_a, stage_b, chosen, score, limits=NO_LIMITS) -> dict[str, Any]:
     L = structure.start
-    simulated = free_run(structure, stage_b.sdps, [t.v[None, :] for t in stage_b.sdps], y, u, signals, (1, len(y)))[0, 0]
+    simulated = free_run(structure, stage_b.sdps, [t.v[None, :] for t in stage_b.sdps], y, u, signals, (1, len(y)), limits=limits)[0, 0]
     error = simulated[L:] - y[L:]
     rt2 = 1.0 - float(np.var(error)) / max(float(np.var(y[L:])), 1e-300)
     return {
@@ -247,8 +310,11 @@ def _figures(y, u, signals, structure, stage_a, stage_b, chosen, score) -> dict[
 
 def _header(source, samples, structure, figures, default, poles) -> list[str]:
     rule = "default design: all poles at p_d^2 of the model at its median operating point" if default else "poles given"
+    limits = [f"{key} = {figures[key]!r} ({figures[f'samples_at_{key}']} samples at it)"
+              for key in ("y_min", "y_max") if figures[key] is not None]
     return [
         f"identified by sdpgen identify from {source}: {samples} samples",
+        *([f"output saturation: {', '.join(limits)}; the model's free run is clamped there"] if limits else []),
         f"structure: {structure.label()} (held-out simulation RMSE {figures['heldout_rmse']:.4g}; one-step RMSE {figures['prediction_rmse']:.4g})",
         f"free-run simulation RMSE {figures['simulation_rmse']:.4g} (stage (a) tables {figures['simulation_rmse_stage_a']:.4g}), "
         f"R_T^2 {figures['rt2']:.4f}",

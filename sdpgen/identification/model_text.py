@@ -11,7 +11,9 @@ input moves moderately and the controller tolerates the model's error.
 
 [simulation]: four 150-sample steps between the 25 %, 75 % and 50 % quantiles
 of the measured y, so that ``sdpgen verify`` runs the model where it was
-identified. [codegen]: no input limits.
+identified; with output limits each level is kept at least LIMIT_MARGIN = 5 %
+of the measured span inside them (a design response into the limit would fail
+verify's Theorem-2 check). [codegen]: no input limits.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ SPEED_UP = 2.0
 POLE_MIN = 0.5
 POLE_MAX = 0.98
 STEP_SAMPLES = 150
+LIMIT_MARGIN = 0.05
 
 
 def _string(text: str) -> str:
@@ -76,14 +79,20 @@ def sdp_text(sdp: TableSdp) -> str:
     return _string(f"table({name}[k-{lag}], x=[{xs}], v=[{vs}])")
 
 
-def _reference(y: np.ndarray) -> list[tuple[int, float]]:
-    q25, q50, q75 = (float(f"{q:.3g}") for q in np.quantile(y, [0.25, 0.5, 0.75]))
+def _reference(y: np.ndarray, limits: tuple[float | None, float | None] = (None, None)) -> list[tuple[int, float]]:
+    margin = LIMIT_MARGIN * (float(np.ptp(y)) or 1.0)
+    low = -np.inf if limits[0] is None else limits[0] + margin
+    high = np.inf if limits[1] is None else limits[1] - margin
+    levels = np.clip(np.quantile(y, [0.25, 0.5, 0.75]), low, high) if low < high else np.quantile(y, [0.25, 0.5, 0.75])
+    # 3 significant digits, unless rounding would take a level out of [low, high]
+    q25, q50, q75 = (float(f"{q:.3g}") if low <= float(f"{q:.3g}") <= high else float(q) for q in levels)
     return [(0, q25), (STEP_SAMPLES, q75), (2 * STEP_SAMPLES, q50), (3 * STEP_SAMPLES, q25)]
 
 
 def model_text(*, name: str, structure: Structure, sdps: list[TableSdp], poles: list[complex], y: np.ndarray,
-               signal_levels: dict[str, float], header: list[str]) -> str:
-    """The complete model file."""
+               signal_levels: dict[str, float], header: list[str],
+               limits: tuple[float | None, float | None] = (None, None)) -> str:
+    """The complete model file (``limits``: the output saturation as [model] y_min, y_max)."""
     lines = [f"# {line}" for line in header]
     lines += ["format = 1", f"name = {_string(name)}", "", "[model]", f"n = {structure.n}",
               f"delay = {structure.delay}"]
@@ -91,11 +100,12 @@ def model_text(*, name: str, structure: Structure, sdps: list[TableSdp], poles: 
     lines.append(f"b = {sdp_text(sdps[structure.n])}")
     if signal_levels:
         lines.append("signals = [" + ", ".join(_string(s) for s in signal_levels) + "]")
+    lines += [f"{key} = {_number(value)}" for key, value in zip(("y_min", "y_max"), limits) if value is not None]
     lines += ["", "[design]", "poles = [" + ", ".join(_pole_text(p) for p in poles) + "]"]
     if any(state is not None and state[0] == "y" and state[1] < structure.delay for state in structure.states):
         lines.append('future_outputs = "model"')
     lines += ["", "[codegen]", 'real = "double"', "", "[simulation]", f"steps = {4 * STEP_SAMPLES}"]
-    lines.append("reference = [" + ", ".join(f"[{k}, {_number(v)}]" for k, v in _reference(y)) + "]")
+    lines.append("reference = [" + ", ".join(f"[{k}, {_number(v)}]" for k, v in _reference(y, limits)) + "]")
     if signal_levels:
         entries = ", ".join(f"{key} = [[0, {_number(level)}]]" for key, level in signal_levels.items())
         lines.append(f"signals = {{ {entries} }}")

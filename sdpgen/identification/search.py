@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .estimate import Structure, backfit, regression
-from .tables import TableSdp, choose_knots, free_run
+from .tables import NO_LIMITS, Limits, TableSdp, choose_knots, free_run
 
 __all__ = ["Candidate", "candidates", "screen", "search", "bic", "split_point", "simulation_error"]
 
@@ -66,9 +66,10 @@ def bic(residual: np.ndarray, edf: float) -> float:
     return float(N * np.log(max(float(np.mean(residual ** 2)), 1e-300)) + edf * np.log(N))
 
 
-def simulation_error(structure: Structure, sdps: list[TableSdp], y, u, signals, start: int) -> np.ndarray:
-    """Free run from the first ``start`` measured samples; the error over samples start..N-1."""
-    simulated = free_run(structure, sdps, [t.v[None, :] for t in sdps], y, u, signals, (1, len(y)), start=start)
+def simulation_error(structure: Structure, sdps: list[TableSdp], y, u, signals, start: int,
+                     limits: Limits = NO_LIMITS) -> np.ndarray:
+    """Free run from the first ``start`` measured samples (clamped to ``limits``); the error over samples start..N-1."""
+    simulated = free_run(structure, sdps, [t.v[None, :] for t in sdps], y, u, signals, (1, len(y)), start=start, limits=limits)
     return simulated[0, 0, start:] - y[start:]
 
 
@@ -93,7 +94,7 @@ def _common_start(ns, delays) -> int:
     return max(max(ns), max(delays) + 2, max(delays) + 1)
 
 
-def screen(y, u, ns=N_RANGE, delays=DELAY_RANGE, start: int | None = None) -> list[Candidate]:
+def screen(y, u, ns=N_RANGE, delays=DELAY_RANGE, start: int | None = None, limits: Limits = NO_LIMITS) -> list[Candidate]:
     """Linear ARX (constant SDPs) by least squares for every (n, delay), by BIC."""
     L0 = _common_start(ns, delays) if start is None else start
     found = []
@@ -104,7 +105,7 @@ def screen(y, u, ns=N_RANGE, delays=DELAY_RANGE, start: int | None = None) -> li
             theta, *_ = np.linalg.lstsq(Phi, z, rcond=None)
             residual = z - Phi @ theta
             sdps = [TableSdp(name, None, None, np.array([value])) for name, value in zip(structure.names, theta)]
-            error = simulation_error(structure, sdps, y, u, {}, L0)
+            error = simulation_error(structure, sdps, y, u, {}, L0, limits)
             found.append(Candidate(structure, bic(residual, n + 1), _rms(residual), n + 1, _rms(error), n + 1))
     return sorted(found, key=lambda c: c.criterion)
 
@@ -118,13 +119,13 @@ def _keep(screened: list[Candidate]) -> list[Candidate]:
     return sorted((c for c in screened if c.structure.delay == delay), key=lambda c: c.structure.n)
 
 
-def _evaluate(y, u, signals, structure, L0, kind, cache):
+def _evaluate(y, u, signals, structure, L0, kind, cache, limits=NO_LIMITS):
     if structure in cache:
         return cache[structure]
     cut = split_point(len(y))
     fit = backfit(y[:cut], u[:cut], {k: v[:cut] for k, v in signals.items()}, structure, kind=kind, start=L0, max_iter=8)
     sdps = [choose_knots(curve) for curve in fit.curves]
-    error = simulation_error(structure, sdps, y, u, signals, L0)[cut - L0:]
+    error = simulation_error(structure, sdps, y, u, signals, L0, limits)[cut - L0:]
     parameters = sum(len(t.v) for t in sdps)
     candidate = Candidate(structure, _rms(error), fit.prediction_rmse, fit.edf, _rms(error), parameters)
     cache[structure] = candidate
@@ -132,8 +133,8 @@ def _evaluate(y, u, signals, structure, L0, kind, cache):
 
 
 def search(y, u, signals=None, *, n: int | None = None, delay: int | None = None,
-           fixed: dict[str, Var | None] | None = None, kind: str = "RW") -> list[Candidate]:
-    """Every structure tried, best first (see the module docstring)."""
+           fixed: dict[str, Var | None] | None = None, kind: str = "RW", limits: Limits = NO_LIMITS) -> list[Candidate]:
+    """Every structure tried, best first (see the module docstring); every free run clamped to ``limits``."""
     signals = signals or {}
     fixed = fixed or {}
     ns = (n,) if n else N_RANGE
@@ -143,21 +144,21 @@ def search(y, u, signals=None, *, n: int | None = None, delay: int | None = None
     if len(y) - L0 < 4 * (max(ns) + 2):
         from ..errors import SpecError
         raise SpecError(f"too few samples for the structure search (expected at least {L0 + 4 * (max(ns) + 2)}, got {len(y)})")
-    kept = _keep(screen(y, u, ns, delays, L0))
+    kept = _keep(screen(y, u, ns, delays, L0, limits))
     cache: dict[Structure, Candidate] = {}
     names_all = tuple(signals)
     for screened in kept:
         order, lag = screened.structure.n, screened.structure.delay
         names = tuple(f"a{m + 1}" for m in range(order)) + ("b",)
         states: list[Var | None] = [fixed.get(name) for name in names]
-        best = _evaluate(y, u, signals, Structure(order, lag, tuple(states)), L0, kind, cache)
+        best = _evaluate(y, u, signals, Structure(order, lag, tuple(states)), L0, kind, cache, limits)
         for i, name in enumerate(names):
             if name in fixed:
                 continue
             for option in candidates(lag, names_all):
                 trial = list(states)
                 trial[i] = option
-                result = _evaluate(y, u, signals, Structure(order, lag, tuple(trial)), L0, kind, cache)
+                result = _evaluate(y, u, signals, Structure(order, lag, tuple(trial)), L0, kind, cache, limits)
                 if result.criterion < best.criterion:
                     best, states = result, trial
     return sorted(cache.values(), key=lambda c: c.criterion)

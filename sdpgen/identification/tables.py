@@ -12,7 +12,9 @@ records longer than LONG samples are refined on free runs of SEGMENT-sample
 segments, each started from its measured samples, simulated side by side.
 The values of b are bounded to keep the sign of their median and at least
 B_FLOOR = 10 % of it. A diverging trial is kept finite by clipping the simulated y to the measured
-range widened by its span on each side.
+range widened by its span on each side. ``limits`` (y_min, y_max; either None) are the model's
+output saturation (:func:`output_limits`): the free run is clamped to them, as the model file's
+``y_min``/``y_max`` clamp the model wherever it is simulated.
 """
 
 from __future__ import annotations
@@ -23,13 +25,16 @@ import numpy as np
 
 from .estimate import SdpCurve, StageA, Structure, _series
 
-__all__ = ["TableSdp", "StageB", "choose_knots", "free_run", "refine", "MAX_KNOTS", "COVERAGE"]
+__all__ = ["TableSdp", "StageB", "choose_knots", "free_run", "refine", "MAX_KNOTS", "COVERAGE", "Limits", "NO_LIMITS"]
 
 MAX_KNOTS = 5
 COVERAGE = 0.98
 LONG = 4096
 SEGMENT = 2048
 B_FLOOR = 0.1
+
+Limits = tuple["float | None", "float | None"]  # (y_min, y_max) of the model's output, None: no limit
+NO_LIMITS: Limits = (None, None)
 
 
 @dataclass
@@ -111,12 +116,15 @@ def _lookup(V: np.ndarray, j: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray], y, u, signals,
-             segments: tuple[int, int] | None = None, clip: bool = True, start: int | None = None) -> np.ndarray:
+             segments: tuple[int, int] | None = None, clip: bool = True, start: int | None = None,
+             limits: Limits = NO_LIMITS) -> np.ndarray:
     """Free-run simulation for a batch of parameter sets.
 
     values[i] is (B, K_i): the table values (or the constant) of SDP i for each
     of B parameter sets. Returns (B, C, M): C segments of M samples, the first
     L of each measured (``start`` may raise L above the structure's own).
+    Every simulated y is clamped to ``limits`` (the model's y_min, y_max),
+    and with ``clip`` to the measured range widened by its span.
     """
     L = max(structure.start, start or 0)
     n = structure.n
@@ -125,7 +133,12 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
     ym = y[:C * M].reshape(C, M)
     um = u[:C * M].reshape(C, M)
     span = float(np.max(y) - np.min(y)) or 1.0
-    low, high = float(np.min(y)) - span, float(np.max(y)) + span
+    low, high = (float(np.min(y)) - span, float(np.max(y)) + span) if clip else (-np.inf, np.inf)
+    if limits[0] is not None:
+        low = max(low, limits[0]) if clip else limits[0]
+    if limits[1] is not None:
+        high = min(high, limits[1]) if clip else limits[1]
+    bounded = clip or limits != NO_LIMITS
     Y = np.empty((B, C, M))
     Y[:, :, :L] = ym[None, :, :L]
     fixed: dict[int, np.ndarray] = {}
@@ -169,7 +182,7 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
         acc = a[n] * um[None, :, k - structure.delay]
         for m in range(n):
             acc = acc - a[m] * Y[:, :, k - m - 1]
-        Y[:, :, k] = np.minimum(np.maximum(acc, low), high) if clip else acc
+        Y[:, :, k] = np.minimum(np.maximum(acc, low), high) if bounded else acc
     return Y
 
 
@@ -199,8 +212,8 @@ def _b_bounds(sdps: list[TableSdp], sizes: list[int]) -> tuple[np.ndarray, np.nd
 
 
 def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
-           max_knots: int = MAX_KNOTS, knots: int | None = None) -> StageB:
-    """Tables from the stage (a) curves, then least-squares on the simulation error."""
+           max_knots: int = MAX_KNOTS, knots: int | None = None, limits: Limits = NO_LIMITS) -> StageB:
+    """Tables from the stage (a) curves, then least-squares on the simulation error (free runs clamped to ``limits``)."""
     from scipy.optimize import least_squares  # scipy loads when identifying, not with sdpgen
     signals = signals or {}
     structure = stage_a.structure
@@ -215,7 +228,7 @@ def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
 
     def residuals_batch(batch: np.ndarray) -> np.ndarray:
         count[0] += batch.shape[0]
-        Y = free_run(structure, sdps, _split(theta0, sizes, batch), y, u, signals, segments)
+        Y = free_run(structure, sdps, _split(theta0, sizes, batch), y, u, signals, segments, limits=limits)
         return (Y[:, :, L:] - target[None]).reshape(batch.shape[0], -1)
 
     def fun(theta):
@@ -234,6 +247,6 @@ def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
     theta = result.x if np.all(np.isfinite(result.x)) else theta0
     for sdp, part in zip(sdps, _split(theta, sizes)):
         sdp.v = part[0].copy()
-    full = free_run(structure, sdps, [sdp.v[None, :] for sdp in sdps], y, u, signals, (1, len(y)))
+    full = free_run(structure, sdps, [sdp.v[None, :] for sdp in sdps], y, u, signals, (1, len(y)), limits=limits)
     rmse = float(np.sqrt(np.mean((full[0, 0, L:] - y[L:]) ** 2)))
     return StageB(structure, sdps, rmse, initial, count[0])
