@@ -7,7 +7,9 @@
 2. 10^5 samples, the structure given (n, delay and --sdp): <= 60 s.
 3. The cascaded-tanks estimation record (read here with numpy, not by the
    package): identify with the defaults on the first 2/3, free-run simulation
-   RMSE on the last 1/3 started from the measured samples just before it.
+   RMSE on the last 1/3 from the start of the record and started from the
+   measured samples just before it (clamped to the output limits the
+   identified model carries, as its model file simulates).
 """
 
 from __future__ import annotations
@@ -68,10 +70,17 @@ def measure(tanks: Path = TANKS) -> dict[str, object]:
     result = identify(u[:cut], y[:cut], source="estimation.csv[:2/3]", name="tanks")
     whole, tail = heldout_rmse(result, u, y, cut)
     figures.update(tanks_cut=cut, tanks_split_structure=result.structure.label(), tanks_split_in_sample=result.figures["simulation_rmse"],
-                   tanks_split_from_start=whole, tanks_split_from_measured=tail)
+                   tanks_split_from_start=whole, tanks_split_from_measured=tail,
+                   tanks_split_limits=getattr(result, "limits", (None, None)),
+                   tanks_split_at_limit=int(np.count_nonzero(y[:cut] == np.max(y[:cut]))))
     full = identify(u, y, source="estimation.csv", name="tanks")
     figures.update(tanks_structure=full.structure.label(), tanks_rmse=full.figures["simulation_rmse"], tanks_pole=full.poles[0].real)
     return figures
+
+
+def _limits_text(limits, at_limit: int) -> str:
+    parts = [f"{key} = {value!r}" for key, value in zip(("y_min", "y_max"), limits) if value is not None]
+    return f"{', '.join(parts)} ({at_limit} samples at max(y))" if parts else "none"
 
 
 def report_lines(figures: dict[str, object]) -> list[str]:
@@ -87,7 +96,8 @@ def report_lines(figures: dict[str, object]) -> list[str]:
         "",
         f"- the search chose {figures['search_1024_structure']}; simulation RMSE / std(y) = {figures['search_1024_relative_rmse']:.4f} "
         f"(10⁵ samples: {figures['given_100000_relative_rmse']:.4f})",
-        f"- cascaded tanks, defaults, fitted on samples 0 … {figures['tanks_cut'] - 1}: {figures['tanks_split_structure']}, in-sample "
+        f"- cascaded tanks, defaults, fitted on samples 0 … {figures['tanks_cut'] - 1}: output saturation detected "
+        f"{_limits_text(figures['tanks_split_limits'], figures['tanks_split_at_limit'])}; {figures['tanks_split_structure']}, in-sample "
         f"simulation RMSE {figures['tanks_split_in_sample']:.3f} V; on the last third {figures['tanks_split_from_start']:.3f} V "
         f"(free run from the start), {figures['tanks_split_from_measured']:.3f} V (from the measured samples at {figures['tanks_cut']}); "
         f"target on the benchmark's held-back test record ≤ 0.45 V: "

@@ -309,7 +309,8 @@ def _figures(y, u, signals, structure, stage_a, stage_b, chosen, score, limits=N
 
 
 def _header(source, samples, structure, figures, default, poles) -> list[str]:
-    rule = "default design: all poles at p_d^2 of the model at its median operating point" if default else "poles given"
+    rule = ("default design: all poles at the one real pole settling twice as fast as the model's dominant mode "
+            "at its median operating point") if default else "poles given"
     limits = [f"{key} = {figures[key]!r} ({figures[f'samples_at_{key}']} samples at it)"
               for key in ("y_min", "y_max") if figures[key] is not None]
     return [

@@ -3,11 +3,16 @@
 Default design (``--poles`` overrides it): the identified model is linearised
 at the operating point, each SDP taken at the median of its measured state;
 the open-loop poles are the roots of z^n + a_1 z^(n-1) + ... + a_n and p_d is
-the largest modulus. All n + delay closed-loop poles are put at p_d^SPEED_UP
-(the dominant time constant -1/ln p_d divided by SPEED_UP = 2), kept in
-[POLE_MIN, POLE_MAX] = [0.5, 0.98]: real poles, no overshoot in the design
-response, and no faster than twice the plant's own dominant mode, so that the
-input moves moderately and the controller tolerates the model's error.
+the largest modulus. The plant's dominant mode alone settles (within
+SETTLING = 2 %) in T_d = ln 0.02 / ln p_d samples; all n + delay closed-loop
+poles are put at the one real pole p, kept in [POLE_MIN, POLE_MAX] =
+[0.5, 0.98] and rounded to 4 decimals, that is the slowest whose design
+response (delay included) settles within delay + T_d / SPEED_UP samples,
+SPEED_UP = 2: twice as fast as the plant's own dominant mode, whatever the
+number of poles (n + delay coincident poles at p_d^2 settle slower than the
+plant itself once there are three or more). Real poles, no overshoot in the
+design response, and no faster than that, so that the input moves moderately
+and the controller tolerates the model's error.
 
 [simulation]: four 150-sample steps between the 25 %, 75 % and 50 % quantiles
 of the measured y, so that ``sdpgen verify`` runs the model where it was
@@ -22,6 +27,8 @@ import json
 
 import numpy as np
 
+from ..design.assignment import characteristic_polynomial
+from ..sim.profiles import settling_samples
 from .estimate import Structure
 from .tables import TableSdp
 
@@ -30,6 +37,7 @@ __all__ = ["default_poles", "model_text", "operating_point_model", "SPEED_UP", "
 SPEED_UP = 2.0
 POLE_MIN = 0.5
 POLE_MAX = 0.98
+SETTLING = 0.02
 STEP_SAMPLES = 150
 LIMIT_MARGIN = 0.05
 
@@ -60,9 +68,20 @@ def default_poles(structure: Structure, sdps: list[TableSdp], medians: dict[str,
     roots = np.roots(np.concatenate([[1.0], a]))
     dominant = float(np.max(np.abs(roots))) if len(roots) else 0.0
     dominant = min(max(dominant, 1e-3), 0.999)
-    pole = float(np.clip(dominant ** SPEED_UP, POLE_MIN, POLE_MAX))
-    pole = float(f"{pole:.4f}")
-    return [complex(pole)] * (structure.n + structure.delay)
+    order, delay = structure.n + structure.delay, structure.delay
+    target = delay + max(1, int(np.ceil(np.log(SETTLING) / np.log(dominant) / SPEED_UP)))
+
+    def settles(pole: float) -> bool:
+        samples = settling_samples(characteristic_polynomial([pole] * order), delay, SETTLING, 4 * target + 16)
+        return samples is not None and samples <= target
+
+    low, high = int(POLE_MIN * 10_000), int(POLE_MAX * 10_000)  # on the 4-decimal grid; settling grows with p
+    if not settles(low / 10_000):
+        return [complex(POLE_MIN)] * order
+    while low < high:
+        middle = (low + high + 1) // 2
+        low, high = (middle, high) if settles(middle / 10_000) else (low, middle - 1)
+    return [complex(low / 10_000)] * order
 
 
 def _pole_text(pole: complex) -> str:

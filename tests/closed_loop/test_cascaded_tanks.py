@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import sys
+import tomllib
 
 import numpy as np
 import pytest
@@ -174,3 +175,28 @@ def test_identified_model_with_its_default_design_settles_on_the_physical_tanks(
     assert outcome.passed, outcome.table()
     verification, _ = verify(sdpgen.load_model(path))
     assert verification.passed  # the written file passes sdpgen verify unchanged
+
+
+@pytest.mark.slow
+def test_defaults_on_the_split_meet_the_heldout_target():
+    # issue 14, item 5 (our proxy for the held-back test record): identify with its defaults on
+    # samples 0 ... 681, the written model file simulated over the last third must stay within
+    # 0.45 V RMSE, both from the record's start and from the measured samples just before 682;
+    # the overflow at 10.0 V is detected and written as y_max
+    from sdpgen.identification.validate import initial_samples, simulate_open_loop
+    from sdpgen.spec import spec_from_mapping
+
+    log = sdpgen.read_log(TANKS_DIR / "estimation.csv")
+    u, y = log.u, log.y
+    cut = 682
+    result = sdpgen.identify(u[:cut], y[:cut], name="tanks_split", source="estimation.csv[:682]")
+    assert result.limits == (None, 10.0)
+    model = spec_from_mapping(tomllib.loads(result.text), source="split.toml")
+    assert model.model.y_max == 10.0
+    L = initial_samples(model)
+    from_start = simulate_open_loop(model, u, y[:L])
+    from_measured = simulate_open_loop(model, u[cut - L:], y[cut - L:cut])
+    rmse_start = float(np.sqrt(np.mean((from_start[cut:] - y[cut:]) ** 2)))
+    rmse_measured = float(np.sqrt(np.mean((from_measured[L:] - y[cut:]) ** 2)))
+    assert np.max(from_start) <= 10.0
+    assert rmse_start <= 0.45 and rmse_measured <= 0.45, (rmse_start, rmse_measured)

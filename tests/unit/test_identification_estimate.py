@@ -215,3 +215,25 @@ def test_a_measured_signal_schedules_b_and_is_declared():
     b = result.curves[1]
     assert np.sqrt(np.mean((b.value - (0.8 + 0.3 * b.x)) ** 2)) < 0.02
     assert result.figures["simulation_rmse"] < 0.02 * np.std(y)
+
+
+@pytest.mark.parametrize("a, n, delay", [((-1.92, 0.9267), 2, 2), ((-0.8,), 1, 1), ((-1.2, 0.35), 2, 3), ((-0.99,), 1, 4)])
+def test_default_poles_settle_twice_as_fast_as_the_dominant_mode(a, n, delay):
+    from sdpgen.design.assignment import characteristic_polynomial
+    from sdpgen.identification.model_text import POLE_MAX, POLE_MIN, default_poles
+    from sdpgen.sim.profiles import settling_samples
+
+    sdps = [TableSdp(f"a{m + 1}", None, None, np.array([value])) for m, value in enumerate(a)] + [TableSdp("b", None, None, np.array([0.1]))]
+    poles = default_poles(Structure(n, delay, (None,) * (n + 1)), sdps, {})
+    assert len(poles) == n + delay and len(set(poles)) == 1 and poles[0].imag == 0
+    pole = poles[0].real
+    dominant = float(np.max(np.abs(np.roots([1.0, *a]))))
+    target = delay + np.ceil(np.log(0.02) / np.log(dominant) / 2)
+
+    def settle(p):
+        return settling_samples(characteristic_polynomial([p] * (n + delay)), delay, 0.02, 10_000)
+
+    assert POLE_MIN <= pole <= POLE_MAX
+    if pole > POLE_MIN:
+        assert settle(pole) <= target < settle(round(pole + 1e-4, 4))  # the slowest that settles in time
+    assert settle(pole) <= settle(dominant)  # never slower than the plant's own dominant mode
