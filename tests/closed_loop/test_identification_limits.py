@@ -116,3 +116,28 @@ def test_verify_at_the_limit_warns_and_fails_theorem_2(reference, saturates):
     assert any("model.y_max = 2.0" in warning for warning in verification.warnings) is saturates
     if saturates:
         assert np.max(trace.y) == 2.0 and any(failure.bound == "y" for failure in verification.failures)
+
+
+def test_cli_options_and_json_keys(tmp_path):
+    import json
+
+    from tests.helpers.cli import assert_one_line_error, sdpgen as run_sdpgen
+
+    u, y = record(1, Y_MAX)
+    data = tmp_path / "log.csv"
+    data.write_text("k,u,y\n" + "".join(f"{k},{a:.17g},{b:.17g}\n" for k, (a, b) in enumerate(zip(u, y))))
+    common = [str(data), "--n", "1", "--delay", "1", "--sdp", "a1=y[k-1]", "--sdp", "b=u[k-2]"]
+    out = tmp_path / "detected.toml"
+    result = run_sdpgen("identify", *common, "-o", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout)
+    assert figures["y_max"] == Y_MAX and figures["y_min"] is None and figures["samples_at_y_max"] > 0
+    assert sdpgen.load_model(out).model.y_max == Y_MAX
+    off = tmp_path / "off.toml"
+    result = run_sdpgen("identify", *common, "-o", str(off), "--no-output-limits", "--y-min", "-5")
+    assert result.returncode == 0, result.stderr
+    assert "y_max" not in result.stdout and (sdpgen.load_model(off).model.y_min, sdpgen.load_model(off).model.y_max) == (-5.0, None)
+    refused = tmp_path / "refused.toml"
+    result = run_sdpgen("identify", *common, "-o", str(refused), "--y-max", "1.0")
+    assert_one_line_error(result, 2, "--y-max: the record passes it")
+    assert not refused.exists()
