@@ -126,7 +126,7 @@ def _limits(y, detect: bool, y_min: float | None, y_max: float | None) -> tuple[
     for label, value, ok in (("--y-min", y_min, lambda v: v <= float(np.min(y))), ("--y-max", y_max, lambda v: v >= float(np.max(y)))):
         if value is None:
             continue
-        if not isinstance(value, (int, float, np.floating, np.integer)) or not np.isfinite(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) or not np.isfinite(value):
             raise UsageError(f"{label}: expected a finite number, got {value!r:.20}")
         if not ok(float(value)):
             extreme = "min(y)" if label == "--y-min" else "max(y)"

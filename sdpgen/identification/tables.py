@@ -33,7 +33,7 @@ LONG = 4096
 SEGMENT = 2048
 B_FLOOR = 0.1
 
-Limits = tuple["float | None", "float | None"]  # (y_min, y_max) of the model's output, None: no limit
+Limits = tuple[float | None, float | None]  # (y_min, y_max) of the model's output, None: no limit
 NO_LIMITS: Limits = (None, None)
 
 
