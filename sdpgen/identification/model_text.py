@@ -3,15 +3,22 @@
 Default design (``--poles`` overrides it): the identified model is linearised
 at the operating point, each SDP taken at the median of its measured state;
 the open-loop poles are the roots of z^n + a_1 z^(n-1) + ... + a_n and p_d is
-the largest modulus. All n + delay closed-loop poles are put at p_d^SPEED_UP
-(the dominant time constant -1/ln p_d divided by SPEED_UP = 2), kept in
-[POLE_MIN, POLE_MAX] = [0.5, 0.98]: real poles, no overshoot in the design
-response, and no faster than twice the plant's own dominant mode, so that the
-input moves moderately and the controller tolerates the model's error.
+the largest modulus. The plant's dominant mode alone settles (within
+SETTLING = 2 %) in T_d = ln 0.02 / ln p_d samples; all n + delay closed-loop
+poles are put at the one real pole p, kept in [POLE_MIN, POLE_MAX] =
+[0.5, 0.98] and rounded to 4 decimals, that is the slowest whose design
+response (delay included) settles within delay + T_d / SPEED_UP samples,
+SPEED_UP = 2: twice as fast as the plant's own dominant mode, whatever the
+number of poles (n + delay coincident poles at p_d^2 settle slower than the
+plant itself once there are three or more). Real poles, no overshoot in the
+design response, and no faster than that, so that the input moves moderately
+and the controller tolerates the model's error.
 
 [simulation]: four 150-sample steps between the 25 %, 75 % and 50 % quantiles
 of the measured y, so that ``sdpgen verify`` runs the model where it was
-identified. [codegen]: no input limits.
+identified; with output limits each level is kept at least LIMIT_MARGIN = 5 %
+of the measured span inside them (a design response into the limit would fail
+verify's Theorem-2 check). [codegen]: no input limits.
 """
 
 from __future__ import annotations
@@ -20,6 +27,8 @@ import json
 
 import numpy as np
 
+from ..design.assignment import characteristic_polynomial
+from ..sim.profiles import settling_samples
 from .estimate import Structure
 from .tables import TableSdp
 
@@ -28,7 +37,9 @@ __all__ = ["default_poles", "model_text", "operating_point_model", "SPEED_UP", "
 SPEED_UP = 2.0
 POLE_MIN = 0.5
 POLE_MAX = 0.98
+SETTLING = 0.02
 STEP_SAMPLES = 150
+LIMIT_MARGIN = 0.05
 
 
 def _string(text: str) -> str:
@@ -57,9 +68,20 @@ def default_poles(structure: Structure, sdps: list[TableSdp], medians: dict[str,
     roots = np.roots(np.concatenate([[1.0], a]))
     dominant = float(np.max(np.abs(roots))) if len(roots) else 0.0
     dominant = min(max(dominant, 1e-3), 0.999)
-    pole = float(np.clip(dominant ** SPEED_UP, POLE_MIN, POLE_MAX))
-    pole = float(f"{pole:.4f}")
-    return [complex(pole)] * (structure.n + structure.delay)
+    order, delay = structure.n + structure.delay, structure.delay
+    target = delay + max(1, int(np.ceil(np.log(SETTLING) / np.log(dominant) / SPEED_UP)))
+
+    def settles(pole: float) -> bool:
+        samples = settling_samples(characteristic_polynomial([pole] * order), delay, SETTLING, 4 * target + 16)
+        return samples is not None and samples <= target
+
+    low, high = int(POLE_MIN * 10_000), int(POLE_MAX * 10_000)  # on the 4-decimal grid; settling grows with p
+    if not settles(low / 10_000):
+        return [complex(POLE_MIN)] * order
+    while low < high:
+        middle = (low + high + 1) // 2
+        low, high = (middle, high) if settles(middle / 10_000) else (low, middle - 1)
+    return [complex(low / 10_000)] * order
 
 
 def _pole_text(pole: complex) -> str:
@@ -76,14 +98,20 @@ def sdp_text(sdp: TableSdp) -> str:
     return _string(f"table({name}[k-{lag}], x=[{xs}], v=[{vs}])")
 
 
-def _reference(y: np.ndarray) -> list[tuple[int, float]]:
-    q25, q50, q75 = (float(f"{q:.3g}") for q in np.quantile(y, [0.25, 0.5, 0.75]))
+def _reference(y: np.ndarray, limits: tuple[float | None, float | None] = (None, None)) -> list[tuple[int, float]]:
+    margin = LIMIT_MARGIN * (float(np.ptp(y)) or 1.0)
+    low = -np.inf if limits[0] is None else limits[0] + margin
+    high = np.inf if limits[1] is None else limits[1] - margin
+    levels = np.clip(np.quantile(y, [0.25, 0.5, 0.75]), low, high) if low < high else np.quantile(y, [0.25, 0.5, 0.75])
+    # 3 significant digits, unless rounding would take a level out of [low, high]
+    q25, q50, q75 = (float(f"{q:.3g}") if low <= float(f"{q:.3g}") <= high else float(q) for q in levels)
     return [(0, q25), (STEP_SAMPLES, q75), (2 * STEP_SAMPLES, q50), (3 * STEP_SAMPLES, q25)]
 
 
 def model_text(*, name: str, structure: Structure, sdps: list[TableSdp], poles: list[complex], y: np.ndarray,
-               signal_levels: dict[str, float], header: list[str]) -> str:
-    """The complete model file."""
+               signal_levels: dict[str, float], header: list[str],
+               limits: tuple[float | None, float | None] = (None, None)) -> str:
+    """The complete model file (``limits``: the output saturation as [model] y_min, y_max)."""
     lines = [f"# {line}" for line in header]
     lines += ["format = 1", f"name = {_string(name)}", "", "[model]", f"n = {structure.n}",
               f"delay = {structure.delay}"]
@@ -91,11 +119,12 @@ def model_text(*, name: str, structure: Structure, sdps: list[TableSdp], poles: 
     lines.append(f"b = {sdp_text(sdps[structure.n])}")
     if signal_levels:
         lines.append("signals = [" + ", ".join(_string(s) for s in signal_levels) + "]")
+    lines += [f"{key} = {_number(value)}" for key, value in zip(("y_min", "y_max"), limits) if value is not None]
     lines += ["", "[design]", "poles = [" + ", ".join(_pole_text(p) for p in poles) + "]"]
     if any(state is not None and state[0] == "y" and state[1] < structure.delay for state in structure.states):
         lines.append('future_outputs = "model"')
     lines += ["", "[codegen]", 'real = "double"', "", "[simulation]", f"steps = {4 * STEP_SAMPLES}"]
-    lines.append("reference = [" + ", ".join(f"[{k}, {_number(v)}]" for k, v in _reference(y)) + "]")
+    lines.append("reference = [" + ", ".join(f"[{k}, {_number(v)}]" for k, v in _reference(y, limits)) + "]")
     if signal_levels:
         entries = ", ".join(f"{key} = [[0, {_number(level)}]]" for key, level in signal_levels.items())
         lines.append(f"signals = {{ {entries} }}")
