@@ -32,8 +32,10 @@ demo: $(STAMP)
 	$(BIN)/sdpgen generate examples/paper_example.toml -o generated
 	$(BIN)/sdpgen verify examples/paper_example.toml
 
+# The whole suite on two workers (CI's machine has two cores); a test module stays on one
+# worker, so a module's shared fixtures (one wheel and venv for the packaging tests) are built once.
 test: $(STAMP) toolchains
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # The fast tier: no external tool, no slow test, on two workers (well under a minute).
 test-fast: $(STAMP)
