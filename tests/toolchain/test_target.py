@@ -159,7 +159,7 @@ def test_attribution_by_library_and_function(tmp_path):
         assert libraries["libgcc"] > libraries["controller"] > 0  # every float operation is a call on M0+
         in_libm = {name for name, _ in count.by_function if firmware.library_of(symbols[name][0]) == "libm"}
         assert "atanf" in in_libm and libraries["libm"] == sum(count.function(name) for name in in_libm)
-        assert count.function("memset") <= libraries["libc"]
+        assert libraries.get("libc", 0) == count.function("memset") == 0  # the step calls no C library routine
     assert non_v6m(firmware, emulated.backend.total_executed) == []
 
 
@@ -255,7 +255,7 @@ def test_bench_worst_case_run_goes_through_the_limit_hold_and_fault_branches(tmp
 
 
 @pytest.mark.parametrize("core, model", [
-    ("cortex-m0plus", "paper_example_float"), ("cortex-m4f", "paper_example_q"), ("cortex-m7", "paper_example_q"),
+    ("cortex-m0plus", "paper_example_float"), ("cortex-m4f", "paper_example_q"), ("cortex-m7", "higher_order"),
 ])
 def test_counting_by_blocks_gives_the_per_instruction_counts(tmp_path, core, model):
     # the fast block count (every instruction of a translated block, IT-skipped ones included) and the
