@@ -232,7 +232,6 @@ def fit_constants(path: Path = DATA, starts: int = 4, seed: int = 1, verbose: bo
     # overflow near the record's top; x2(0) the first measurement.
     k = 0.05
     g = float(np.mean(y) / np.mean(u) ** 2)
-    x1_0 = float(y[0])
     base = np.array([k, k, k * math.sqrt(g), 0.5, 10.0, 10.0, float(y[0]), float(y[0])])
     lower = np.array([1e-4, 1e-4, 1e-4, 0.0, 1.0, 5.0, 0.0, 0.0])
     upper = np.array([1.0, 1.0, 1.0, 1.0, 30.0, 12.0, 30.0, 12.0])

@@ -22,7 +22,7 @@ from ..errors import BuildError
 
 __all__ = [
     "CROSS_COMPILER", "CORES", "Core", "Firmware", "Disassembly", "build_firmware", "flash_size", "LIBRARIES",
-    "OPTIMIZATIONS", "V6M_WIDE", "cross_compiler_version", "driver_source",
+    "OPTIMIZATIONS", "V6M_WIDE", "cross_compiler_version", "driver_source", "write_build_sources",
 ]
 
 CROSS_COMPILER = "arm-none-eabi-gcc"
@@ -116,6 +116,14 @@ def _driver_source(name: str, value_type: str, signals: int) -> str:
 def driver_source(name: str, real: str, signals: int) -> str:
     """The driver's C for a controller ``name`` of ``real`` type with ``signals`` measured signals."""
     return _driver_source(name, f"{name}_int" if real == "fixed" else f"{name}_real", signals)
+
+
+def write_build_sources(workdir: Path, name: str, header: str, source: str, real: str, signals: int) -> None:
+    """The controller's NAME.h/NAME.c and the PIL driver, written into the build directory ``workdir``."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    (workdir / f"{name}.h").write_text(header, encoding="utf-8")
+    (workdir / f"{name}.c").write_text(source, encoding="utf-8")
+    (workdir / "pil_driver.c").write_text(driver_source(name, real, signals), encoding="utf-8")
 
 
 @dataclass(frozen=True)
@@ -287,10 +295,7 @@ def build_firmware(header: str, source: str, name: str, real: str, signals: int,
     BuildError
         If the cross compiler fails.
     """
-    workdir.mkdir(parents=True, exist_ok=True)
-    (workdir / f"{name}.h").write_text(header, encoding="utf-8")
-    (workdir / f"{name}.c").write_text(source, encoding="utf-8")
-    (workdir / "pil_driver.c").write_text(driver_source(name, real, signals), encoding="utf-8")
+    write_build_sources(workdir, name, header, source, real, signals)
     (workdir / "pil.ld").write_text(_LINKER_SCRIPT, encoding="utf-8")
     flags = _link_flags(core, optimization)
     for stem in (name, "pil_driver"):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-from .firmware import _run, driver_source
+from .firmware import _run, write_build_sources
 
 __all__ = ["HOST_FLAGS", "HostLibrary", "build_host"]
 
@@ -72,10 +72,7 @@ def build_host(header: str, source: str, name: str, real: str, signals: int, wor
     BuildError
         If the host compiler fails.
     """
-    workdir.mkdir(parents=True, exist_ok=True)
-    (workdir / f"{name}.h").write_text(header, encoding="utf-8")
-    (workdir / f"{name}.c").write_text(source, encoding="utf-8")
-    (workdir / "pil_driver.c").write_text(driver_source(name, real, signals), encoding="utf-8")
+    write_build_sources(workdir, name, header, source, real, signals)
     library = workdir / f"pil_host_{name}.so"
     _run([*_compiler(), *HOST_FLAGS, f"{name}.c", "pil_driver.c", "-lm", "-o", library.name], workdir)
     return HostLibrary(library, real, 3 + signals, word)
