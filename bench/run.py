@@ -211,11 +211,13 @@ def main() -> int:
             "At N = 6 Gaussian elimination is cheap (about 1600 instructions), and most of a step is the",
             "bookkeeping the firmware contract requires of both controllers alike: input and numeric fault",
             "checks, the held-gain test, status flags, history shifts; the scaling table below shows from which",
-            "N on the ratio passes 10. What was done about the paper-example target: the commit of a step whose u",
-            "came finite from its own (not held) gains now skips the per-value finiteness checks (IEEE",
-            "arithmetic carries any NaN or infinity of an SDP value or gain through to u), which brought the",
-            "generated step below the hand-written one; the remaining gap to 10x is the fixed checks that",
-            "the hand-written floor shares, so it is reported as missed rather than met by dropping them.",
+            "N on the ratio passes 10. What was done about the paper-example target: no C library call in the",
+            "step (the sample written before it is read, gain sets copied member by member, history shifts",
+            "written out) and NAME_gains inline. What the proofs cost: `sdpgen prove` shows every stored value",
+            "finite only if the commit tests each SDP value and gain before storing it, in the comparisons",
+            "Frama-C EVA reasons with (`x == x && x <= MAX && -x <= MAX`), instead of trusting them when u came",
+            "out finite; that commit is the largest function above. The remaining gap to 10x is those checks,",
+            "so it is reported as missed rather than met by dropping them.",
             "",
         ]
         by_real = real_types(paper, trace, work / "paper" / "reals")

@@ -198,6 +198,16 @@ def report_lines(results: dict) -> list[str]:
             f"{real} {optimization} {size} B" for (real, optimization), size in flash.items()
         ) + f"; float -Os against the aim of ≤ {M4F_FLASH_AIM} B: {_verdict(flash[('float', '-Os')], M4F_FLASH_AIM)}",
         "",
+        "What was done and where the gaps are (the function splits below show the figures): on ARMv6-M the",
+        "fixed-point products are `NAME_mul` (32 x 32 -> 64 from four 16 x 16 products, inline, instead of",
+        "libgcc's `__muldi3`) and the law's 64 / 32 division is `NAME_long_divide` (two 16-bit quotient digits)",
+        "where the divisor and quotient fit 32 bits; what remains is mostly the full 32 x 32 products, which",
+        "narrower formats chosen by the planner would shorten. The floating-point step tests every value it",
+        "stores with the comparisons Frama-C EVA reasons with (what `sdpgen prove` needs), also when u came",
+        "out finite; on the M4F three comparisons cost more than the bit test, and they are most of the",
+        "commit, which is why the M4F float target is missed. Tried without gain: `inline` on `prepare`, 64-bit adds in `NAME_mul`, a signed",
+        "decomposition of the product, a shift-and-subtract 64 / 32 loop.",
+        "",
     ]
     for core, real in SPLIT_CASES:
         split = rows.get((core, real, "-Os"), {}).get("split", [])
