@@ -37,7 +37,7 @@ demo: $(STAMP)
 test: $(STAMP) toolchains
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
-# The fast tier: no external tool, no slow test, on two workers (well under a minute).
+# The fast tier: no external tool, no slow test, on two workers (about 80 s).
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 -m "not toolchain and not slow"
 
