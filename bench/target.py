@@ -7,8 +7,9 @@ The paper example built as double (``examples/paper_example.toml``), float
 cross-compiled with ``-Os`` and ``-O2`` for Cortex-M0+ (soft float), Cortex-M4F
 (FPv4-SP: double is soft) and Cortex-M7 (FPv5-D16), linked with newlib-nano
 and ``--gc-sections``, and run on Unicorn in closed loop with the Python plant
-by ``sdpgen.verify.verify_on_target`` (the verdict of ``sdpgen verify --target``
-is in the table). Every ``NAME_step`` is counted from its entry to its return,
+as ``sdpgen verify --target`` runs it (``sdpgen.verify.verify_target_controllers``;
+its verdict is in the table, and the function split is that run's). Every
+``NAME_step`` is counted from its entry to its return,
 callees included, IT-skipped instructions included, and split by where the
 code was linked from. The worst case is the observed maximum over a second
 run of the same model with input limits (u_min, du_max) and a b_min that
@@ -35,8 +36,8 @@ from sdpgen.contract import FIXED_STATUS_FLAGS  # noqa: E402
 from sdpgen.pipeline import fixed_spec, generate  # noqa: E402
 from sdpgen.sim import Plant, closed_loop  # noqa: E402
 from sdpgen.spec import spec_from_mapping  # noqa: E402
-from sdpgen.target import CORES, OPTIMIZATIONS, flash_size, missing_requirements, target_controllers  # noqa: E402
-from sdpgen.verify import verify_on_target  # noqa: E402
+from sdpgen.target import CORES, OPTIMIZATIONS, flash_size, mean_per_step, missing_requirements, target_controllers  # noqa: E402
+from sdpgen.verify import verify_target_controllers  # noqa: E402
 
 MODELS = {"double": "paper_example.toml", "float": "paper_example_float.toml", "fixed": "paper_example_q.toml"}
 # what the worst-case run adds to the model file's [codegen]: limits the run just reaches (u spans -4.37 .. 0.07,
@@ -81,25 +82,13 @@ CALLS = ("memset", "memcpy")
 SPLIT_CASES = (("cortex-m0plus", "fixed"), ("cortex-m4f", "float"), ("cortex-m7", "double"))
 
 
-def _per_function(emulated) -> dict[str, float]:
-    """Mean instructions per step of each function over the run's steps."""
-    totals: dict[str, float] = {}
-    for count in emulated.counts:
-        for name, value in count.by_function:
-            totals[name] = totals.get(name, 0.0) + value / len(emulated.counts)
-    return totals
-
-
 def measure_row(real: str, core: str, optimization: str, work: Path, shown: int = 8) -> dict:
     """One table row: the verdict and figures of ``verify --target``, the same run's steps function by
     function (memset and memcpy, the largest ``shown``), and the worst-case run's maximum."""
     spec = spec_from_mapping(_mapping(real))
-    verification, _ = verify_on_target(spec, core, optimization, work / f"{real}-{core}{optimization}")
-    emulated, _ = target_controllers(spec, core, optimization, work / f"run-{real}-{core}{optimization}")
-    closed_loop(emulated, Plant.from_model(spec))
-    # the same deterministic run as verify's: the same counts
-    assert abs(np.mean([count.total for count in emulated.counts]) - verification.instructions_mean) < 1e-6
-    functions = _per_function(emulated)
+    emulated, host = target_controllers(spec, core, optimization, work / f"{real}-{core}{optimization}")
+    verification, _ = verify_target_controllers(spec, emulated, host, core, optimization)
+    functions = mean_per_step(emulated.counts, "by_function")  # verify's run, function by function
     firmware = emulated.firmware
     ranked = sorted(functions.items(), key=lambda item: (-item[1], item[0]))[:shown]
     worst = worst_case_spec(real)

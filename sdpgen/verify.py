@@ -27,7 +27,7 @@ from typing import Callable
 import numpy as np
 
 from .compile import FixedController
-from .contract import FIXED_STATUS_FLAGS, SATURATED, SETTLING_FRACTION, STATUS_FLAGS, tolerance
+from .contract import FIXED_STATUS_FLAGS, SATURATED, ControllerBase, SETTLING_FRACTION, STATUS_FLAGS, tolerance
 from .design.assignment import characteristic_polynomial
 from .fixedpoint import headroom_report, watching_twin
 from .pipeline import build
@@ -35,9 +35,9 @@ from .sim import (
     Plant, Trace, closed_loop, divergence_limit, divergence_measure, reference_controller, sdp_series, settling_samples,
 )
 from .spec import Spec
-from .target import non_v6m, target_controllers
+from .target import TargetController, mean_per_step, non_v6m, target_controllers
 
-__all__ = ["Verification", "Failure", "verify", "verify_trace", "verify_on_target", "report_text", "excitation_warnings", "HOST_TOLERANCE"]
+__all__ = ["Verification", "Failure", "verify", "verify_trace", "verify_on_target", "verify_target_controllers", "report_text", "excitation_warnings", "HOST_TOLERANCE"]
 
 #: Target against host (floating point): max |u_target - u_host| / max(1, max|u_host|) in closed loop.
 #: The two libm (newlib and glibc) differ by an ulp on some arguments, so not bit for bit.
@@ -383,12 +383,18 @@ def verify(spec: Spec, workdir: str | Path | None = None, progress: Callable[...
     report("building the controller")
     controller = build(spec, workdir=workdir)
     trace = closed_loop(controller, Plant.from_model(spec), progress=lambda done, total: report("closed loop", done, total))
-    if isinstance(controller, FixedController):
+    return _judge_run(spec, controller, trace, report), trace
+
+
+def _judge_run(spec: Spec, controller: ControllerBase, trace: Trace, report: Callable[..., None]) -> Verification:
+    """A closed-loop run of ``controller`` judged: a fixed-point build against its bit-exact twin,
+    a floating-point one against the reference controller, each replayed on the run's own history."""
+    if spec.codegen.real == "fixed":
         report("replaying the run on the bit-exact twin")
-        return _verify_fixed(controller, trace), trace
+        return _verify_fixed(controller, trace)
     report("replaying the run on the reference controller")
     u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u, signals=trace.signals)
-    return verify_trace(trace, u_reference), trace
+    return verify_trace(trace, u_reference)
 
 
 def _verify_fixed(controller: FixedController, trace: Trace) -> Verification:
@@ -452,14 +458,17 @@ def verify_on_target(spec: Spec, target: str, optimization: str = "-Os",
         If a compiler fails.
     """
     emulated, host = target_controllers(spec, target, optimization, workdir)
+    return verify_target_controllers(spec, emulated, host, target, optimization)
+
+
+def verify_target_controllers(spec: Spec, emulated: TargetController, host: TargetController, target: str,
+                              optimization: str) -> tuple[Verification, Trace]:
+    """:func:`verify_on_target` on controllers already built by :func:`sdpgen.target.target_controllers`
+    (afterwards ``emulated.counts`` holds the run's step counts, e.g. for a function-by-function split)."""
     trace = closed_loop(emulated, Plant.from_model(spec))
     counts = list(emulated.counts)
     host_trace = closed_loop(host, Plant.from_model(spec))
-    if spec.codegen.real == "fixed":
-        verification = _verify_fixed(emulated, trace)
-    else:
-        u_reference = reference_controller(spec).replay(trace.y, trace.r, trace.u, signals=trace.signals)
-        verification = verify_trace(trace, u_reference)
+    verification = _judge_run(spec, emulated, trace, lambda stage, done=0, total=0: None)
     problems = ()
     if emulated.firmware.core.v6m:
         wrong = non_v6m(emulated.firmware, emulated.backend.total_executed)
@@ -484,17 +493,13 @@ def _with_target(verification: Verification, trace: Trace, host: Trace, counts: 
     if np.any(violated):
         failures = failures + (_failure("host", violated, np.where(violated, np.maximum(measure, 0.0), 0.0), bound, status),)
     totals = np.array([count.total for count in counts], dtype=float)
-    libraries = {}
-    for count in counts:
-        for name, value in count.by_library:
-            libraries[name] = libraries.get(name, 0) + value
     return replace(
         verification,
         target=target,
         optimization=optimization,
         instructions_mean=float(np.mean(totals)) if len(totals) else None,
         instructions_max=int(np.max(totals)) if len(totals) else None,
-        instructions_by_library=tuple((name, value / max(1, len(counts))) for name, value in libraries.items()),
+        instructions_by_library=tuple(mean_per_step(counts, "by_library").items()),
         host_u_difference=_max_abs(measure) if len(measure) else 0.0,
         host_bound=bound,
         failures=failures,

@@ -15,12 +15,12 @@ missing, and :func:`require_target` turns that into a one-line UsageError.
 """
 
 from .controller import TargetController, missing_requirements, require_target, target_controllers
-from .emulator import Emulator, StepCount, count_instructions, non_v6m
+from .emulator import Emulator, StepCount, count_instructions, mean_per_step, non_v6m
 from .firmware import CORES, LIBRARIES, OPTIMIZATIONS, Core, Firmware, build_firmware, flash_size
 from .host import HOST_FLAGS, HostLibrary, build_host
 
 __all__ = [
     "CORES", "LIBRARIES", "OPTIMIZATIONS", "HOST_FLAGS", "Core", "Firmware", "Emulator", "StepCount", "HostLibrary",
-    "TargetController", "build_firmware", "build_host", "count_instructions", "flash_size", "missing_requirements",
+    "TargetController", "build_firmware", "build_host", "count_instructions", "flash_size", "mean_per_step", "missing_requirements",
     "non_v6m", "require_target", "target_controllers",
 ]

@@ -22,11 +22,12 @@ import bisect
 import struct
 from collections import Counter
 from dataclasses import dataclass, replace
+from typing import Sequence
 
 from ..errors import BuildError
 from .firmware import FLASH_BASE, FLASH_SIZE, LIBRARIES, RAM_BASE, RAM_SIZE, V6M_MISSING_NARROW, V6M_WIDE, Firmware
 
-__all__ = ["Emulator", "StepCount", "count_instructions", "non_v6m"]
+__all__ = ["Emulator", "StepCount", "count_instructions", "mean_per_step", "non_v6m"]
 
 # Where the called functions return to: a halfword-aligned address past the image, in flash.
 _RETURN = FLASH_BASE + FLASH_SIZE - 0x10
@@ -50,6 +51,16 @@ class StepCount:
     def function(self, name: str) -> int:
         """The instructions executed in function ``name``, 0 if none."""
         return dict(self.by_function).get(name, 0)
+
+
+def mean_per_step(counts: Sequence[StepCount], part: str) -> dict[str, float]:
+    """Instructions per step of each library (``part="by_library"``) or function (``"by_function"``),
+    averaged over ``counts``, in the order they first appear (empty without counts)."""
+    totals: dict[str, float] = {}
+    for count in counts:
+        for name, value in getattr(count, part):
+            totals[name] = totals.get(name, 0) + value
+    return {name: value / len(counts) for name, value in totals.items()}
 
 
 def count_instructions(firmware: Firmware, executed: Counter) -> StepCount:
