@@ -24,14 +24,16 @@ from .fixedpoint import FixedProgram, FixedTwin, lower_design, plan_program, sca
 from .sim import Plant, closed_loop, diverged_runs, perturbed_closed_loops
 from .spec import Spec, with_real
 
-__all__ = ["design_spec", "fixed_spec", "fixed_twin", "generate", "build"]
+__all__ = ["design_spec", "fixed_spec", "fixed_twin", "generate", "build", "build_directory"]
 
 _session_directory: Path | None = None
 
 
-def _session_cache() -> Path:
-    """One temporary build directory per process, removed at exit."""
+def build_directory(workdir: str | Path | None = None) -> Path:
+    """``workdir``, or without one the process's temporary build directory (made once, removed at exit)."""
     global _session_directory
+    if workdir is not None:
+        return Path(workdir)
     if _session_directory is None:
         _session_directory = Path(tempfile.mkdtemp(prefix="sdpgen-build-"))
         atexit.register(shutil.rmtree, _session_directory, True)
@@ -128,7 +130,7 @@ def build(
         and its first error lines.
     """
     spec = with_real(model, real)
-    directory = _session_cache() if workdir is None else Path(workdir)
+    directory = build_directory(workdir)
     if spec.codegen.real == "fixed":
         program = fixed_spec(spec, scaling_runs)
         return FixedController(spec, compile_controller(generate_fixed_sources(program), directory), program)

@@ -8,9 +8,7 @@ emulated one keeps the instruction count of every step.
 
 from __future__ import annotations
 
-import atexit
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -20,23 +18,11 @@ from ..codegen import generate_fixed_sources
 from ..contract import ControllerBase
 from ..errors import UsageError
 from ..fixedpoint import to_integer, to_real
-from ..pipeline import fixed_spec, generate
+from ..pipeline import build_directory, fixed_spec, generate
 from ..spec import Spec
 from .firmware import CORES, CROSS_COMPILER, OPTIMIZATIONS, Core, build_firmware
 
 __all__ = ["TargetController", "target_controllers", "missing_requirements", "require_target"]
-
-_session_directory: Path | None = None
-
-
-def _session_cache() -> Path:
-    """One temporary build directory per process, removed at exit."""
-    global _session_directory
-    if _session_directory is None:
-        _session_directory = Path(tempfile.mkdtemp(prefix="sdpgen-target-"))
-        atexit.register(shutil.rmtree, _session_directory, True)
-    return _session_directory
-
 
 def missing_requirements() -> list[str]:
     """What the processor-in-the-loop run needs and this installation lacks: the optional extra's
@@ -187,7 +173,7 @@ def target_controllers(spec: Spec, target: str, optimization: str = "-Os", workd
     fixed = spec.codegen.real == "fixed"
     program = fixed_spec(spec) if fixed else None
     sources = generate_fixed_sources(program) if fixed else generate(spec)
-    directory = (_session_cache() if workdir is None else Path(workdir)) / f"{spec.name}-{spec.codegen.real}-{target}{optimization}"
+    directory = build_directory(workdir) / f"{spec.name}-{spec.codegen.real}-{target}{optimization}"
     signals = len(spec.model.signals)
     firmware = build_firmware(sources.header, sources.source, sources.name, spec.codegen.real, signals, core, optimization,
                               directory / "target")
