@@ -70,5 +70,10 @@ def is_finite(value: int | float) -> bool:
         return False
 
 
+def is_finite_number(value: Any) -> bool:
+    """A number (not a bool) whose value is finite as a double."""
+    return is_number(value) and is_finite(value)
+
+
 def is_expression(value: Any) -> bool:
     return isinstance(value, str) or is_number(value)

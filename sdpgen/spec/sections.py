@@ -13,7 +13,7 @@ from typing import Any
 
 from ..errors import SpecError, located
 from .names import check_name, check_signal_names
-from .reader import Reader, describe, is_expression, is_finite, is_int, is_number
+from .reader import Reader, describe, is_expression, is_finite, is_finite_number, is_int, is_number
 from .schema import (
     FIXED_WORDS, FORMAT_VERSIONS, FUTURE_OUTPUTS, MAX_MONTECARLO_RUNS, MAX_STEPS, MAX_TABLE_SIZE, MAX_UNIT, MIN_TABLE_SIZE, REAL_TYPES,
     ROUNDING_MODES, CodegenSection, FixedSection, SimulationSection,
@@ -97,10 +97,9 @@ def _read_operating_point(top: Reader, signals: tuple[str, ...]) -> RawOperating
     if "operating_point" not in top.table:
         return None
     point = Reader(top.source, top.table["operating_point"], "operating_point", ("y", "u") + signals)
-    finite = lambda v: is_number(v) and is_finite(v)  # noqa: E731
-    y = point.get("y", "a finite number: the output y0 the controller starts at rest at", finite)
-    u = point.get("u", "a finite number: the input u0 holding y0 (omit it to solve it from the model)", finite, None)
-    values = tuple((signal, float(point.get(signal, f"a finite number: the value of {signal} at rest", finite, 0.0))) for signal in signals)
+    y = point.get("y", "a finite number: the output y0 the controller starts at rest at", is_finite_number)
+    u = point.get("u", "a finite number: the input u0 holding y0 (omit it to solve it from the model)", is_finite_number, None)
+    values = tuple((signal, float(point.get(signal, f"a finite number: the value of {signal} at rest", is_finite_number, 0.0))) for signal in signals)
     return RawOperatingPoint(float(y), None if u is None else float(u), values)
 
 
@@ -129,7 +128,7 @@ def default_reference(y0: float, steps: int) -> tuple[tuple[int, float], ...]:
 
 def _read_sample_time(top: Reader) -> float | None:
     """Top-level ``sample_time``: seconds per sample, finite and > 0 (optional)."""
-    value = top.get("sample_time", "a finite number of seconds > 0", lambda v: is_number(v) and is_finite(v) and v > 0, None)
+    value = top.get("sample_time", "a finite number of seconds > 0", lambda v: is_finite_number(v) and v > 0, None)
     return None if value is None else float(value)
 
 
@@ -153,9 +152,8 @@ def _read_parameters(reader: Reader) -> RawParameters:
         if not is_expression(entry):
             raise reader.error(f"a[{index}]", f"wrong type (expected an expression string or a number, got {describe(entry)})")
     b_raw = reader.get("b", "an expression string or a number", is_expression)
-    finite = lambda v: is_number(v) and is_finite(v)  # noqa: E731
-    y_min = reader.get("y_min", "a finite number: the lowest output the plant can give", finite, None)
-    y_max = reader.get("y_max", "a finite number: the highest output the plant can give", finite, None)
+    y_min = reader.get("y_min", "a finite number: the lowest output the plant can give", is_finite_number, None)
+    y_max = reader.get("y_max", "a finite number: the highest output the plant can give", is_finite_number, None)
     if y_min is not None and y_max is not None and not y_min < y_max:
         raise reader.error("y_max", f"output limits out of order (expected y_max > y_min = {y_min}, got {y_max})")
     return RawParameters(n, delay, tuple(a_raw), b_raw, None if y_min is None else float(y_min), None if y_max is None else float(y_max))
@@ -174,14 +172,14 @@ def _parse_pole(source: str, field_name: str, value: Any) -> complex:
             pass
     raise SpecError(located(source, field_name, f"not a pole (expected a number or a complex literal like \"0.5+0.4j\", got {describe(value)})"))
 
+
 def _read_codegen(top: Reader, signals: tuple[str, ...]) -> CodegenSection:
     codegen = Reader(top.source, top.get("codegen", "a [codegen] table", lambda v: True, {}), "codegen", ("real", "u_min", "u_max", "du_max", "b_min", "fixed"))
     real = codegen.get("real", f"one of {', '.join(map(repr, REAL_TYPES))}", lambda v: v in REAL_TYPES, CodegenSection.real)
-    finite = lambda v: is_number(v) and is_finite(v)  # noqa: E731
-    u_min = codegen.get("u_min", "a finite number", finite, None)
-    u_max = codegen.get("u_max", "a finite number", finite, None)
-    du_max = codegen.get("du_max", "a finite number > 0", lambda v: finite(v) and v > 0, None)
-    b_min = codegen.get("b_min", "a finite number >= 0", lambda v: finite(v) and v >= 0, CodegenSection.b_min)
+    u_min = codegen.get("u_min", "a finite number", is_finite_number, None)
+    u_max = codegen.get("u_max", "a finite number", is_finite_number, None)
+    du_max = codegen.get("du_max", "a finite number > 0", lambda v: is_finite_number(v) and v > 0, None)
+    b_min = codegen.get("b_min", "a finite number >= 0", lambda v: is_finite_number(v) and v >= 0, CodegenSection.b_min)
     if u_min is not None and u_max is not None and not u_min < u_max:
         raise codegen.error("u_max", f"limits out of order (expected u_max > u_min = {u_min}, got {u_max})")
     return CodegenSection(
@@ -249,22 +247,22 @@ def _read_fixed(codegen: Reader, real: str, signal_names: tuple[str, ...]) -> Fi
     default = FixedSection()
     word = fixed.get("word", f"one of {', '.join(map(str, FIXED_WORDS))}", lambda v: is_int(v) and v in FIXED_WORDS, default.word)
     rounding = fixed.get("rounding", f"one of {', '.join(map(repr, ROUNDING_MODES))}", lambda v: v in ROUNDING_MODES, default.rounding)
-    headroom = fixed.get("headroom", "a finite number in 1..1e6", lambda v: is_number(v) and is_finite(v) and 1 <= v <= 1e6, default.headroom)
+    headroom = fixed.get("headroom", "a finite number in 1..1e6", lambda v: is_finite_number(v) and 1 <= v <= 1e6, default.headroom)
     size = fixed.get(
         "table_size", f"an integer in {MIN_TABLE_SIZE}..{MAX_TABLE_SIZE}",
         lambda v: is_int(v) and MIN_TABLE_SIZE <= v <= MAX_TABLE_SIZE, default.table_size,
     )
-    tolerance = fixed.get("tolerance", "a finite number > 0", lambda v: is_number(v) and is_finite(v) and v > 0, default.tolerance)
+    tolerance = fixed.get("tolerance", "a finite number > 0", lambda v: is_finite_number(v) and v > 0, default.tolerance)
     runs = fixed.get("montecarlo_runs", f"an integer in 0..{MAX_MONTECARLO_RUNS}", lambda v: is_int(v) and 0 <= v <= MAX_MONTECARLO_RUNS, default.montecarlo_runs)
-    spread = fixed.get("montecarlo_spread", "a finite number in 0..1", lambda v: is_number(v) and is_finite(v) and 0 <= v <= 1, default.montecarlo_spread)
-    noise = fixed.get("montecarlo_noise", "a finite number >= 0", lambda v: is_number(v) and is_finite(v) and v >= 0, default.montecarlo_noise)
+    spread = fixed.get("montecarlo_spread", "a finite number in 0..1", lambda v: is_finite_number(v) and 0 <= v <= 1, default.montecarlo_spread)
+    noise = fixed.get("montecarlo_noise", "a finite number >= 0", lambda v: is_finite_number(v) and v >= 0, default.montecarlo_noise)
     seed = fixed.get("montecarlo_seed", "an integer >= 0", lambda v: is_int(v) and v >= 0, default.montecarlo_seed)
     ranges = []
     for name in allowed_ranges:
         key = f"range_{name}"
         pair = fixed.get(
             key, "[min, max], two finite numbers",
-            lambda v: isinstance(v, list) and len(v) == 2 and all(is_number(x) and is_finite(x) for x in v), None,
+            lambda v: isinstance(v, list) and len(v) == 2 and all(is_finite_number(x) for x in v), None,
         )
         if pair is None:
             continue
