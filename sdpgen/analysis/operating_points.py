@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 from dataclasses import dataclass, replace
 from typing import Callable, Sequence
 
@@ -11,7 +12,7 @@ import numpy as np
 from .. import expr as ex
 from ..errors import DesignError
 from ..sim import Trace, sdp_series
-from ..spec import ModelSection, Spec
+from ..spec import ModelSection, Spec, at_rest
 
 __all__ = ["Scan", "scan", "equilibrium_input", "linearize"]
 
@@ -38,8 +39,7 @@ def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequenc
     tau = spec.model.delay
     b_tau = sdp_series(spec, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
     y0, u0, values = spec.start  # the start: the operating point, else zero history
-    start = dict(zip(spec.model.signals, values))
-    b_zero = ex.compile_numeric(spec.model.b)(lambda name, lag: y0 if name == "y" else (u0 if name == "u" else start[name]))
+    b_zero = ex.compile_numeric(spec.model.b)(at_rest(y0, u0, dict(zip(spec.model.signals, values))))
     margin = max(10.0 * spec.codegen.b_min, 0.1 * abs(b_zero))
     magnitude = np.abs(b_tau)
     finite = np.where(np.isfinite(magnitude), magnitude, np.inf)
@@ -80,7 +80,7 @@ def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequenc
 
 def _at_rest(y0: float, u0: float) -> Callable[[str, int], float]:
     """Signal lookup of a constant operating point: every y is y0, every u is u0, measured signals 0."""
-    return lambda name, lag: y0 if name == "y" else (u0 if name == "u" else 0.0)
+    return at_rest(y0, u0, defaultdict(float))
 
 
 def equilibrium_input(spec: Spec, y0: float, low: float = -100.0, high: float = 100.0) -> float:

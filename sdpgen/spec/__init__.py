@@ -7,7 +7,7 @@ into TOML text.
 """
 
 from .load import load_spec, spec_from_mapping
-from .operating_point import equilibrium_input
+from .operating_point import at_rest, equilibrium_input
 from .schema import (
     FIXED_WORDS,
     FORMAT_VERSIONS,
@@ -31,5 +31,5 @@ __all__ = [
     "REAL_TYPES", "FIXED_WORDS", "ROUNDING_MODES", "FUTURE_OUTPUTS", "FORMAT_VERSIONS", "MAX_STEPS", "MAX_MONTECARLO_RUNS",
     "ModelSection", "DesignSection", "CodegenSection", "FixedSection", "SimulationSection", "Spec",
     "OperatingPointSection", "load_spec", "spec_from_mapping", "with_real", "model_file_text",
-    "equilibrium_input",
+    "at_rest", "equilibrium_input",
 ]
