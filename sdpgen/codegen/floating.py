@@ -28,7 +28,7 @@ from .routine import Limits, Routine, Statement, comment_safe, design_summary, s
 # The largest finite value of each real type (IEEE 754 binary32 and binary64).
 _LARGEST = {"float": (2.0 - 2.0**-23) * 2.0**127, "double": (2.0 - 2.0**-52) * 2.0**1023}
 
-__all__ = ["Table", "GainArray", "FloatRoutine", "controller_routine", "gains_locals", "generate_sources", "render_routine"]
+__all__ = ["Table", "FloatRoutine", "controller_routine", "gains_locals", "generate_sources", "render_routine"]
 
 
 @dataclass(frozen=True)
@@ -46,20 +46,11 @@ class Table:
 
 
 @dataclass(frozen=True)
-class GainArray:
-    """One gain array NAME_finite checks element by element."""
-
-    member: str  # "fbar" or "bg"
-    size: int
-
-
-@dataclass(frozen=True)
 class FloatRoutine(Routine):
     """The shared skeleton's data plus what IEEE arithmetic needs."""
 
     real_type: str  # "double" or "float"
     tables: tuple[Table, ...]  # lookup tables of the SDPs (static const data)
-    gain_arrays: tuple[GainArray, ...]  # what NAME_finite loops over (the divisor is checked last)
     prediction: str  # C expression: the model's one-step prediction of y_k
     increment: str  # C expression: b_tau (u_k - u_{k-1}) by the incremental law, exactly 0 at steady state
     largest: str  # C literal of the largest finite value of the real type (the finiteness test's bound)
@@ -210,7 +201,6 @@ def controller_routine(design: Design) -> FloatRoutine:
         start=_start(design, literal),
         real_type=model.real,
         tables=tuple(_table(model, index, table) for index, table in enumerate(model.tables)),
-        gain_arrays=(GainArray("fbar", n),) + ((GainArray("bg", tau - 1),) if tau > 1 else ()),
         prediction=CPrinter(model.real, signal_names, _table_names(model)).doprint(design.prediction),
         increment=CPrinter(model.real, law_names).doprint(design.increment),
         largest=literal(_LARGEST[model.real]),
