@@ -18,6 +18,7 @@ import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..codegen import environment
 from ..errors import BuildError
 
 __all__ = [
@@ -91,31 +92,18 @@ CORES: dict[str, Core] = {
 DRIVER_FUNCTIONS = ("pil_init", "pil_init_at", "pil_step", "pil_track", "pil_read_status", "pil_overwrite")
 
 
-def _driver_source(name: str, value_type: str, signals: int) -> str:
-    """The PIL driver: the state and the samples as globals, one function per thing the host does.
+def driver_source(name: str, real: str, signals: int) -> str:
+    """The PIL driver's C (``templates/pil_driver.c.j2``) for a controller ``name`` of ``real`` type with
+    ``signals`` measured signals: the state and the samples as globals, one function per thing the host does.
 
     ``pil_in`` holds y (or y0), r (or u0), the signals, then the applied u of a track."""
-    inputs = ", ".join(f"pil_in[{index}]" for index in range(2 + signals))
-    return (
-        f"/* sdpgen PIL driver for {name}: the emulator (or the host) writes pil_in and calls these functions. */\n"
-        f'#include "{name}.h"\n\n'
-        f"{name}_state pil_state;\n{value_type} pil_in[{3 + signals}];\n{value_type} pil_out;\nunsigned pil_status;\n\n"
-        f"void pil_init(void);\nvoid pil_init_at(void);\nvoid pil_step(void);\nvoid pil_track(void);\n"
-        f"void pil_read_status(void);\nvoid pil_overwrite(void);\nint main(void);\n\n"
-        f"void pil_init(void)\n{{\n    {name}_init(&pil_state);\n}}\n\n"
-        f"void pil_init_at(void)\n{{\n    {name}_init_at(&pil_state, {inputs});\n}}\n\n"
-        f"void pil_step(void)\n{{\n    pil_out = {name}_step(&pil_state, {inputs});\n}}\n\n"
-        f"void pil_track(void)\n{{\n    {name}_track(&pil_state, {inputs}, pil_in[{2 + signals}]);\n}}\n\n"
-        f"void pil_read_status(void)\n{{\n    pil_status = {name}_status(&pil_state);\n}}\n\n"
-        f"/* record the input actually applied (the newest stored u), as Controller.replay does */\n"
-        f"void pil_overwrite(void)\n{{\n    pil_state.u[0] = pil_in[0];\n}}\n\n"
-        f"int main(void)\n{{\n    pil_init();\n    pil_init_at();\n    pil_step();\n    pil_track();\n    pil_read_status();\n    pil_overwrite();\n    return 0;\n}}\n"
+    return environment().get_template("pil_driver.c.j2").render(
+        name=name,
+        value_type=f"{name}_int" if real == "fixed" else f"{name}_real",
+        in_size=3 + signals,
+        inputs=", ".join(f"pil_in[{index}]" for index in range(2 + signals)),
+        applied=2 + signals,
     )
-
-
-def driver_source(name: str, real: str, signals: int) -> str:
-    """The driver's C for a controller ``name`` of ``real`` type with ``signals`` measured signals."""
-    return _driver_source(name, f"{name}_int" if real == "fixed" else f"{name}_real", signals)
 
 
 def write_build_sources(workdir: Path, name: str, header: str, source: str, real: str, signals: int) -> None:
