@@ -1,7 +1,8 @@
 """The EVA driver: a C main that calls every entry point of one controller over its whole input domain.
 
-The driver is C text written from the controller's routine (the same typed
-data its header is laid out from): it declares nondeterministic inputs with
+The driver is laid out by ``templates/eva_driver.c.j2`` from the controller's
+routine (the same typed data its header is laid out from; the assertions'
+conditions are decided here): it declares nondeterministic inputs with
 Frama-C's builtins (``__fc_builtin.h``) — every double or float, NaN and the
 infinities included, for a floating-point build; every integer of the word
 for a fixed-point one — and, in a loop of ``steps`` samples, calls one of
@@ -26,7 +27,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from ..codegen import Routine
+from ..codegen import Routine, environment
 
 __all__ = ["Driver", "Property", "driver_source", "state_values"]
 
@@ -86,47 +87,6 @@ def _label(path: str) -> str:
     return re.sub(r"_+", "_", re.sub(r"\W", "_", path)).strip("_")
 
 
-def _input_helpers(routine: Routine, floating: bool, real: str) -> list[str]:
-    T = routine.value_type
-    if floating:
-        interval = "Frama_C_float_interval" if real == "float" else "Frama_C_double_interval"
-        largest = routine.largest  # type: ignore[attr-defined]
-        return [
-            f"/* Any {real}: every finite value (denormals included), both infinities, NaN. */",
-            f"static {T} any_value(void)",
-            "{",
-            "    switch (Frama_C_interval(0, 3)) {",
-            f"    case 0: return ({T})INFINITY;",
-            f"    case 1: return -({T})INFINITY;",
-            f"    case 2: return ({T})NAN;",
-            f"    default: return {interval}(-{largest}, {largest});",
-            "    }",
-            "}",
-            "",
-        ]
-    word = routine.word  # type: ignore[attr-defined]
-    lines = [
-        f"/* Any {word}-bit integer. */",
-        f"static {T} any_value(void)",
-        "{",
-        f"    return ({T})Frama_C_interval(INT{word}_MIN, INT{word}_MAX);",
-        "}",
-        "",
-        "/* Any double: every finite value, both infinities, NaN (the conversions' argument). */",
-        "static double any_double(void)",
-        "{",
-        "    switch (Frama_C_interval(0, 3)) {",
-        "    case 0: return (double)INFINITY;",
-        "    case 1: return -(double)INFINITY;",
-        "    case 2: return (double)NAN;",
-        "    default: return Frama_C_double_interval(-1.7976931348623157e+308, 1.7976931348623157e+308);",
-        "    }",
-        "}",
-        "",
-    ]
-    return lines
-
-
 def driver_source(routine: Routine, real: str, steps: int = 1000) -> Driver:
     """The driver of ``routine`` (real type ``real``: "double", "float" or "fixed") over ``steps`` samples.
 
@@ -146,45 +106,26 @@ def driver_source(routine: Routine, real: str, steps: int = 1000) -> Driver:
     """
     N, T = routine.name, routine.value_type
     floating = real != "fixed"
-    signals = [signal.name for signal in routine.signals]
     limits = routine.limits
-    properties: list[Property] = []
-    lines = [
-        f"/* EVA driver of {N}, written by sdpgen prove: every entry point, every input, {steps} samples. */",
-        "#include \"__fc_builtin.h\"",
-        "#include <math.h>",
-        "#include <stdint.h>",
-        f"#include \"{N}.h\"",
-        "",
-    ]
-    lines += _input_helpers(routine, floating, real)
-    lines += ["int main(void)", "{", f"    {N}_state s;", f"    {T} u;", f"    {T} u_last;", "    unsigned status;", "    int k;"]
-    lines += [f"    {T} {name};" for name in signals]
+    constants = []  # the limits the assertions compare with, as the C declares them
     if limits.upper is not None:
-        lines.append(f"    const {T} u_max = {limits.upper};")
+        constants.append(f"{T} u_max = {limits.upper}")
     if limits.lower is not None:
-        lines.append(f"    const {T} u_min = {limits.lower};")
+        constants.append(f"{T} u_min = {limits.lower}")
     if limits.rate is not None:
-        rate_type = routine.wide_type if not floating else T  # type: ignore[attr-defined]
-        lines.append(f"    const {rate_type} du_max = {limits.rate};")
-    lines += [f"    {N}_init(&s);", f"    for (k = 0; k < {steps}; ++k) {{"]
-    lines += [f"        {name} = any_value();" for name in signals]
-    arguments = "".join(f", {name}" for name in signals)
-    lines += [
-        "        switch (Frama_C_interval(0, 3)) {",
-        "        case 0:",
-        "            u_last = s.u[0];",
-        f"            u = {N}_step(&s, any_value(), any_value(){arguments});",
-    ]
+        constants.append(f"{T if floating else routine.wide_type} du_max = {limits.rate}")  # type: ignore[attr-defined]
+    properties: list[Property] = []
+    step_assertions: list[tuple[str, str]] = []
     if floating:
-        lines.append("            /*@ assert u_finite: \\is_finite(u); */")
+        step_assertions.append(("u_finite", "\\is_finite(u)"))
         properties.append(Property("u_finite", f"u of {N}_step is finite"))
+
     def within(value: str) -> list[str]:
         return ([f"u_min <= {value}"] if limits.lower is not None else []) + ([f"{value} <= u_max"] if limits.upper is not None else [])
 
     bounds = within("u")
     if bounds:
-        lines.append(f"            /*@ assert u_within_limits: {' && '.join(bounds)}; */")
+        step_assertions.append(("u_within_limits", " && ".join(bounds)))
         properties.append(Property("u_within_limits", f"u of {N}_step within [u_min, u_max]"))
     if limits.rate is not None:
         premise = within("u_last")
@@ -192,37 +133,23 @@ def driver_source(routine: Routine, real: str, steps: int = 1000) -> Driver:
         if floating:  # the code's own sums, rounded as it rounds them
             rounding = "\\round_float" if real == "float" else "\\round_double"
             condition = f"{rounding}(\\NearestEven, u_last - du_max) <= u && u <= {rounding}(\\NearestEven, u_last + du_max)"
-        text = f"({' && '.join(premise)}) ==> ({condition})" if premise else condition
-        lines.append(f"            /*@ assert u_rate: {text}; */")
+        step_assertions.append(("u_rate", f"({' && '.join(premise)}) ==> ({condition})" if premise else condition))
         properties.append(Property("u_rate", f"u of {N}_step within du_max of the last applied u"))
-    lines += [
-        "            break;",
-        "        case 1:",
-        f"            {N}_track(&s, any_value(), any_value(){arguments}, any_value());",
-        "            break;",
-        "        case 2:",
-        f"            {N}_init_at(&s, any_value(), any_value(){arguments});",
-        "            break;",
-        "        default:",
-        f"            {N}_init(&s);",
-        "            break;",
-        "        }",
-        f"        status = {N}_status(&s);",
-        "        (void)status;",
-    ]
-    if floating:
-        for path in state_values(routine):
-            label = f"state_finite_{_label(path)}"
-            lines.append(f"        /*@ assert {label}: \\is_finite(s.{path}); */")
-            properties.append(Property(label, f"stored {path} is finite after every call"))
-    else:
-        for conversion in routine.formats:  # type: ignore[attr-defined]
-            lines.append(f"        (void){N}_{conversion.signal}_from_real(any_double());")
-            lines.append(f"        (void){N}_{conversion.signal}_to_real(any_value());")
-    lines += ["    }", "    return 0;", "}", ""]
+    state_assertions = [(f"state_finite_{_label(path)}", path) for path in state_values(routine)] if floating else []
+    properties += [Property(label, f"stored {path} is finite after every call") for label, path in state_assertions]
+    source = environment().get_template("eva_driver.c.j2").render(
+        N=N, T=T, real=real, steps=steps, floating=floating,
+        interval="Frama_C_float_interval" if real == "float" else "Frama_C_double_interval",
+        largest=routine.largest if floating else "",  # type: ignore[attr-defined]
+        word=routine.word if not floating else 0,  # type: ignore[attr-defined]
+        signals=[signal.name for signal in routine.signals],
+        arguments="".join(f", {signal.name}" for signal in routine.signals),
+        constants=constants, step_assertions=step_assertions, state_assertions=state_assertions,
+        conversions=[] if floating else [conversion.signal for conversion in routine.formats],  # type: ignore[attr-defined]
+    )
     where = {}
-    for number, line in enumerate(lines, start=1):
+    for number, line in enumerate(source.splitlines(), start=1):
         match = re.search(r"/\*@ assert (\w+):", line)
         if match:
             where[match[1]] = number
-    return Driver("\n".join(lines), tuple(Property(p.name, p.meaning, where[p.name]) for p in properties))
+    return Driver(source, tuple(Property(p.name, p.meaning, where[p.name]) for p in properties))
