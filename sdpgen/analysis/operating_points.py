@@ -38,8 +38,8 @@ def scan(spec: Spec, trace: Trace, grid_y: Sequence[float] = (), grid_u: Sequenc
             raise ValueError(f"scan: {label} must hold finite operating points, got {list(grid)!r}"[:200])
     tau = spec.model.delay
     b_tau = sdp_series(spec, trace.y, trace.u, shift=tau, signals=trace.signals)[:, -1]
-    y0, u0, values = spec.start  # the start: the operating point, else zero history
-    b_zero = ex.compile_numeric(spec.model.b)(at_rest(y0, u0, dict(zip(spec.model.signals, values))))
+    start = spec.start_values  # the operating point, else zero history
+    b_zero = ex.compile_numeric(spec.model.b)(at_rest(start["y"], start["u"], start))
     margin = max(10.0 * spec.codegen.b_min, 0.1 * abs(b_zero))
     magnitude = np.abs(b_tau)
     finite = np.where(np.isfinite(magnitude), magnitude, np.inf)

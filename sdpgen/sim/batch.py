@@ -98,8 +98,7 @@ def perturbed_closed_loops(
     noise_samples = rng.normal(0.0, noise, (runs, steps)) if noise > 0 else np.zeros((runs, steps))
     for controller in controllers:
         controller.reset()
-    y0, u0, values = spec.start
-    before = {"y": y0, "u": u0, **dict(zip(spec.model.signals, values))}  # at rest at the operating point
+    before = spec.start_values  # at rest at the operating point
     y = np.zeros((runs, steps))
     u = np.zeros((runs, steps))
     ticks = max(1, steps // 20)

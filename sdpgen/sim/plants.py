@@ -120,8 +120,7 @@ class ModelPlant(Plant):
 
     def reset(self) -> None:
         """At rest at the model file's operating point (y0, u0 and the signals' values before sample 0), else zero history."""
-        y0, u0, values = self.spec.start
-        self._history = _History({"y": y0, "u": u0, **dict(zip(self.spec.model.signals, values))})
+        self._history = _History(self.spec.start_values)
 
     def measure(self, k: int) -> float:
         history = self._history

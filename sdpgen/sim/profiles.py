@@ -122,8 +122,7 @@ def sdp_series(
     functions = [compile_numeric(tree) for tree in spec.model.a + (spec.model.b,)]
     y_values, u_values = list(map(float, y)), list(map(float, u))
     series = {"y": y_values, "u": u_values}
-    y0, u0, values = spec.start
-    before = {"y": y0, "u": u0, **dict(zip(spec.model.signals, values))}
+    before = spec.start_values
     for name, values in (signals or {}).items():
         series[name] = list(map(float, values))
     result = np.empty((len(y_values), len(functions)))

@@ -141,6 +141,12 @@ class Spec:
             return 0.0, 0.0, tuple(0.0 for _ in self.model.signals)
         return point.y, point.u, tuple(value for _, value in point.signals)
 
+    @property
+    def start_values(self) -> dict[str, float]:
+        """:attr:`start` by signal name: ``y``, ``u`` and each declared signal before sample 0."""
+        y0, u0, values = self.start
+        return {"y": y0, "u": u0, **dict(zip(self.model.signals, values))}
+
     def unit_of(self, signal: str) -> str:
         """The unit of ``signal`` ("y", "u", "r" takes y's, or a declared signal), "" if not given."""
         return dict(self.units).get("y" if signal == "r" else signal, "")
