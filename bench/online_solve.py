@@ -12,8 +12,16 @@ from dataclasses import replace
 
 import sympy as sp
 
-from sdpgen.codegen import CPrinter, GeneratedSources, Statement, controller_routine, gains_locals, render_routine
-from sdpgen.codegen.floating import _signal_names, _table_names
+from sdpgen.codegen import (
+    CPrinter,
+    GeneratedSources,
+    Statement,
+    floating_routine,
+    gains_locals,
+    render_floating_routine,
+    symbol_names,
+    table_function_names,
+)
 from sdpgen.design import characteristic_polynomial, sigma_system
 from sdpgen.pipeline import design_spec
 from sdpgen.spec import Spec
@@ -26,7 +34,7 @@ def online_sources(spec: Spec) -> GeneratedSources:
     model = design.model
     n, tau = model.n, model.delay
     total = n + tau
-    routine = controller_routine(design)
+    routine = floating_routine(design)
     real = f"{model.name}_real"
 
     # Keep the SDP part of NAME_gains (up to the algebraic solution), mark its locals used.
@@ -38,8 +46,8 @@ def online_sources(spec: Spec) -> GeneratedSources:
     local_names = [s.code.split(" = ")[0].split()[-1] for s in kept if s.code.startswith("const ")]
     kept += [Statement(f"(void){name};") for name in local_names]
 
-    names = _signal_names(design) | gains_locals(design)
-    printer = CPrinter(model.real, names, _table_names(model))
+    names = symbol_names(design) | gains_locals(design)
+    printer = CPrinter(model.real, names, table_function_names(model))
 
     def value(sdp, s):
         return sdp.expression if sdp.constant else sp.Symbol(f"{sdp.label}_k{s}", real=True)
@@ -105,4 +113,4 @@ def online_sources(spec: Spec) -> GeneratedSources:
     for i in range(1, tau):
         body.append(Statement(f"sample->gains.bg[{i - 1}] = {printer.doprint(value(model.b, tau - i))} * v[{n + i - 1}];"))
     body.append(Statement(f"sample->gains.divisor = {b_tau};"))
-    return render_routine(replace(routine, gains_statements=tuple(kept + body)))
+    return render_floating_routine(replace(routine, gains_statements=tuple(kept + body)))

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
-from .codegen import GeneratedSources, generate_fixed_sources, generate_sources
+from .codegen import GeneratedSources, generate_fixed_sources, generate_floating_sources
 from .compile import Controller, FixedController, compile_controller
 from .design import Design, design_controller, symbolic_model
 from .fixedpoint import FixedProgram, FixedTwin, lower_design, plan_program, scaling_run
@@ -96,7 +96,7 @@ def generate(spec: Spec) -> GeneratedSources:
     """The generated C of ``spec``, in memory."""
     if spec.codegen.real == "fixed":
         return generate_fixed_sources(fixed_spec(spec))
-    return generate_sources(design_spec(spec))
+    return generate_floating_sources(design_spec(spec))
 
 
 def build(

@@ -7,15 +7,24 @@ Three layers, as in SymPy's own codegen:
 * routines decide the C program as typed data: ``routine`` holds what both
   builds share (struct members, histories, signals, flags, the summary,
   :class:`Routine`), ``floating`` and ``fixed`` extend it with the
-  arithmetic of their build (:class:`FloatRoutine`, :class:`FixedRoutine`);
+  arithmetic of their build (:class:`FloatingRoutine`, :class:`FixedRoutine`);
 * ``render`` lays a routine out through the templates in ``templates/``:
   one skeleton ``base.h.j2``/``base.c.j2``/``base_cdef.h.j2`` (each function
   and, through ``macros.j2``, each public prototype written once) that
-  ``controller.*.j2`` and ``fixed.*.j2`` extend.
+  ``floating.*.j2`` and ``fixed.*.j2`` extend.
 """
 
 from .fixed import FixedFormat, FixedRoutine, fixed_routine, generate_fixed_sources
-from .floating import FloatRoutine, controller_routine, gains_locals, generate_sources, render_routine
+from .floating import (
+    FloatingRoutine,
+    TableLiterals,
+    floating_routine,
+    gains_locals,
+    generate_floating_sources,
+    render_floating_routine,
+    symbol_names,
+    table_function_names,
+)
 from .printer import CPrinter
 from .render import GeneratedSources, environment, render
 from .routine import (
@@ -31,8 +40,9 @@ from .routine import (
 )
 
 __all__ = [
-    "CPrinter", "Field", "Statement", "FlagMacro", "Routine", "FloatRoutine", "GeneratedSources",
-    "commit_histories", "controller_fields", "design_summary", "controller_routine", "fill_histories", "flag_macros",
-    "gains_locals", "generate_sources", "render_routine", "environment", "render",
+    "CPrinter", "Field", "Statement", "FlagMacro", "Routine", "FloatingRoutine", "GeneratedSources",
+    "commit_histories", "controller_fields", "design_summary", "floating_routine", "fill_histories", "flag_macros",
+    "gains_locals", "symbol_names", "table_function_names", "TableLiterals", "generate_floating_sources", "render_floating_routine",
+    "environment", "render",
     "FixedFormat", "FixedRoutine", "fixed_routine", "generate_fixed_sources",
 ]

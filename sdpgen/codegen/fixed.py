@@ -15,7 +15,7 @@ from ..contract import FIXED_STATUS_FLAGS
 from ..fixedpoint import FixedProgram, interval_widening_bits, start_integers
 from .fixed_printer import FixedPrinter, literal, power_literal
 from .render import GeneratedSources, render
-from .routine import Limits, Routine, Statement, design_summary, shared_fields, start_of
+from .routine import InputLimits, Routine, Statement, design_summary, shared_fields, start_of
 
 __all__ = ["FixedFormat", "FixedTable", "Helpers", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
 
@@ -143,10 +143,10 @@ def _tables(program: FixedProgram) -> tuple[FixedTable, ...]:
     return tuple(tables)
 
 
-def _limits(program: FixedProgram) -> Limits:
+def _limits(program: FixedProgram) -> InputLimits:
     """Every configured limit, in u's format (which covers u_min and u_max): the C states what the header says."""
     word = program.word
-    return Limits(
+    return InputLimits(
         rate=None if program.du_max is None else literal(program.du_max, 2 * word),
         upper=None if program.u_max is None else literal(program.u_max, word),
         lower=None if program.u_min is None else literal(program.u_min, word),

@@ -6,7 +6,7 @@ routine layer decides the C program (the ordered statements of ``NAME_gains``
 after common-subexpression elimination, the law, the limits, the lookup
 tables as literals) on top of what both builds share
 (:mod:`sdpgen.codegen.routine`: fields, histories, flags); the templates
-``controller.*.j2`` extend the shared skeleton ``base.*.j2`` and lay it out
+``floating.*.j2`` extend the shared skeleton ``base.*.j2`` and lay it out
 (:mod:`sdpgen.codegen.render`).
 """
 
@@ -23,19 +23,22 @@ from ..errors import DesignError
 from ..expr import format_expression
 from .printer import CPrinter
 from .render import GeneratedSources, render
-from .routine import Limits, Routine, Statement, comment_safe, design_summary, shared_fields, start_of
+from .routine import InputLimits, Routine, Statement, comment_safe, design_summary, shared_fields, start_of
 
 # The largest finite value of each real type (IEEE 754 binary32 and binary64).
 _LARGEST = {"float": (2.0 - 2.0**-23) * 2.0**127, "double": (2.0 - 2.0**-52) * 2.0**1023}
 
-__all__ = ["Table", "FloatRoutine", "controller_routine", "gains_locals", "generate_sources", "render_routine"]
+__all__ = [
+    "TableLiterals", "FloatingRoutine", "floating_routine", "gains_locals", "symbol_names", "table_function_names",
+    "generate_floating_sources", "render_floating_routine",
+]
 
 
 @dataclass(frozen=True)
-class Table:
-    """One lookup table of the model: its literals; the template writes the arrays and the lookup."""
+class TableLiterals:
+    """One lookup table of the model as C literals; the template writes the arrays and the lookup."""
 
-    name: str  # C name of the lookup function (arrays are NAME_x, NAME_v, NAME_slope)
+    name: str  # C name of the lookup function, e.g. NAME_table0 (its arrays: that name with _x, _v and _slope)
     comment: str
     x: tuple[str, ...]  # breakpoint literals
     v: tuple[str, ...]  # value literals
@@ -46,11 +49,11 @@ class Table:
 
 
 @dataclass(frozen=True)
-class FloatRoutine(Routine):
+class FloatingRoutine(Routine):
     """The shared skeleton's data plus what IEEE arithmetic needs."""
 
     real_type: str  # "double" or "float"
-    tables: tuple[Table, ...]  # lookup tables of the SDPs (static const data)
+    tables: tuple[TableLiterals, ...]  # lookup tables of the SDPs (static const data)
     prediction: str  # C expression: the model's one-step prediction of y_k
     increment: str  # C expression: b_tau (u_k - u_{k-1}) by the incremental law, exactly 0 at steady state
     largest: str  # C literal of the largest finite value of the real type (the finiteness test's bound)
@@ -61,7 +64,20 @@ def _signal_name(name: str, lag: int) -> str:
     return name if lag == 0 else f"s->{name}[{lag - 1}]"
 
 
-def _signal_names(design: Design) -> dict[sp.Symbol, str]:
+def symbol_names(design: Design) -> dict[sp.Symbol, str]:
+    """C text of every design symbol the gains and the law read.
+
+    Parameters
+    ----------
+    design : Design
+
+    Returns
+    -------
+    dict
+        SymPy symbol to C text: the step's arguments, the stored histories
+        (y, u, the measured signals, the SDP rows, the design response) and
+        this sample's values in ``sample``.
+    """
     names: dict[sp.Symbol, str] = {R_SYMBOL: "r", R_LAST: "s->r", DESIGN_NEW: "yd_new"}
     for lag in range(0, design.y_history + 1):
         names[signal_symbol("y", lag)] = _signal_name("y", lag)
@@ -117,7 +133,7 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     temporary_values = dict(temporaries)
     for symbol, _ in temporaries:
         names[symbol] = symbol.name
-    printer = CPrinter(model.real, names, _table_names(model))
+    printer = CPrinter(model.real, names, table_function_names(model))
     statements: list[Statement] = []
     emitted: set[sp.Symbol] = set()
 
@@ -153,7 +169,7 @@ def _gains_body(design: Design, printer_names: dict[sp.Symbol, str], real_name: 
     return statements
 
 
-def controller_routine(design: Design) -> FloatRoutine:
+def floating_routine(design: Design) -> FloatingRoutine:
     """The typed data of the floating-point C of ``design``.
 
     Parameters
@@ -162,7 +178,7 @@ def controller_routine(design: Design) -> FloatRoutine:
 
     Returns
     -------
-    FloatRoutine
+    FloatingRoutine
         Struct members, printed statements and expressions, and records the
         templates lay out.
     """
@@ -171,10 +187,10 @@ def controller_routine(design: Design) -> FloatRoutine:
     n, tau = model.n, model.delay
     real_name = f"{model.name}_real"
     literal = CPrinter(model.real, {}).literal
-    signal_names = _signal_names(design)
+    c_names = symbol_names(design)
 
     # ---- the law: current gains from this sample, previous ones from the state
-    law_names = dict(signal_names)
+    law_names = dict(c_names)
     for index, ((previous, _), current) in enumerate(zip(design.previous[:n], design.solution.fbar)):
         law_names[previous] = f"s->previous.fbar[{index}]"
         law_names[current] = f"sample.gains.fbar[{index}]"
@@ -189,19 +205,19 @@ def controller_routine(design: Design) -> FloatRoutine:
     def limit(value: float | None) -> str | None:
         return None if value is None else literal(value)
 
-    return FloatRoutine(
+    return FloatingRoutine(
         **shared_fields(design, real_name, STATUS_FLAGS, ("", "", ""), "y0", lambda name: name),
         summary=tuple(design_summary(design)),
         settle_command="y0",
-        gains_statements=tuple(_gains_body(design, signal_names, real_name)),
+        gains_statements=tuple(_gains_body(design, c_names, real_name)),
         # NaN fails the comparison by the bit test, so it holds the gains under finite-math flags too
         assignable=f"!{model.name}_isnan(sample->gains.divisor) && {abs_divisor} >= {literal(options.b_min)}",
-        limits=Limits(limit(options.du_max), limit(options.u_max), limit(options.u_min)),
+        limits=InputLimits(limit(options.du_max), limit(options.u_max), limit(options.u_min)),
         zero=literal(0.0),
         start=_start(design, literal),
         real_type=model.real,
         tables=tuple(_table(model, index, table) for index, table in enumerate(model.tables)),
-        prediction=CPrinter(model.real, signal_names, _table_names(model)).doprint(design.prediction),
+        prediction=CPrinter(model.real, c_names, table_function_names(model)).doprint(design.prediction),
         increment=CPrinter(model.real, law_names).doprint(design.increment),
         largest=literal(_LARGEST[model.real]),
     )
@@ -213,17 +229,22 @@ def _start(design: Design, literal) -> object:
     return start_of(design, literal(y0), literal(u0), tuple((index, literal(value)) for index, value in enumerate(values)))
 
 
-def _table_names(model) -> dict[str, str]:
-    """SymPy's table<i> functions to their C lookup functions."""
+def table_function_names(model) -> dict[str, str]:
+    """SymPy's ``table<i>`` functions to their C lookup functions.
+
+    Parameters
+    ----------
+    model : SymbolicModel
+    """
     return {f"table{index}": f"{model.name}_table{index}" for index in range(len(model.tables))}
 
 
-def _table(model, index: int, table) -> Table:
+def _table(model, index: int, table) -> TableLiterals:
     literal = CPrinter(model.real, {}).literal
     inverse = table.uniform_step
     kind = "uniform breakpoints" if inverse is not None else "breakpoints"
     last = len(table.x) - 1
-    return Table(
+    return TableLiterals(
         name=f"{model.name}_table{index}",
         comment=f"table {index}: {len(table.x)} {kind} on [{table.x[0]!r}, {table.x[-1]!r}], linear between them, clamped outside",
         x=tuple(literal(value) for value in table.x),
@@ -242,7 +263,7 @@ def _temporary_order(symbol: sp.Symbol) -> tuple[int, str]:
     return (-1, name)
 
 
-def generate_sources(design: Design) -> GeneratedSources:
+def generate_floating_sources(design: Design) -> GeneratedSources:
     """Render ``NAME.h``, ``NAME.c`` and the cffi declarations of ``design``.
 
     Raises
@@ -251,25 +272,25 @@ def generate_sources(design: Design) -> GeneratedSources:
         If SymPy turned an SDP into something C99 cannot express.
     """
     try:
-        routine = controller_routine(design)
+        routine = floating_routine(design)
     except PrintMethodNotImplementedError as exc:
         raise DesignError(
             f"{design.model.source}: model: an SDP has no C99 form after simplification "
             f"(expected sums, products, powers and the whitelisted functions, got {str(exc).splitlines()[0]})"
         ) from None
-    return render_routine(routine)
+    return render_floating_routine(routine)
 
 
-def render_routine(routine: FloatRoutine) -> GeneratedSources:
-    """Lay a floating-point routine out through ``controller.h.j2``, ``controller.c.j2`` and ``cffi_cdef.h.j2``.
+def render_floating_routine(routine: FloatingRoutine) -> GeneratedSources:
+    """Lay a floating-point routine out through ``floating.h.j2``, ``floating.c.j2`` and ``floating_cdef.h.j2``.
 
     Parameters
     ----------
-    routine : FloatRoutine
-        From :func:`controller_routine` (possibly with statements replaced, as the online-solve baseline does).
+    routine : FloatingRoutine
+        From :func:`floating_routine` (possibly with statements replaced, as the online-solve baseline does).
 
     Returns
     -------
     GeneratedSources
     """
-    return render(routine, ("controller.h.j2", "controller.c.j2", "cffi_cdef.h.j2"), routine.name)
+    return render(routine, ("floating.h.j2", "floating.c.j2", "floating_cdef.h.j2"), routine.name)

@@ -3,7 +3,7 @@
 The templates only lay C out; everything they print arrives pre-decided in
 the routine (:mod:`sdpgen.codegen.routine`). ``base.h.j2``, ``base.c.j2`` and
 ``base_cdef.h.j2`` are the one skeleton of both builds, ``macros.j2`` writes
-the five public prototypes; ``controller.*.j2`` (floating point) and
+the five public prototypes; ``floating.*.j2`` (floating point) and
 ``fixed.*.j2`` (fixed point) extend the skeleton and fill its blocks;
 ``pil_driver.c.j2`` is the processor-in-the-loop driver of :mod:`sdpgen.target`,
 ``eva_driver.c.j2`` the Frama-C EVA driver of :mod:`sdpgen.prove`. Output

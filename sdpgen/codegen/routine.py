@@ -18,7 +18,7 @@ from ..design import Design
 from ..expr import format_expression
 
 __all__ = [
-    "Field", "Statement", "FlagMacro", "Signal", "History", "SdpRows", "Fill", "Limits", "Start", "Routine", "start_of",
+    "Field", "Statement", "FlagMacro", "SignalParameter", "History", "SdpRows", "Fill", "InputLimits", "Start", "Routine", "start_of",
     "flag_macros", "comment_safe", "lag_range", "shortest", "controller_fields", "design_summary", "commit_histories",
     "fill_histories", "gain_members", "shared_fields",
 ]
@@ -50,7 +50,7 @@ class FlagMacro:
 
 
 @dataclass(frozen=True)
-class Signal:
+class SignalParameter:
     """One measured scheduling signal: a parameter of init_at, step and track."""
 
     index: int  # its position in the sample's signal[] array
@@ -112,7 +112,7 @@ class Fill:
 
 
 @dataclass(frozen=True)
-class Limits:
+class InputLimits:
     """The input limits as printed literals; ``None`` where there is none (or it can never bind)."""
 
     rate: str | None  # du_max
@@ -156,7 +156,7 @@ class Routine:
     gain_fields: tuple[Field, ...]  # members of NAME_gain_set
     state_fields: tuple[Field, ...]  # members of NAME_state
     sample_fields: tuple[Field, ...]  # members of NAME_sample, one sample's results
-    signals: tuple[Signal, ...]  # the measured signals, in parameter order
+    signals: tuple[SignalParameter, ...]  # the measured signals, in parameter order
     histories: tuple[History, ...]  # y, u, then the measured signals
     sdp_rows: SdpRows | None  # the stored SDP rows (None without SDPs)
     design_response: History | None  # s->yd (None without a design filter)
@@ -164,7 +164,7 @@ class Routine:
     settle_command: str  # NAME_settle: the last command s->r at the operating point
     gains_statements: tuple[Statement, ...]  # body of NAME_gains
     assignable: str  # C condition: the pole assignment is usable this sample
-    limits: Limits
+    limits: InputLimits
     zero: str  # the literal 0 of the value type
     start: Start  # NAME_init's operating point (zero history without [operating_point])
     sample_time: str | None  # NAME_SAMPLE_TIME: seconds per sample in shortest round-trip form (None: not given)
@@ -373,7 +373,7 @@ def shared_fields(
         gain_fields=tuple(gains),
         state_fields=tuple(state),
         sample_fields=tuple(sample),
-        signals=tuple(Signal(index, name, signal_value(name)) for index, (name, _) in enumerate(design.signal_history)),
+        signals=tuple(SignalParameter(index, name, signal_value(name)) for index, (name, _) in enumerate(design.signal_history)),
         histories=histories,
         sdp_rows=sdp_rows,
         design_response=design_response,

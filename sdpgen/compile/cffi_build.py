@@ -210,7 +210,7 @@ def compile_controller(sources: GeneratedSources, workdir: str | Path) -> Compil
     Parameters
     ----------
     sources : GeneratedSources
-        Output of :func:`sdpgen.codegen.generate_sources`.
+        Output of :func:`sdpgen.codegen.generate_floating_sources` or :func:`~sdpgen.codegen.generate_fixed_sources`.
     workdir : str or pathlib.Path
         Directory for build products; a subdirectory per source hash is used,
         and an existing build there is reused without compiling.

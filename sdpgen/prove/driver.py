@@ -93,7 +93,7 @@ def driver_source(routine: Routine, real: str, steps: int = 1000) -> Driver:
     Parameters
     ----------
     routine : Routine
-        The controller's routine (:func:`sdpgen.codegen.controller_routine` or
+        The controller's routine (:func:`sdpgen.codegen.floating_routine` or
         :func:`sdpgen.codegen.fixed_routine`).
     real : str
         The build's real type.

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..codegen import GeneratedSources, Routine, controller_routine, fixed_routine, generate_fixed_sources, render_routine
+from ..codegen import GeneratedSources, Routine, fixed_routine, floating_routine, generate_fixed_sources, render_floating_routine
 from ..errors import BuildError, ToolMissingError
 from ..pipeline import design_spec, fixed_spec
 from ..spec import Spec
@@ -87,8 +87,8 @@ def controller_sources(spec: Spec) -> tuple[Routine, GeneratedSources]:
     if spec.codegen.real == "fixed":
         program = fixed_spec(spec)
         return fixed_routine(program), generate_fixed_sources(program)
-    routine = controller_routine(design_spec(spec))
-    return routine, render_routine(routine)
+    routine = floating_routine(design_spec(spec))
+    return routine, render_floating_routine(routine)
 
 
 def prove(spec: Spec, *, steps: int = STEPS, workdir: str | Path | None = None) -> Proof:

@@ -83,8 +83,8 @@ def test_the_wheel_builds_without_deprecation_warnings(installed):
 
 def test_the_wheel_ships_templates_starter_cmake_and_examples(installed):
     names = set(zipfile.ZipFile(installed.wheel).namelist())
-    for template in ("controller.h.j2", "controller.c.j2", "cffi_cdef.h.j2"):
-        assert f"sdpgen/templates/{template}" in names
+    templates = {f"sdpgen/templates/{path.name}" for path in (ROOT / "templates").glob("*.j2")}
+    assert {"sdpgen/templates/floating.c.j2", "sdpgen/templates/fixed.c.j2", "sdpgen/templates/base.c.j2"} <= templates <= names
     assert {f"sdpgen/starter/{path.name}" for path in (ROOT / "templates" / "starter").iterdir()} <= names
     assert {"sdpgen/cmake/sdpgen.cmake", "sdpgen/cmake/arm-none-eabi.cmake"} <= names
     assert {f"sdpgen/examples/{path.name}" for path in EXAMPLES.glob("*.toml")} <= names

@@ -45,13 +45,13 @@ def test_templates_use_strict_undefined():
 def test_an_sdp_without_a_c_form_is_a_design_error():
     from dataclasses import replace
 
-    from sdpgen.codegen import generate_sources
+    from sdpgen.codegen import generate_floating_sources
     from sdpgen.pipeline import design_spec
 
     design = design_spec(spec_from_mapping(MIXED, "mixed.toml"))
     stored = replace(design.sdps[0], fresh_value=sp.Function("foo")(sp.Symbol("y[k]", real=True)))
     with pytest.raises(sdpgen.DesignError, match=r"^mixed.toml: model: an SDP has no C99 form"):
-        generate_sources(replace(design, sdps=(stored,) + design.sdps[1:]))
+        generate_floating_sources(replace(design, sdps=(stored,) + design.sdps[1:]))
 
 
 def test_the_printer_refuses_functions_outside_the_registry():
