@@ -37,7 +37,10 @@ from .sim import (
 from .spec import Spec
 from .target import TargetController, mean_per_step, non_v6m, target_controllers
 
-__all__ = ["Verification", "Failure", "verify", "verify_trace", "verify_on_target", "verify_target_controllers", "report_text", "excitation_warnings", "HOST_TOLERANCE"]
+__all__ = [
+    "Verification", "Failure", "verify", "verify_trace", "verify_on_target", "verify_target_controllers", "target_verification",
+    "report_text", "excitation_warnings", "HOST_TOLERANCE",
+]
 
 #: Target against host (floating point): max |u_target - u_host| / max(1, max|u_host|) in closed loop.
 #: The two libm (newlib and glibc) differ by an ulp on some arguments, so not bit for bit.
@@ -474,12 +477,26 @@ def verify_target_controllers(spec: Spec, emulated: TargetController, host: Targ
         wrong = non_v6m(emulated.firmware, emulated.backend.total_executed)
         if wrong:
             problems = (f"{len(wrong)} executed instructions are not ARMv6-M, first {wrong[0][1]} at {wrong[0][0]:#x}",)
-    return _with_target(verification, trace, host_trace, counts, target, optimization, problems), trace
+    return target_verification(verification, trace, host_trace, counts, target, optimization, problems), trace
 
 
-def _with_target(verification: Verification, trace: Trace, host: Trace, counts: list, target: str, optimization: str,
-                 problems: tuple[str, ...]) -> Verification:
-    """``verification`` with the target's figures and its comparison with the host run added."""
+def target_verification(verification: Verification, trace: Trace, host: Trace, counts: list, target: str, optimization: str,
+                        problems: tuple[str, ...]) -> Verification:
+    """``verification`` of the target's run with the target's figures and its comparison with the host run added.
+
+    Parameters
+    ----------
+    verification : Verification
+        The target's run judged as :func:`verify` judges a host run.
+    trace, host : Trace
+        The target's closed-loop run and the host build's.
+    counts : list
+        The instruction counts of each step (:class:`sdpgen.target.StepCount`).
+    target, optimization : str
+        The core and the cross compiler's optimisation, for the report.
+    problems : tuple of str
+        Further failures of the run (executed instructions outside ARMv6-M).
+    """
     status = trace.status
     if verification.real == "fixed":
         violated = (trace.u != host.u) | (trace.status != host.status)

@@ -14,10 +14,10 @@ from ..spec import Spec
 from ..contract import ControllerBase
 from .profiles import design_response, diverged_samples, reference_signal
 
-__all__ = ["perturbed_closed_loops", "diverged_runs"]
+__all__ = ["perturbed_closed_loops", "diverged_runs", "perturbed_numeric"]
 
 
-def _vector_numeric(tree: ex.Expr, factor: Callable[[], np.ndarray]) -> Callable[[Callable[[str, int], np.ndarray]], np.ndarray]:
+def perturbed_numeric(tree: ex.Expr, factor: Callable[[], np.ndarray]) -> Callable[[Callable[[str, int], np.ndarray]], np.ndarray]:
     """Compile ``tree`` to a function over arrays of runs, each coefficient scaled by ``factor()``.
 
     ``factor`` is called once per perturbable coefficient (and table value),
@@ -93,8 +93,8 @@ def perturbed_closed_loops(
     def factor() -> np.ndarray:
         return 1.0 + spread * rng.uniform(-1.0, 1.0, runs)
 
-    a_functions = [_vector_numeric(tree, factor) for tree in section.a]
-    b_function = _vector_numeric(section.b, factor)
+    a_functions = [perturbed_numeric(tree, factor) for tree in section.a]
+    b_function = perturbed_numeric(section.b, factor)
     noise_samples = rng.normal(0.0, noise, (runs, steps)) if noise > 0 else np.zeros((runs, steps))
     for controller in controllers:
         controller.reset()

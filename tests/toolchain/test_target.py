@@ -19,7 +19,7 @@ from sdpgen.sim import Plant, closed_loop
 from sdpgen.spec import spec_from_mapping, with_real
 from sdpgen.target import CORES, TargetController, build_firmware, count_instructions, non_v6m, target_controllers
 from sdpgen.target.emulator import Emulator
-from sdpgen.verify import HOST_TOLERANCE, _with_target, verify, verify_on_target
+from sdpgen.verify import HOST_TOLERANCE, target_verification, verify, verify_on_target
 
 from tests.conftest import EXAMPLES, ROOT, require
 from tests.helpers.models import b_crossing_model, stable_model
@@ -215,7 +215,7 @@ def test_a_target_that_differs_from_the_host_fails(tmp_path):
     verification, trace = verify_on_target(model, "cortex-m4f", "-Os", tmp_path)
     plain = dataclasses.replace(verification, target="", failures=())
     moved = dataclasses.replace(trace, u=trace.u + np.where(np.arange(len(trace.u)) == 30, 1e-3, 0.0))
-    judged = _with_target(plain, trace, moved, [], "cortex-m4f", "-Os", ())
+    judged = target_verification(plain, trace, moved, [], "cortex-m4f", "-Os", ())
     assert not judged.passed and "max |u_target - u_host|" in judged.verdict
     assert [failure.first_sample for failure in judged.failures if failure.bound == "host"] == [30]
 

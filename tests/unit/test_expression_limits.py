@@ -18,7 +18,7 @@ from sdpgen import SpecError, load_model
 from sdpgen.design import symbolic_model
 from sdpgen.expr import MAX_DEPTH, MAX_TEXT, compile_numeric, format_expression, parse_expression, signals_in, tables_in
 from sdpgen.pipeline import generate
-from sdpgen.sim.batch import _vector_numeric
+from sdpgen.sim.batch import perturbed_numeric
 
 
 def write_model(tmp_path, b, a="0.5"):
@@ -57,7 +57,7 @@ def test_long_chains_convert_and_generate(tmp_path, label):
     value = compile_numeric(tree)(lambda name, lag: 0.25)
     assert math.isfinite(value)
     assert float(model.b.expression.subs(sp.Symbol("y[k-1]", real=True), 0.25)) == pytest.approx(value, rel=1e-9)
-    batched = _vector_numeric(tree, lambda: np.ones(3))(lambda name, lag: np.full(3, 0.25))
+    batched = perturbed_numeric(tree, lambda: np.ones(3))(lambda name, lag: np.full(3, 0.25))
     assert np.allclose(batched, value)
     assert format_expression(tree)
     assert signals_in(tree) and tables_in(tree) == ()
@@ -95,7 +95,7 @@ def test_deepest_nesting_accepted_converts_and_generates(tmp_path):
     spec = load_model(write_model(tmp_path, nested(deepest)))
     symbolic_model(spec)
     compile_numeric(spec.model.b)(zero)
-    _vector_numeric(spec.model.b, lambda: np.ones(2))(lambda name, lag: np.zeros(2))
+    perturbed_numeric(spec.model.b, lambda: np.ones(2))(lambda name, lag: np.zeros(2))
     format_expression(spec.model.b)
     assert "t_step" in generate(spec).source
 

@@ -161,3 +161,48 @@ def test_every_subpackage_ships_in_the_wheel():
     listed = set(tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     present = {"sdpgen"} | {f"sdpgen.{path.parent.name}" for path in PACKAGE.glob("*/__init__.py")}
     assert present <= listed, f"add to pyproject's packages: {sorted(present - listed)}"
+
+
+# Private names that modules of the areas other work of issue 21 reshapes (fixed point,
+# identification, target) still import from a sibling: each goes when its module makes the
+# name public or moves it; the list may only shrink.
+PRIVATE_IMPORTS_LEFT = frozenset({
+    "sdpgen/fixedpoint/plans.py: _slot", "sdpgen/fixedpoint/plans.py: _ScalingRun", "sdpgen/fixedpoint/plans.py: _make_table",
+    "sdpgen/fixedpoint/scaling.py: _Machine", "sdpgen/fixedpoint/tables.py: _interpolate",
+    "sdpgen/fixedpoint/tables.py: _describe_function", "sdpgen/fixedpoint/tables.py: _true_function",
+    "sdpgen/fixedpoint/twin.py: _divide", "sdpgen/fixedpoint/twin.py: _down", "sdpgen/fixedpoint/twin.py: _interpolate",
+    "sdpgen/fixedpoint/twin.py: _narrow", "sdpgen/fixedpoint/twin.py: _scale", "sdpgen/fixedpoint/twin.py: _slot",
+    "sdpgen/fixedpoint/twin.py: _Machine", "sdpgen/identification/tables.py: _series", "sdpgen/target/host.py: _run",
+})
+
+
+def _private_imports(root: Path) -> set[str]:
+    """``path: name`` of every private name (``_x``, not ``__x__``) imported from another sdpgen module.
+
+    Covers the package and the scripts beside it that import it (``bench/``, ``examples/``).
+    """
+    files = [(module, path) for module, path in _modules()]
+    files += [(path.stem, path) for folder in ("bench", "examples") for path in sorted((root / folder).rglob("*.py"))]
+    found = set()
+    for module, path in files:
+        for _, _, names in _imports(module, path):
+            found |= {f"{path.relative_to(root)}: {name}" for name in names if name.startswith("_") and not name.startswith("__")}
+    return found
+
+
+def test_no_private_name_is_imported_across_modules():
+    found = _private_imports(PACKAGE.parent)
+    assert sorted(found - PRIVATE_IMPORTS_LEFT) == [], "make the name public (or move it where it is used)"
+    assert sorted(PRIVATE_IMPORTS_LEFT - found) == [], "gone: remove it from PRIVATE_IMPORTS_LEFT"
+
+
+def test_the_check_sees_a_private_import(tmp_path, monkeypatch):
+    fake = tmp_path / "sdpgen"
+    (fake / "codegen").mkdir(parents=True)
+    (fake / "__init__.py").write_text("")
+    (fake / "codegen" / "__init__.py").write_text("from .floating import symbol_names\n")
+    (fake / "codegen" / "floating.py").write_text("from ..spec import Spec, _hidden\nfrom .. import __version__\n")
+    (tmp_path / "bench").mkdir()
+    (tmp_path / "bench" / "run.py").write_text("from sdpgen.codegen.floating import _names\n")
+    monkeypatch.setattr(sys.modules[__name__], "PACKAGE", fake)
+    assert _private_imports(tmp_path) == {"sdpgen/codegen/floating.py: _hidden", "bench/run.py: _names"}
