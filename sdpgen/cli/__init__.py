@@ -9,7 +9,9 @@ error.
 Each subcommand is an ``add_NAME(commands)`` that declares its options and
 sets ``run``, a function of the parsed arguments and the loaded spec (a
 subcommand that reads no model file sets ``needs_spec=False`` and gets
-None); adding a subcommand is one entry in :data:`SUBCOMMANDS`.
+None); adding a subcommand is one entry in :data:`SUBCOMMANDS`. A subcommand
+that reads a model file starts from :func:`~sdpgen.cli.shared.model_command`
+and takes ``--real`` and ``--json`` from there too.
 """
 
 from __future__ import annotations

@@ -13,11 +13,11 @@ from ..analysis import equilibrium_input, figure_format, linearize, monte_carlo,
 from ..errors import UsageError
 from ..pipeline import build
 from ..sim import Plant, closed_loop
-from ..spec import MAX_MONTECARLO_RUNS, REAL_TYPES, Spec, load_spec, model_file_text, with_real
+from ..spec import MAX_MONTECARLO_RUNS, Spec, load_spec, model_file_text, with_real
 from ..writer import write_text
 from .codes import EXIT_OK
-from .controller_commands import REAL_HELP
 from .options import grid, number, operating_point, spread
+from .shared import add_json_option, add_real_option, model_command
 
 __all__ = ["add_simulate", "add_linearize", "add_montecarlo", "add_scan", "MAX_SEED"]
 
@@ -25,18 +25,18 @@ MAX_SEED = 2**32 - 1  # the largest --seed (and [codegen.fixed] montecarlo_seed)
 
 
 def add_simulate(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
+    parser = model_command(
+        commands,
         "simulate",
         help="closed loop through the generated C, with plots and CSV",
         description="Run the closed loop through the generated C against the model's plant; plot like the paper's Figs. 5 and 6.",
+        run=run_simulate,
     )
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
     parser.add_argument("--plot", metavar="FILE.png", help="output, command and design response above, input below (Fig. 5)")
     parser.add_argument("--csv", metavar="FILE.csv", help="one row per sample: k, r, y, y_design, u, signals, every SDP")
     parser.add_argument("--compare", metavar="SPEC2", nargs="+", default=[], help="further designs overlaid in the plot (thin traces)")
     parser.add_argument("--sdp-plot", metavar="FILE.png", help="each SDP over time (Fig. 6)")
-    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
-    parser.set_defaults(run=run_simulate)
+    add_real_option(parser)
 
 
 def run_simulate(arguments: argparse.Namespace, spec: Spec) -> int:
@@ -67,18 +67,18 @@ def run_simulate(arguments: argparse.Namespace, spec: Spec) -> int:
 
 
 def add_linearize(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
+    parser = model_command(
+        commands,
         "linearize",
         help="write a constant-parameter model at an operating point",
         description=(
             "Evaluate every SDP at y = Y, u = U and write a model file with those constant parameters; the original "
             "model becomes its [plant], so verify and simulate run the linear design against the nonlinear plant."
         ),
+        run=run_linearize,
     )
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
     parser.add_argument("--at", required=True, metavar="y=Y[,u=U]", help="the operating point (without u: the input that holds the model at rest at y)")
     parser.add_argument("-o", "--output", metavar="FILE", help="model file to write (default: print it)")
-    parser.set_defaults(run=run_linearize)
 
 
 def run_linearize(arguments: argparse.Namespace, spec: Spec) -> int:
@@ -96,19 +96,19 @@ def run_linearize(arguments: argparse.Namespace, spec: Spec) -> int:
 
 
 def add_montecarlo(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
+    parser = model_command(
+        commands,
         "montecarlo",
         help="robustness: perturbed plants and measurement noise",
         description="Closed loops of the nominal controller against plants with every coefficient perturbed, plus measurement noise.",
+        run=run_montecarlo,
     )
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
     parser.add_argument("--runs", type=int, required=True, help="number of runs (1 .. 10000)")
     parser.add_argument("--param-spread", default="10%", help="uniform relative spread of each coefficient (default 10%%)")
     parser.add_argument("--noise", type=float, default=0.0, help="standard deviation of Gaussian measurement noise")
     parser.add_argument("--seed", type=int, default=0, help="random seed, 0 .. 2**32-1 (same seed, same result)")
     parser.add_argument("--plot", metavar="FILE.png", help="envelope of the outputs")
-    parser.add_argument("--json", action="store_true", help="print the statistics as one JSON object")
-    parser.set_defaults(run=run_montecarlo)
+    add_json_option(parser, "the statistics")
 
 
 def run_montecarlo(arguments: argparse.Namespace, spec: Spec) -> int:
@@ -137,14 +137,14 @@ def run_montecarlo(arguments: argparse.Namespace, spec: Spec) -> int:
 
 
 def add_scan(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
+    parser = model_command(
+        commands,
         "scan",
         help="problem regions: where pole assignability nearly fails",
         description="Over the simulated trajectory (and optionally a grid of operating points) report min |b_tau|, where it nearly vanishes, and max |u|.",
+        run=run_scan,
     )
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
     parser.add_argument("--grid", metavar="y=A:B:N,u=C:D:M", help="also evaluate b at constant operating points")
-    parser.set_defaults(run=run_scan)
 
 
 def run_scan(arguments: argparse.Namespace, spec: Spec) -> int:

@@ -3,36 +3,37 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from decimal import Decimal
 from pathlib import Path
 
+from .. import contract
 from ..design import explain, symbolic_model
 from ..pipeline import generate
-from ..spec import REAL_TYPES, Spec, with_real
+from ..spec import Spec, with_real
 from ..spec.tables import table_files
 from ..target import CORES
 from ..verify import report_text, verify, verify_on_target
 from ..writer import write_sources
-from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
+from .codes import EXIT_OK
 from .progress import Progress
+from .shared import add_json_option, add_real_option, model_command, report_verdict
 
-__all__ = ["add_generate", "add_verify", "add_show", "REAL_HELP"]
+__all__ = ["add_generate", "add_verify", "add_show"]
 
 TARGET_NAMES = tuple(CORES)
-REAL_HELP = f"C real type, overriding [codegen] real ({' or '.join(REAL_TYPES)})"
 
 
 def add_generate(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser("generate", help="write NAME.h and NAME.c", description="Write the controller's NAME.h and NAME.c (both or neither).")
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
+    parser = model_command(
+        commands, "generate", help="write NAME.h and NAME.c", description="Write the controller's NAME.h and NAME.c (both or neither).", run=run_generate,
+    )
     parser.add_argument("-o", "--output", metavar="DIR", default="generated", help="output directory (default: generated/)")
-    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
+    add_real_option(parser)
     parser.add_argument(
         "--list-files", action="store_true",
         help="write nothing; print the header and source it would write, then the model file and the CSV table files it reads, one absolute path per line (for build systems)",
     )
-    parser.set_defaults(run=run_generate)
 
 
 def run_generate(arguments: argparse.Namespace, spec: Spec) -> int:
@@ -48,28 +49,40 @@ def run_generate(arguments: argparse.Namespace, spec: Spec) -> int:
     return EXIT_OK
 
 
+def _tolerance_text() -> str:
+    """verify's pass criterion, with the tolerances of :mod:`sdpgen.contract` (read when the parser is made)."""
+
+    def number(value: float) -> str:  # 1e-9, not 1e-09 or 0.000000001
+        return f"{Decimal(repr(value)).normalize():e}"
+
+    return (
+        f"Passes when both are within {number(contract.DOUBLE_TOLERANCE)} (double) or {number(contract.FLOAT_TOLERANCE)} (float) "
+        "of max(1, max|r|) and max(1, max|u|) (fixed point: |y - y_d| within [codegen.fixed] tolerance, "
+        f"default {number(contract.FIXED_TOLERANCE)}, u the bit-exact twin's, no value saturated) and the loop does not diverge"
+    )
+
+
 def add_verify(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
+    parser = model_command(
+        commands,
         "verify",
         help="compile the C and check the closed loop against Theorem 2",
         description=(
             "Compile the generated C with cffi, run it in closed loop against the model as plant, "
             "and report max |y - y_d| (Theorem 2) and max |u_C - u_Py| (reference controller on the same history). "
-            "Passes when both are within 1e-9 (double) or 1e-4 (float) of max(1, max|r|) and max(1, max|u|) "
-            "and the loop does not diverge; a FAIL names the bound, its first and worst sample and the status flags then. "
+            f"{_tolerance_text()}; a FAIL names the bound, its first and worst sample and the status flags then. "
             "Warns on stderr when the run does not excite the loop."
         ),
+        run=run_verify,
     )
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
-    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
-    parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    add_real_option(parser)
+    add_json_option(parser, "the figures")
     parser.add_argument(
         "--target", choices=TARGET_NAMES, metavar="CORE",
         help=f"processor in the loop: run the controller on an emulated {' | '.join(TARGET_NAMES)} "
         "(needs the extra sdpgen[target] and arm-none-eabi-gcc) and count the instructions of each step",
     )
     parser.add_argument("--target-opt", choices=("Os", "O2"), default="Os", help="the cross compiler's optimisation (default: Os)")
-    parser.set_defaults(run=run_verify)
 
 
 def run_verify(arguments: argparse.Namespace, spec: Spec) -> int:
@@ -83,20 +96,14 @@ def run_verify(arguments: argparse.Namespace, spec: Spec) -> int:
             progress.close()
     for warning in verification.warnings:  # the run may test little; the exit code stays the verdict's
         print(f"sdpgen: warning: {warning}", file=sys.stderr)
-    if arguments.json:
-        print(json.dumps(verification.as_dict(), sort_keys=True, allow_nan=False))
-    else:
-        sys.stdout.write(report_text(verification))
-    return EXIT_OK if verification.passed else EXIT_OUT_OF_TOLERANCE
+    return report_verdict(verification, report_text, arguments.json, verification.passed)
 
 
 def add_show(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
-        "show", help="print the algebraic solution as equations",
-        description="Print the algebraic solution of the pole assignment, like the paper's eqs. (16)-(19).",
+    model_command(
+        commands, "show", help="print the algebraic solution as equations",
+        description="Print the algebraic solution of the pole assignment, like the paper's eqs. (16)-(19).", run=run_show,
     )
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
-    parser.set_defaults(run=run_show)
 
 
 def run_show(arguments: argparse.Namespace, spec: Spec) -> int:

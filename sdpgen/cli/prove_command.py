@@ -3,42 +3,35 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
-from ..prove import Proof, prove
-from ..spec import REAL_TYPES, Spec, with_real
-from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
-from .controller_commands import REAL_HELP
+from ..prove import STEPS, Proof, prove
+from ..spec import Spec, with_real
+from .shared import add_json_option, add_real_option, model_command, report_verdict
 
 __all__ = ["add_prove", "proof_text"]
 
 
 def add_prove(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
+    parser = model_command(
+        commands,
         "prove",
         help="prove the generated C free of run-time errors with Frama-C EVA",
         description=(
             "Generate the C into a build directory, write a driver that calls every entry point "
             "(init, init_at, step, track, status; the conversions of a fixed-point build) with every input "
-            "of its type (NaN and the infinities included) for 1000 samples, and run frama-c -eva -eva-precision 2. "
+            f"of its type (NaN and the infinities included) for {STEPS} samples, and run frama-c -eva -eva-precision 2. "
             "Passes (exit 0) when EVA raises no alarm and proves every property: u finite, u within the limits, "
             "the rate limit, every stored value finite; exit 1 otherwise."
         ),
+        run=run_prove,
     )
-    parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
-    parser.add_argument("--real", choices=REAL_TYPES, help=REAL_HELP)
-    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    parser.set_defaults(run=run_prove)
+    add_real_option(parser)
+    add_json_option(parser, "the result")
 
 
 def run_prove(arguments: argparse.Namespace, spec: Spec) -> int:
     proof = prove(with_real(spec, arguments.real))
-    if arguments.json:
-        print(json.dumps(proof.as_dict(), sort_keys=True, allow_nan=False))
-    else:
-        sys.stdout.write(proof_text(proof))
-    return EXIT_OK if proof.proven else EXIT_OUT_OF_TOLERANCE
+    return report_verdict(proof, proof_text, arguments.json, proof.proven)
 
 
 def proof_text(proof: Proof) -> str:

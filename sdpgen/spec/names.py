@@ -30,7 +30,9 @@ _C_HEADER_STEMS = frozenset(
 )
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 # Names a measured signal may not take: the built-in signals and symbols, the
-# functions, and the identifiers the generated step/track/init_at use.
+# functions, and the identifiers the generated step/track/init_at use. ``trusted``,
+# a local of earlier generated steps, stays reserved as docs/model-file.md lists it,
+# so that which model files are valid does not change with the generated code.
 _RESERVED_SIGNALS = frozenset(
     {"y", "u", "r", "k", "pi", "s", "table", "sample", "status", "u_applied", "y0", "u0", "trusted", "flags"} | set(FUNCTION_ARITY)
 )

@@ -106,6 +106,30 @@ def test_help(command):
     assert "usage: sdpgen" in result.stdout
 
 
+def _verify_help() -> str:
+    result = sdpgen("verify", "--help")
+    assert result.returncode == 0, result.stderr
+    return " ".join(result.stdout.split())  # argparse wraps to the terminal's width
+
+
+def test_verify_help_states_the_tolerances():
+    text = _verify_help()
+    assert "within 1e-9 (double) or 1e-4 (float) of max(1, max|r|) and max(1, max|u|)" in text
+    assert "[codegen.fixed] tolerance, default 1e-3," in text
+
+
+def test_verify_help_reads_the_tolerances_from_the_contract(monkeypatch):
+    from sdpgen import contract
+
+    monkeypatch.setattr(contract, "DOUBLE_TOLERANCE", 2.5e-11)
+    monkeypatch.setattr(contract, "FLOAT_TOLERANCE", 3e-5)
+    monkeypatch.setattr(contract, "FIXED_TOLERANCE", 0.02)
+    text = _verify_help()
+    assert "within 2.5e-11 (double) or 3e-5 (float)" in text and "default 2e-2," in text
+    assert "1e-9" not in text and "1e-4" not in text and "1e-3" not in text
+    assert contract.tolerance("double") == 2.5e-11  # and verify judges by the same value
+
+
 def test_usage_error_exits_2():
     result = sdpgen("generate")
     assert result.returncode == 2

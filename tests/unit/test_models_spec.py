@@ -89,7 +89,7 @@ def test_u_lags_up_to_tau_stay_an_error_in_every_mode(mode):
         (["sin"], "model.signals[0]", "reserved name"),
         (["status"], "model.signals[0]", "reserved name"),
         (["int"], "model.signals[0]", "reserved name"),
-        (["trusted"], "model.signals[0]", "reserved name"),  # a local of NAME_step
+        (["trusted"], "model.signals[0]", "reserved name"),  # a local of earlier generated steps, still reserved
         (["w", "flags"], "model.signals[1]", "reserved name"),  # a local of the fixed-point NAME_step
         (["v12"], "model.signals[0]", "reserved name"),  # the fixed-point value locals
         (["m_real"], "model.signals[0]", "starts with the model's C prefix"),  # it would shadow the typedef m_real
