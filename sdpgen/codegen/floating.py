@@ -65,18 +65,11 @@ def _signal_name(name: str, lag: int) -> str:
 
 
 def symbol_names(design: Design) -> dict[sp.Symbol, str]:
-    """C text of every design symbol the gains and the law read.
+    """SymPy symbol to C text, for every design symbol the gains and the law read.
 
-    Parameters
-    ----------
-    design : Design
-
-    Returns
-    -------
-    dict
-        SymPy symbol to C text: the step's arguments, the stored histories
-        (y, u, the measured signals, the SDP rows, the design response) and
-        this sample's values in ``sample``.
+    The step's arguments, the stored histories (y, u, the measured signals,
+    the SDP rows, the design response) and this sample's values in
+    ``sample``; :func:`gains_locals` adds the locals of NAME_gains.
     """
     names: dict[sp.Symbol, str] = {R_SYMBOL: "r", R_LAST: "s->r", DESIGN_NEW: "yd_new"}
     for lag in range(0, design.y_history + 1):
