@@ -1,6 +1,6 @@
 """The scaling run: the IR in double arithmetic, in closed loop, recording every node's range.
 
-:func:`scale_program` runs the model file's verification loop (and any extra
+:func:`scaling_run` runs the model file's verification loop (and any extra
 or Monte Carlo loops); the planner takes each node's Q format from the range
 it records times the headroom.
 """
