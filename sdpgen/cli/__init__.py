@@ -45,7 +45,10 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sdpgen",
         description="Nonlinear SDP/PIP pole assignment: model file -> verified C99 controller.",
-        epilog="Exit codes: 0 success, 1 verification out of tolerance (prove: not proven), 2 bad input, 3 build failure, 4 internal error.",
+        epilog=(
+            f"Exit codes: {EXIT_OK} success, {EXIT_OUT_OF_TOLERANCE} verification out of tolerance (prove: not proven), "
+            f"{EXIT_BAD_INPUT} bad input, {EXIT_BUILD_FAILED} build failure, {EXIT_INTERNAL_ERROR} internal error."
+        ),
     )
     parser.add_argument("--version", action="version", version=f"sdpgen {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
