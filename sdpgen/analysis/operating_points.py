@@ -13,6 +13,7 @@ from .. import expr as ex
 from ..errors import DesignError
 from ..sim import Trace, sdp_series
 from ..spec import ModelSection, Spec, at_rest
+from ..spec import equilibrium_input as solve_equilibrium_input
 
 __all__ = ["Scan", "scan", "equilibrium_input", "linearize"]
 
@@ -83,39 +84,22 @@ def _at_rest(y0: float, u0: float) -> Callable[[str, int], float]:
     return at_rest(y0, u0, defaultdict(float))
 
 
-def equilibrium_input(spec: Spec, y0: float, low: float = -100.0, high: float = 100.0) -> float:
+def equilibrium_input(spec: Spec, y0: float) -> float:
     """The input u0 that holds the model at rest at y = y0 (all signals constant, measured signals 0).
 
-    Solves y0 = -sum a_m(y0, u0) y0 + b(y0, u0) u0 for u0 in [low, high]: a
-    scan for a sign change, then bisection to full precision.
+    The operating point's solver (:func:`sdpgen.spec.equilibrium_input`):
+    closed form when no SDP depends on u, else every sign change of the
+    residual on its logarithmic grid within ``[codegen] u_min``/``u_max``,
+    bisected, and the root must be unique.
 
     Raises
     ------
     DesignError
-        If no equilibrium input lies in the interval.
+        If there is no equilibrium input, or more than one (the message lists
+        them; give u in ``--at``).
     """
-    a = [ex.compile_numeric(tree) for tree in spec.model.a]
-    b = ex.compile_numeric(spec.model.b)
-
-    def residual(u0: float) -> float:
-        lookup = _at_rest(y0, u0)
-        return -sum(f(lookup) for f in a) * y0 + b(lookup) * u0 - y0
-
-    grid = np.linspace(low, high, 2001)
-    values = [residual(float(u)) for u in grid]
-    for left, right, f_left, f_right in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
-        if f_left == 0.0:
-            return float(left)
-        if math.isfinite(f_left) and math.isfinite(f_right) and (f_left < 0) != (f_right < 0):
-            left, right = float(left), float(right)
-            for _ in range(200):
-                middle = 0.5 * (left + right)
-                if (residual(middle) < 0) == (f_left < 0):
-                    left = middle
-                else:
-                    right = middle
-            return 0.5 * (left + right)
-    raise DesignError(f"{spec.source}: model: no input in [{low}, {high}] holds the model at y = {y0}")
+    signals = {name: 0.0 for name in spec.model.signals}
+    return solve_equilibrium_input(spec.source, spec.model, y0, signals, spec.codegen, field="--at", error=DesignError)
 
 
 def linearize(spec: Spec, y0: float, u0: float) -> Spec:

@@ -1,5 +1,9 @@
 """Phase 7 of validation with an ``[operating_point]``: the equilibrium input and the start checks.
 
+:func:`equilibrium_input` is sdpgen's one equilibrium solver: the
+``[operating_point]`` and ``sdpgen linearize`` (through
+:func:`sdpgen.analysis.equilibrium_input`) both solve u0 here.
+
 At rest at an operating point every stored y is y0, every stored u is u0 and
 each measured signal holds its value, so the model reads
 ``y0 = -sum a_m(chi) y0 + b(chi) u0``. Without ``u`` in the section u0 is
@@ -16,7 +20,7 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from ..errors import SpecError, located
+from ..errors import SdpgenError, SpecError, located
 from ..expr import Lookup, compile_numeric, signals_in
 from .schema import CodegenSection, ModelSection, OperatingPointSection
 from .sections import RawOperatingPoint
@@ -68,6 +72,7 @@ def _bisect(function: Callable[[float], float], left: float, right: float, left_
 
 def equilibrium_input(
     source: str, model: ModelSection, y0: float, signals: dict[str, float], options: CodegenSection | None = None,
+    *, field: str = "operating_point.u", error: type[SdpgenError] = SpecError,
 ) -> float:
     """The input u0 that holds ``model`` at rest at y = y0 (and the signals at their values).
 
@@ -81,6 +86,10 @@ def equilibrium_input(
         The value of each declared measured signal at rest.
     options : CodegenSection, optional
         Its ``u_min``/``u_max`` bound the search when given.
+    field : str
+        Where a message puts the blame: the place u0 can be written instead.
+    error : type
+        The exception raised (``linearize`` raises :class:`~sdpgen.errors.DesignError`).
 
     Returns
     -------
@@ -92,8 +101,8 @@ def equilibrium_input(
     Raises
     ------
     SpecError
-        If there is none, or more than one (``operating_point.u`` then has
-        to be written), or it is not finite.
+        (or ``error``) If there is none, or more than one (u0 then has to be
+        written at ``field``), or it is not finite.
     """
     residual = _residual(model, y0, signals)
     where = f"at y = {y0!r}" + "".join(f", {name} = {value!r}" for name, value in signals.items())
@@ -107,11 +116,11 @@ def equilibrium_input(
             if math.isfinite(u0):
                 return u0
         if b == 0.0 and holding == 0.0:
-            raise SpecError(located(source, "operating_point.u", (
+            raise error(located(source, field, (
                 f"the equilibrium input {where} is not unique (expected one input u0 with y0 = -sum a_m y0 + b u0, "
                 "got b = 0 there, so every u0 holds y0); give u"
             )))
-        raise SpecError(located(source, "operating_point.u", (
+        raise error(located(source, field, (
             f"no finite equilibrium input {where} (expected y0 = -sum a_m y0 + b u0 to have a finite solution, "
             f"got b = {b!r} and (1 + sum a_m) y0 = {holding!r}); give u or change the operating point"
         )))
@@ -132,13 +141,13 @@ def equilibrium_input(
     roots = [root for root in roots if _is_root(residual, root)]  # drops poles, where the residual only changes sign
     span = f"[{grid[0]:g}, {grid[-1]:g}]"
     if not roots:
-        raise SpecError(located(source, "operating_point.u", (
+        raise error(located(source, field, (
             f"no equilibrium input {where} (expected an input u0 in {span} with y0 = -sum a_m y0 + b u0, "
             f"found none on a grid of {len(grid)} inputs); give u or change the operating point"
         )))
     if len(roots) > 1:
         shown = ", ".join(f"{root:.6g}" for root in roots[:5]) + (", ..." if len(roots) > 5 else "")
-        raise SpecError(located(source, "operating_point.u", (
+        raise error(located(source, field, (
             f"the equilibrium input {where} is not unique (expected one input u0 in {span} with "
             f"y0 = -sum a_m y0 + b u0, got {len(roots)}: {shown}); give u"
         )))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import random
 import tomllib
 from dataclasses import replace
@@ -11,8 +12,9 @@ import pytest
 import sympy as sp
 
 import sdpgen
-from sdpgen.analysis import model_file_text
+from sdpgen.analysis import equilibrium_input, model_file_text
 from sdpgen.design import characteristic_polynomial, pole_assignment
+from sdpgen.errors import DesignError
 from sdpgen.expr import compile_numeric
 from sdpgen.linear import nmss, pip, pipcl
 from sdpgen.spec import spec_from_mapping
@@ -103,3 +105,47 @@ def test_linearize_finds_the_equilibrium_input_when_u_is_not_given(tmp_path):
     linear = spec_from_mapping(tomllib.loads(result.stdout), "linear.toml")
     # a_2 = 0.3 y0 u0 at the equilibrium input u0 = -0.7013149925...
     assert compile_numeric(linear.model.a[1])(lambda name, lag: 0.0) == pytest.approx(0.3 * -0.7013149925043745, rel=1e-12)
+
+
+# linearize solves u0 with the operating point's solver: a logarithmic grid to 1e6 within the input
+# limits, poles are not roots, and the root must be unique. The old linear grid on [-100, 100] took
+# the first sign change it met; each case below is one it got wrong.
+
+
+def test_linearize_finds_an_equilibrium_input_beyond_100():
+    # paper example at y0 = 3, by hand: 3 = -(0.2*3 - 0.7) 3 - 0.3*3*u 3 - (-1.2*3 - 0.8) 3 + (0.1 atan u + 2.5) u,
+    # i.e. 10.5 - 0.2 u + 0.1 u atan(u) = 0: positive for every u <= 0, one root near 242 (was: no input in [-100, 100])
+    result = sdpgen_cli("linearize", str(EXAMPLES / "paper_example.toml"), "--at", "y=3")
+    assert result.returncode == 0, result.stderr
+    linear = spec_from_mapping(tomllib.loads(result.stdout), "linear.toml")
+    u0 = compile_numeric(linear.model.a[1])(lambda name, lag: 0.0) / (0.3 * 3.0)
+    assert 100.0 < u0 < 1000.0
+    assert abs(10.5 - 0.2 * u0 + 0.1 * u0 * math.atan(u0)) < 1e-9
+
+
+def test_linearize_refuses_an_ambiguous_equilibrium_input():
+    # short_lag_prediction at y0 = 10: -6 - 10 sin(u) + (1 + 0.2 sin 10) u = 0 has seven roots (was: the lowest, -2.218)
+    result = sdpgen_cli("linearize", str(EXAMPLES / "short_lag_prediction.toml"), "--at", "y=10")
+    assert result.returncode == 2 and result.stdout == "" and "Traceback" not in result.stderr
+    assert result.stderr.count("\n") == 1
+    assert "short_lag_prediction.toml: --at: the equilibrium input at y = 10.0 is not unique" in result.stderr
+    assert "got 7: -2.21815, -0.727241, 3.43945" in result.stderr and "give u" in result.stderr
+    chosen = sdpgen_cli("linearize", str(EXAMPLES / "short_lag_prediction.toml"), "--at", "y=10,u=-2.21815")
+    assert chosen.returncode == 0, chosen.stderr
+
+
+def test_linearize_does_not_take_a_pole_for_the_equilibrium_input():
+    # 1 = 0.5*1 + u/(u + 3.05): the root is u = 3.05; the residual also changes sign at the pole -3.05 (was: -3.05)
+    spec = spec_from_mapping({
+        "name": "pole", "model": {"n": 1, "delay": 1, "a": [-0.5], "b": "1/(u[k-2] + 3.05)"}, "design": {"poles": [0.5, 0.5]},
+    }, "pole.toml")
+    assert equilibrium_input(spec, 1.0) == pytest.approx(3.05, rel=1e-12)
+
+
+def test_linearize_searches_within_the_input_limits():
+    # the paper example's only equilibrium input at y0 = 3 is near 242: with u_max = 100 the controller cannot hold it
+    paper = sdpgen.load_model(EXAMPLES / "paper_example.toml")
+    limited = replace(paper, codegen=replace(paper.codegen, u_min=-100.0, u_max=100.0))
+    with pytest.raises(DesignError, match=r"paper_example\.toml: --at: no equilibrium input at y = 3\.0 \(expected an input u0 in \[-100, 100\]"):
+        equilibrium_input(limited, 3.0)
+    assert equilibrium_input(limited, 1.0) == equilibrium_input(paper, 1.0)
