@@ -17,7 +17,6 @@ import os
 import re
 import shlex
 import shutil
-import subprocess
 import sys
 import tempfile
 import threading
@@ -30,12 +29,11 @@ from ..codegen import GeneratedSources
 from ..contract import ControllerBase
 from ..errors import BuildError
 from ..spec import Spec
+from .tools import quoted_lines, run_tool
 
 __all__ = ["STRICT_FLAGS", "CompiledController", "Controller", "FixedController", "compile_controller", "compiler_command"]
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
-# Lines of compiler output quoted in a BuildError.
-_QUOTED_LINES = 8
 
 _LOADED: dict[str, ModuleType] = {}
 # The file descriptors 1 and 2 are the process's: one capture at a time.
@@ -190,20 +188,6 @@ def compiler_command() -> list[str]:
     return shlex.split(os.environ.get("CC", "cc")) or ["cc"]
 
 
-def _first_lines(text: str) -> str:
-    lines = [line for line in text.strip().splitlines() if line.strip()]
-    return " | ".join(lines[:_QUOTED_LINES]) or "(no output)"
-
-
-def _run_compiler(command: list[str], cwd: Path) -> None:
-    try:
-        result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
-    except OSError as exc:
-        raise BuildError(f"{shlex.join(command)}: cannot run the compiler ({exc.strerror or exc})") from None
-    if result.returncode != 0:
-        raise BuildError(f"{shlex.join(command)}: failed with exit code {result.returncode}: {_first_lines(result.stderr + result.stdout)}")
-
-
 def compile_controller(sources: GeneratedSources, workdir: str | Path) -> CompiledController:
     """Compile ``sources`` inside ``workdir`` and import the cffi module.
 
@@ -258,9 +242,9 @@ def _build(sources: GeneratedSources, module_name: str, directory: Path) -> Path
         (scratch / sources.header_name).write_text(sources.header, encoding="utf-8")
         (scratch / sources.source_name).write_text(sources.source, encoding="utf-8")
         object_name = f"{sources.name}.o"
-        _run_compiler(
+        run_tool(
             compiler_command() + list(STRICT_FLAGS) + ["-O2", "-fPIC", "-c", sources.source_name, "-o", object_name],
-            scratch,
+            scratch, tool="the compiler",
         )
         library = _cffi_build(sources, module_name, scratch, scratch / object_name)
         if directory.exists():
@@ -304,7 +288,7 @@ def _generated_file_warnings(output: str, names: tuple[str, ...]) -> str | None:
     for index, line in enumerate(lines):
         match = _WARNING.match(line.strip())
         if match and Path(match.group("file").strip()).name in names:
-            return _first_lines("\n".join(lines[index:]))
+            return quoted_lines("\n".join(lines[index:]))
     return None
 
 
@@ -331,7 +315,7 @@ def _cffi_build(sources: GeneratedSources, module_name: str, directory: Path, ob
             failure = exc
     output = captured[0]
     if failure is not None:
-        raise BuildError(f"cffi build of {module_name} in {directory}: {_first_lines(str(failure))}: {_first_lines(output)}") from None
+        raise BuildError(f"cffi build of {module_name} in {directory}: {quoted_lines(str(failure))}: {quoted_lines(output)}") from None
     # The wrapper compiles the generated header again, after Python.h: a warning there is a defect too.
     warnings = _generated_file_warnings(output, (sources.header_name, sources.source_name))
     if warnings is not None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 import resource
+import shlex
 import shutil
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..codegen import GeneratedSources, Routine, controller_routine, fixed_routine, generate_fixed_sources, render_routine
+from ..compile import quoted_lines, run_tool
 from ..errors import BuildError, ToolMissingError
 from ..pipeline import design_spec, fixed_spec
 from ..spec import Spec
@@ -24,8 +25,6 @@ __all__ = ["Proof", "PropertyResult", "prove", "prove_sources", "controller_sour
 FRAMA_C = "frama-c"
 #: Samples of the driver's loop.
 STEPS = 1000
-# Quoted lines of a failed frama-c run.
-_QUOTED_LINES = 8
 # A run that takes longer than this is a failure of the tool, not a verdict.
 _TIMEOUT_SECONDS = 900
 
@@ -150,19 +149,13 @@ def _run(frama_c: str, directory: Path, routine: Routine, sources: GeneratedSour
     report.unlink(missing_ok=True)
     command = eva_command(frama_c, driver_name, sources.source_name, report.name)
     started, children = time.perf_counter(), _children_cpu()
-    try:
-        # frama-c resolves relative file names against $PWD, not the working directory
-        environment = {**os.environ, "PWD": str(directory.resolve())}
-        completed = subprocess.run(
-            command, cwd=directory, env=environment, capture_output=True, text=True, timeout=_TIMEOUT_SECONDS, check=False,
-        )
-    except subprocess.TimeoutExpired:
-        raise BuildError(f"{' '.join(command)}: frama-c did not finish within {_TIMEOUT_SECONDS} s") from None
+    # frama-c resolves relative file names against $PWD, not the working directory
+    environment = {**os.environ, "PWD": str(directory.resolve())}
+    completed = run_tool(command, directory, tool=FRAMA_C, env=environment, timeout=_TIMEOUT_SECONDS, check=False)
     seconds, cpu_seconds = time.perf_counter() - started, _children_cpu() - children
     log = completed.stdout + completed.stderr
-    if completed.returncode != 0 or not report.exists():
-        quoted = " | ".join([line for line in log.splitlines() if line.strip()][-_QUOTED_LINES:])
-        raise BuildError(f"{' '.join(command)}: frama-c failed (exit {completed.returncode}): {quoted}")
+    if completed.returncode != 0 or not report.exists():  # its reason comes last
+        raise BuildError(f"{shlex.join(command)}: frama-c failed (exit {completed.returncode}): {quoted_lines(log, last=True)}")
     outcome = _outcome(log, report.read_text(encoding="utf-8"), driver_name)
     results = tuple(PropertyResult(p.name, p.meaning, outcome.statuses.get(p.line, "unknown")) for p in driver.properties)
     shown = ("frama-c", *EVA_OPTIONS, driver_name, sources.source_name)

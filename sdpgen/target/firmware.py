@@ -12,14 +12,12 @@ from __future__ import annotations
 
 import bisect
 import re
-import shlex
 import shutil
-import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..codegen import environment
-from ..errors import BuildError
+from ..compile import run_tool
 
 __all__ = [
     "CROSS_COMPILER", "CORES", "Core", "Firmware", "Disassembly", "build_firmware", "flash_size", "LIBRARIES",
@@ -153,20 +151,9 @@ class Firmware:
         return "?"
 
 
-def _run(command: list[str], cwd: Path) -> str:
-    try:
-        result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
-    except OSError as exc:
-        raise BuildError(f"{shlex.join(command)}: cannot run ({exc.strerror or exc})") from None
-    if result.returncode != 0:
-        lines = [line for line in (result.stderr + result.stdout).splitlines() if line.strip()]
-        raise BuildError(f"{shlex.join(command)}: failed with exit code {result.returncode}: {' | '.join(lines[:8]) or '(no output)'}")
-    return result.stdout
-
-
 def cross_compiler_version() -> str:
     """The first line of ``arm-none-eabi-gcc --version``."""
-    return _run([CROSS_COMPILER, "--version"], Path.cwd()).splitlines()[0]
+    return run_tool([CROSS_COMPILER, "--version"], Path.cwd()).stdout.splitlines()[0]
 
 
 def _tool(suffix: str) -> str:
@@ -208,8 +195,8 @@ def map_regions(map_text: str, controller_objects: set[str]) -> tuple[tuple[int,
 
 def disassemble(elf: Path, workdir: Path) -> Disassembly:
     """Every instruction of the image's code (objdump), and which instructions each IT conditions."""
-    text = _run([_tool("objdump"), "-d", "--no-show-raw-insn", elf.name], workdir)
-    raw = _run([_tool("objdump"), "-d", elf.name], workdir)
+    text = run_tool([_tool("objdump"), "-d", "--no-show-raw-insn", elf.name], workdir).stdout
+    raw = run_tool([_tool("objdump"), "-d", elf.name], workdir).stdout
     widths = {}
     for match in re.finditer(r"^\s*([0-9a-f]+):\t([0-9a-f]{4})(?: ([0-9a-f]{4}))?\s*\t", raw, re.M):
         widths[int(match.group(1), 16)] = 4 if match.group(3) else 2
@@ -287,10 +274,10 @@ def build_firmware(header: str, source: str, name: str, real: str, signals: int,
     (workdir / "pil.ld").write_text(_LINKER_SCRIPT, encoding="utf-8")
     flags = _link_flags(core, optimization)
     for stem in (name, "pil_driver"):
-        _run([CROSS_COMPILER, *flags, "-Wall", "-Wextra", "-c", f"{stem}.c", "-o", f"{stem}.o"], workdir)
+        run_tool([CROSS_COMPILER, *flags, "-Wall", "-Wextra", "-c", f"{stem}.c", "-o", f"{stem}.o"], workdir)
     # the driver's functions are the roots the emulator calls (-O2 inlines them into main)
     roots = [f"-Wl,--undefined={function}" for function in DRIVER_FUNCTIONS]
-    _run([CROSS_COMPILER, *flags, *roots, f"{name}.o", "pil_driver.o", "-lm", "-Wl,-Map=pil.map", "-o", "pil.elf"], workdir)
+    run_tool([CROSS_COMPILER, *flags, *roots, f"{name}.o", "pil_driver.o", "-lm", "-Wl,-Map=pil.map", "-o", "pil.elf"], workdir)
     symbols, functions, segments = _elf_contents(workdir / "pil.elf")
     regions = map_regions((workdir / "pil.map").read_text(encoding="utf-8"), {f"{name}.o"})
     return Firmware(
@@ -317,6 +304,6 @@ def flash_size(header: str, source: str, name: str, real: str, signals: int, cor
         encoding="utf-8",
     )
     flags = _link_flags(core, optimization)
-    _run([CROSS_COMPILER, *flags, "flash_main.c", f"{name}.c", "-lm", "-o", "flash.elf"], workdir)
-    text, data = _run([_tool("size"), "flash.elf"], workdir).splitlines()[1].split()[:2]
+    run_tool([CROSS_COMPILER, *flags, "flash_main.c", f"{name}.c", "-lm", "-o", "flash.elf"], workdir)
+    text, data = run_tool([_tool("size"), "flash.elf"], workdir).stdout.splitlines()[1].split()[:2]
     return int(text) + int(data)

@@ -11,17 +11,12 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-from .firmware import _run, write_build_sources
+from ..compile import compiler_command, run_tool
+from .firmware import write_build_sources
 
 __all__ = ["HOST_FLAGS", "HostLibrary", "build_host"]
 
 HOST_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared")
-
-
-def _compiler() -> list[str]:
-    from ..compile import compiler_command
-
-    return compiler_command()
 
 
 class HostLibrary:
@@ -74,5 +69,5 @@ def build_host(header: str, source: str, name: str, real: str, signals: int, wor
     """
     write_build_sources(workdir, name, header, source, real, signals)
     library = workdir / f"pil_host_{name}.so"
-    _run([*_compiler(), *HOST_FLAGS, f"{name}.c", "pil_driver.c", "-lm", "-o", library.name], workdir)
+    run_tool([*compiler_command(), *HOST_FLAGS, f"{name}.c", "pil_driver.c", "-lm", "-o", library.name], workdir)
     return HostLibrary(library, real, 3 + signals, word)

@@ -26,7 +26,7 @@ def test_second_build_compiles_nothing(model, tmp_path, monkeypatch):
         raise AssertionError("compiled again")
 
     monkeypatch.setattr(build_stage, "_build", no_compiling)
-    monkeypatch.setattr(build_stage, "_run_compiler", no_compiling)
+    monkeypatch.setattr(build_stage, "run_tool", no_compiling)
     second = sdpgen.build(model, workdir=tmp_path)
     assert second.compiled.module is first.compiled.module
     # each controller still owns its own state
