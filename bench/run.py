@@ -35,6 +35,7 @@ import target  # noqa: E402
 from online_solve import online_sources  # noqa: E402
 from sdpgen.pipeline import generate  # noqa: E402
 from sdpgen.spec import spec_from_mapping, with_real  # noqa: E402
+from sdpgen.writer import pyplot  # noqa: E402
 
 FLAGS = ["-std=c99", "-O2", "-g"]
 
@@ -269,10 +270,7 @@ def main() -> int:
             "![cost against N](figures/benchmarks.png)",
             "",
         ]
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         figure, axes = plt.subplots(figsize=(7, 4))
         axes.loglog([r[0] for r in rows], [r[3] for r in rows], "o", label="generated")

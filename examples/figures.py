@@ -20,6 +20,7 @@ import sdpgen.spec
 from sdpgen.analysis import equilibrium_input, linearize, monte_carlo, plot_envelope, plot_response, plot_sdps
 from sdpgen.linear import pip
 from sdpgen.sim import Plant, closed_loop
+from sdpgen.writer import pyplot
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -95,10 +96,7 @@ def main() -> int:
     plot_sdps(slow, FIGURES / "fig6_paper_sdps.png", "Fig. 6: state dependent parameters of the slower design")
 
     lines, traces = linear_pip_study(paper)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     figure, axes = plt.subplots(figsize=(8, 4))
     axes.plot(slow.k[:100], slow.y[:100], linewidth=2.2, label="nonlinear SDP/PIP design")

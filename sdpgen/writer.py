@@ -1,4 +1,4 @@
-"""The one writer: generated C (both files or neither), CSV traces, text and figures."""
+"""The one writer: generated C (both files or neither), CSV traces, text and figures (and the one loader of matplotlib that draws them)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-from .errors import OutputError
+from .errors import OutputError, ToolMissingError
 
 __all__ = ["SourceFiles", "write_sources", "write_csv", "write_text", "write_bytes", "figure_format", "write_figure", "FIGURE_FORMATS",
-           "write_project", "write_new_files"]
+           "pyplot", "write_project", "write_new_files"]
 
 #: The figure formats a plot's file suffix may name.
 FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
@@ -182,6 +182,30 @@ def figure_format(path: str | Path) -> str:
     if suffix not in FIGURE_FORMATS:
         raise OutputError(f"{path}: unsupported figure format (expected .png, .pdf or .svg, got {suffix!r})")
     return FIGURE_FORMATS[suffix]
+
+
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend: every plot of sdpgen draws through this.
+
+    Agg renders to memory only (no display, no GUI toolkit), which is all
+    :func:`write_figure` needs and works on a headless machine. matplotlib
+    is imported here, on the first figure, not when sdpgen is imported.
+
+    Raises
+    ------
+    ToolMissingError
+        If matplotlib (a dependency of sdpgen) cannot be imported.
+    """
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise ToolMissingError(
+            f"matplotlib: cannot be imported (expected matplotlib>=3.7, a dependency of sdpgen: pip install 'matplotlib>=3.7'; got {exc})"
+        ) from None
+    return plt
 
 
 def write_figure(figure: Any, path: str | Path) -> Path:

@@ -49,10 +49,9 @@ def identify_model() -> tuple[Path, str]:
 
 
 def figure(outcome, path: Path, title: str) -> None:
-    import matplotlib
+    from sdpgen.writer import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     trace = outcome.trace
     t = trace.k * tanks.SAMPLE_TIME

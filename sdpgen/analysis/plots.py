@@ -14,19 +14,10 @@ import numpy as np
 from ..expr import signals_in
 from ..sim import Trace
 from ..spec import Spec
-from ..writer import FIGURE_FORMATS, figure_format, write_figure
+from ..writer import FIGURE_FORMATS, figure_format, pyplot, write_figure
 from .montecarlo import MonteCarlo
 
 __all__ = ["plot_response", "plot_sdps", "plot_envelope", "figure_format", "FIGURE_FORMATS", "time_axis"]
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def time_axis(spec: Spec | None, k: np.ndarray) -> tuple[np.ndarray, str]:
@@ -69,7 +60,7 @@ def plot_response(traces: Sequence[tuple[str, Trace]], path: str, title: str | N
     units follow the first trace's model file (:func:`time_axis`).
     """
     figure_format(path)  # refuse an unknown suffix before drawing
-    plt = _pyplot()
+    plt = pyplot()
     spec = traces[0][1].spec
     figure, (upper, lower) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for index, (label, trace) in enumerate(traces):
@@ -136,7 +127,7 @@ def plot_sdps(trace: Trace, path: str, title: str | None = None) -> Any:
     moves little is not flattened by one that moves much.
     """
     figure_format(path)  # refuse an unknown suffix before drawing
-    plt = _pyplot()
+    plt = pyplot()
     count = len(trace.sdp_names)
     figure, rows = plt.subplots(count, 2, figsize=(10, 1.2 + 1.8 * count), squeeze=False, gridspec_kw={"width_ratios": (3, 2)})
     x, x_label = time_axis(trace.spec, trace.k)
@@ -175,7 +166,7 @@ def plot_envelope(result: MonteCarlo, path: str, title: str | None = None, spec:
     ``spec`` (the model file) sets the time axis and the units (:func:`time_axis`).
     """
     figure_format(path)  # refuse an unknown suffix before drawing
-    plt = _pyplot()
+    plt = pyplot()
     ok = result.y[~result.diverged] if np.any(~result.diverged) else result.y
     x, x_label = time_axis(spec, result.k)
     figure, axes = plt.subplots(figsize=(8, 4))

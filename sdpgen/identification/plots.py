@@ -7,19 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from ..writer import figure_format, write_figure
+from ..writer import figure_format, pyplot, write_figure
 from .validate import Validation
 
 __all__ = ["plot_validation"]
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def plot_validation(validation: Validation, path: str | Path, title: str | None = None) -> Any:
@@ -30,7 +21,7 @@ def plot_validation(validation: Validation, path: str | Path, title: str | None 
     (it diverges), the view is kept on the measured range and the title says so.
     """
     figure_format(path)  # refuse an unknown suffix before drawing
-    plt = _pyplot()
+    plt = pyplot()
     samples = np.arange(len(validation.measured))
     measured = validation.measured
     with np.errstate(all="ignore"):

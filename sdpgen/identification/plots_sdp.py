@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..writer import figure_format, write_figure
+from ..writer import figure_format, pyplot, write_figure
 
 __all__ = ["plot_identified_sdps"]
 
@@ -13,11 +13,7 @@ __all__ = ["plot_identified_sdps"]
 def plot_identified_sdps(identification: Any, path: str) -> None:
     """One panel per SDP: the smoothed curve, its band and the table (a constant as a line)."""
     figure_format(path)  # refuse an unknown suffix before drawing
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     curves = identification.curves
     figure, axes = plt.subplots(len(curves), 1, figsize=(7, 2.6 * len(curves)), squeeze=False)
     for axis, curve, table in zip(axes[:, 0], curves, identification.sdps):

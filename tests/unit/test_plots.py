@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -9,8 +11,10 @@ import pytest
 
 import sdpgen
 from sdpgen.analysis import monte_carlo, plot_envelope, plot_response, plot_sdps
+from sdpgen.errors import ToolMissingError
+from sdpgen.writer import pyplot
 
-from tests.conftest import EXAMPLES
+from tests.conftest import EXAMPLES, ROOT
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -90,3 +94,25 @@ def test_envelope_band_is_translucent_with_its_median(manipulator, tmp_path):
     assert axes.get_ylabel() == "output y_k [rad]" and axes.get_xlabel().startswith("time t [s]")
     plain = plot_envelope(result, str(tmp_path / "mc2.png"))
     assert plain.axes[0].get_xlabel() == "sample k"
+
+
+# ---------------------------------------------------------------- the one loader of matplotlib
+
+
+def test_every_figure_draws_through_the_one_loader():
+    plt = pyplot()
+    assert plt.get_backend().lower() == "agg" and plt is sys.modules["matplotlib.pyplot"]
+    importing = re.compile(r"^\s*(import|from)\s+matplotlib\b", re.MULTILINE)
+    scripts = [*(ROOT / "sdpgen").rglob("*.py"), ROOT / "examples" / "figures.py", ROOT / "examples" / "cascaded_tanks" / "run.py", ROOT / "bench" / "run.py"]
+    loaders = sorted(str(path.relative_to(ROOT)) for path in scripts if importing.search(path.read_text(encoding="utf-8")))
+    assert loaders == ["sdpgen/writer.py"]
+
+
+def test_without_matplotlib_a_plot_is_one_line_and_writes_nothing(manipulator, tmp_path, monkeypatch):
+    spec, trace = manipulator
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # "import matplotlib" now raises ImportError
+    with pytest.raises(ToolMissingError) as info:
+        plot_response([("nominal", trace)], str(tmp_path / "r.png"))
+    message = str(info.value)
+    assert message.startswith("matplotlib: cannot be imported (expected matplotlib>=3.7") and "\n" not in message
+    assert list(tmp_path.iterdir()) == []
