@@ -22,14 +22,13 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from sdpgen.target import CORES
+
 ROOT = Path(__file__).resolve().parents[2]
 CROSS = "arm-none-eabi-gcc"
-TARGETS = {
-    # label: (compiler flags, real types)
-    "Cortex-M0+ (soft float)": (["-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"], ("float", "double", "fixed")),
-    "Cortex-M4F (FPv4-SP, hard float)": (["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"], ("float",)),
-    "Cortex-M7 (FPv5-D16, hard float)": (["-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"], ("double",)),
-}
+# The real types built for each core; its label and flags come from sdpgen's one core table.
+REALS = {"cortex-m0plus": ("float", "double", "fixed"), "cortex-m4f": ("float",), "cortex-m7": ("double",)}
+TARGETS = {CORES[name].label: (list(CORES[name].flags), reals) for name, reals in REALS.items()}  # label: (flags, reals)
 FLAGS = ["-std=c99", "-Os", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-ffunction-sections", "-fdata-sections"]
 LIBM = {
     name + suffix

@@ -2,7 +2,7 @@
 
 :func:`build_firmware` cross-compiles a controller with a tiny driver into a
 linked image (``arm-none-eabi-gcc --specs=nano.specs -Wl,--gc-sections``) for
-Cortex-M0+ (soft float), Cortex-M4F (FPv4-SP) or Cortex-M7 (FPv5-D16);
+Cortex-M0+ (soft float), Cortex-M4F (FPv4-SP-D16) or Cortex-M7 (FPv5-D16);
 :class:`Emulator` runs it on Unicorn and counts the instructions of every
 ``NAME_step``, callees included, split into controller, libgcc, libm and libc.
 :func:`target_controllers` gives the emulated controller and the same driver

@@ -58,12 +58,17 @@ SECTIONS
 """ % (FLASH_BASE, FLASH_SIZE, RAM_BASE, RAM_SIZE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Core:
-    """One emulated core: how to compile for it and which Unicorn model runs it."""
+    """One emulated core: how to compile for it and which Unicorn model runs it.
+
+    The one table of the cores (:data:`CORES`): the command line's ``--target``
+    choices, the PIL runs, ``make bench``, ``make firmware`` and the tests all
+    read it. Fields by keyword only, so an entry says what each flag means.
+    """
 
     name: str  # the --target name
-    label: str  # for reports
+    label: str  # for reports: the core and its FPU as gcc's -mfpu names it
     flags: tuple[str, ...]  # arm-none-eabi-gcc flags
     unicorn_cpu: str  # the unicorn.arm_const UC_CPU_ARM_* model
     mclass: bool  # M-profile model (False: a generic A-profile model run in Thumb state)
@@ -74,14 +79,22 @@ class Core:
 CORES: dict[str, Core] = {
     core.name: core
     for core in (
-        Core("cortex-m0plus", "Cortex-M0+ (soft float)", ("-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"),
-             "UC_CPU_ARM_CORTEX_M0", True, False, True),
-        Core("cortex-m4f", "Cortex-M4F (FPv4-SP-D16, hard float)",
-             ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"), "UC_CPU_ARM_CORTEX_M4", True, True, False),
+        Core(
+            name="cortex-m0plus", label="Cortex-M0+ (soft float)", flags=("-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"),
+            unicorn_cpu="UC_CPU_ARM_CORTEX_M0", mclass=True, hard_float=False, v6m=True,
+        ),
+        Core(
+            name="cortex-m4f", label="Cortex-M4F (FPv4-SP-D16, hard float)",
+            flags=("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"),
+            unicorn_cpu="UC_CPU_ARM_CORTEX_M4", mclass=True, hard_float=True, v6m=False,
+        ),
         # Unicorn's Cortex-M7 model lacks double-precision VFP: the image runs on the generic
         # ARMv8 model in Thumb state, which executes the same Thumb-2 and VFPv5 encodings.
-        Core("cortex-m7", "Cortex-M7 (FPv5-D16, hard float)",
-             ("-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"), "UC_CPU_ARM_MAX", False, True, False),
+        Core(
+            name="cortex-m7", label="Cortex-M7 (FPv5-D16, hard float)",
+            flags=("-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"),
+            unicorn_cpu="UC_CPU_ARM_MAX", mclass=False, hard_float=True, v6m=False,
+        ),
     )
 }
 

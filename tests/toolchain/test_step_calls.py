@@ -19,16 +19,13 @@ import sdpgen
 from sdpgen.errors import DesignError
 from sdpgen.pipeline import generate
 from sdpgen.spec import with_real
+from sdpgen.target import CORES
 
 from tests.conftest import EXAMPLES, require
 
 pytestmark = pytest.mark.toolchain
 
-TARGETS = {
-    "cortex-m0plus": ["-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"],
-    "cortex-m4f": ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"],
-    "cortex-m7": ["-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"],
-}
+TARGETS = {name: list(core.flags) for name, core in CORES.items()}  # the cores the target runs use
 FORBIDDEN = {"memset", "memcpy", "memmove", "__aeabi_memset", "__aeabi_memcpy", "__aeabi_memmove", "__aeabi_memclr", "fma", "fmaf"}
 FUNCTION = re.compile(r"^[0-9a-f]+ <(\S+)>:$")
 BRANCH = re.compile(r"\t(?:bl|blx|b|b\.w|b\.n|b[a-z]{2}(?:\.w|\.n)?)\s+[0-9a-f]+ <([^+>]+)(?:\+0x[0-9a-f]+)?>")
