@@ -438,12 +438,8 @@ def verify_on_target(spec: Spec, target: str, optimization: str = "-Os",
 
     Parameters
     ----------
-    spec : Spec
-        A validated model file (its ``codegen.real`` is the build's).
-    target : {"cortex-m0plus", "cortex-m4f", "cortex-m7"}
-    optimization : {"-Os", "-O2"}
-    workdir : str or pathlib.Path, optional
-        Build directory (default: a temporary one for this process).
+    spec, target, optimization, workdir
+        As for :func:`sdpgen.target.target_controllers`, which builds the two controllers.
 
     Returns
     -------

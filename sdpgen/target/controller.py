@@ -143,9 +143,11 @@ def target_controllers(spec: Spec, target: str, optimization: str = "-Os", workd
     ----------
     spec : Spec
         A validated model file (its ``codegen.real`` is the build's).
-    target : {"cortex-m0plus", "cortex-m4f", "cortex-m7"}
-    optimization : {"-Os", "-O2"}
-        The cross compiler's optimisation (the host build is always ``-O2 -ffp-contract=off``).
+    target : str
+        The core: a name in :data:`~sdpgen.target.CORES` (``--target``).
+    optimization : str
+        The cross compiler's optimisation, one of :data:`~sdpgen.target.OPTIMIZATIONS` (the host
+        build is always ``-O2 -ffp-contract=off``).
     workdir : str or pathlib.Path, optional
         Build directory; default: a temporary one for this process.
     per_instruction : bool
