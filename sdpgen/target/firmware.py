@@ -12,14 +12,12 @@ from __future__ import annotations
 
 import bisect
 import re
-import shlex
 import shutil
-import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..codegen import environment
-from ..errors import BuildError
+from ..compile import run_tool
 
 __all__ = [
     "CROSS_COMPILER", "CORES", "Core", "Firmware", "Disassembly", "build_firmware", "flash_size", "LIBRARIES",
@@ -60,12 +58,17 @@ SECTIONS
 """ % (FLASH_BASE, FLASH_SIZE, RAM_BASE, RAM_SIZE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Core:
-    """One emulated core: how to compile for it and which Unicorn model runs it."""
+    """One emulated core: how to compile for it and which Unicorn model runs it.
+
+    The one table of the cores (:data:`CORES`): the command line's ``--target``
+    choices, the PIL runs, ``make bench``, ``make firmware`` and the tests all
+    read it. Fields by keyword only, so an entry says what each flag means.
+    """
 
     name: str  # the --target name
-    label: str  # for reports
+    label: str  # for reports: the core and its FPU as gcc's -mfpu names it
     flags: tuple[str, ...]  # arm-none-eabi-gcc flags
     unicorn_cpu: str  # the unicorn.arm_const UC_CPU_ARM_* model
     mclass: bool  # M-profile model (False: a generic A-profile model run in Thumb state)
@@ -76,14 +79,22 @@ class Core:
 CORES: dict[str, Core] = {
     core.name: core
     for core in (
-        Core("cortex-m0plus", "Cortex-M0+ (soft float)", ("-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"),
-             "UC_CPU_ARM_CORTEX_M0", True, False, True),
-        Core("cortex-m4f", "Cortex-M4F (FPv4-SP-D16, hard float)",
-             ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"), "UC_CPU_ARM_CORTEX_M4", True, True, False),
+        Core(
+            name="cortex-m0plus", label="Cortex-M0+ (soft float)", flags=("-mcpu=cortex-m0plus", "-mthumb", "-mfloat-abi=soft"),
+            unicorn_cpu="UC_CPU_ARM_CORTEX_M0", mclass=True, hard_float=False, v6m=True,
+        ),
+        Core(
+            name="cortex-m4f", label="Cortex-M4F (FPv4-SP-D16, hard float)",
+            flags=("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"),
+            unicorn_cpu="UC_CPU_ARM_CORTEX_M4", mclass=True, hard_float=True, v6m=False,
+        ),
         # Unicorn's Cortex-M7 model lacks double-precision VFP: the image runs on the generic
         # ARMv8 model in Thumb state, which executes the same Thumb-2 and VFPv5 encodings.
-        Core("cortex-m7", "Cortex-M7 (FPv5-D16, hard float)",
-             ("-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"), "UC_CPU_ARM_MAX", False, True, False),
+        Core(
+            name="cortex-m7", label="Cortex-M7 (FPv5-D16, hard float)",
+            flags=("-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"),
+            unicorn_cpu="UC_CPU_ARM_MAX", mclass=False, hard_float=True, v6m=False,
+        ),
     )
 }
 
@@ -153,20 +164,9 @@ class Firmware:
         return "?"
 
 
-def _run(command: list[str], cwd: Path) -> str:
-    try:
-        result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
-    except OSError as exc:
-        raise BuildError(f"{shlex.join(command)}: cannot run ({exc.strerror or exc})") from None
-    if result.returncode != 0:
-        lines = [line for line in (result.stderr + result.stdout).splitlines() if line.strip()]
-        raise BuildError(f"{shlex.join(command)}: failed with exit code {result.returncode}: {' | '.join(lines[:8]) or '(no output)'}")
-    return result.stdout
-
-
 def cross_compiler_version() -> str:
     """The first line of ``arm-none-eabi-gcc --version``."""
-    return _run([CROSS_COMPILER, "--version"], Path.cwd()).splitlines()[0]
+    return run_tool([CROSS_COMPILER, "--version"], Path.cwd()).stdout.splitlines()[0]
 
 
 def _tool(suffix: str) -> str:
@@ -208,8 +208,8 @@ def map_regions(map_text: str, controller_objects: set[str]) -> tuple[tuple[int,
 
 def disassemble(elf: Path, workdir: Path) -> Disassembly:
     """Every instruction of the image's code (objdump), and which instructions each IT conditions."""
-    text = _run([_tool("objdump"), "-d", "--no-show-raw-insn", elf.name], workdir)
-    raw = _run([_tool("objdump"), "-d", elf.name], workdir)
+    text = run_tool([_tool("objdump"), "-d", "--no-show-raw-insn", elf.name], workdir).stdout
+    raw = run_tool([_tool("objdump"), "-d", elf.name], workdir).stdout
     widths = {}
     for match in re.finditer(r"^\s*([0-9a-f]+):\t([0-9a-f]{4})(?: ([0-9a-f]{4}))?\s*\t", raw, re.M):
         widths[int(match.group(1), 16)] = 4 if match.group(3) else 2
@@ -287,10 +287,10 @@ def build_firmware(header: str, source: str, name: str, real: str, signals: int,
     (workdir / "pil.ld").write_text(_LINKER_SCRIPT, encoding="utf-8")
     flags = _link_flags(core, optimization)
     for stem in (name, "pil_driver"):
-        _run([CROSS_COMPILER, *flags, "-Wall", "-Wextra", "-c", f"{stem}.c", "-o", f"{stem}.o"], workdir)
+        run_tool([CROSS_COMPILER, *flags, "-Wall", "-Wextra", "-c", f"{stem}.c", "-o", f"{stem}.o"], workdir)
     # the driver's functions are the roots the emulator calls (-O2 inlines them into main)
     roots = [f"-Wl,--undefined={function}" for function in DRIVER_FUNCTIONS]
-    _run([CROSS_COMPILER, *flags, *roots, f"{name}.o", "pil_driver.o", "-lm", "-Wl,-Map=pil.map", "-o", "pil.elf"], workdir)
+    run_tool([CROSS_COMPILER, *flags, *roots, f"{name}.o", "pil_driver.o", "-lm", "-Wl,-Map=pil.map", "-o", "pil.elf"], workdir)
     symbols, functions, segments = _elf_contents(workdir / "pil.elf")
     regions = map_regions((workdir / "pil.map").read_text(encoding="utf-8"), {f"{name}.o"})
     return Firmware(
@@ -317,6 +317,6 @@ def flash_size(header: str, source: str, name: str, real: str, signals: int, cor
         encoding="utf-8",
     )
     flags = _link_flags(core, optimization)
-    _run([CROSS_COMPILER, *flags, "flash_main.c", f"{name}.c", "-lm", "-o", "flash.elf"], workdir)
-    text, data = _run([_tool("size"), "flash.elf"], workdir).splitlines()[1].split()[:2]
+    run_tool([CROSS_COMPILER, *flags, "flash_main.c", f"{name}.c", "-lm", "-o", "flash.elf"], workdir)
+    text, data = run_tool([_tool("size"), "flash.elf"], workdir).stdout.splitlines()[1].split()[:2]
     return int(text) + int(data)
