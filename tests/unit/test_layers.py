@@ -172,7 +172,7 @@ PRIVATE_IMPORTS_LEFT = frozenset({
     "sdpgen/fixedpoint/tables.py: _describe_function", "sdpgen/fixedpoint/tables.py: _true_function",
     "sdpgen/fixedpoint/twin.py: _divide", "sdpgen/fixedpoint/twin.py: _down", "sdpgen/fixedpoint/twin.py: _interpolate",
     "sdpgen/fixedpoint/twin.py: _narrow", "sdpgen/fixedpoint/twin.py: _scale", "sdpgen/fixedpoint/twin.py: _slot",
-    "sdpgen/fixedpoint/twin.py: _Machine", "sdpgen/identification/tables.py: _series", "sdpgen/target/host.py: _run",
+    "sdpgen/fixedpoint/twin.py: _Machine", "sdpgen/identification/tables.py: _series",
 })
 
 
