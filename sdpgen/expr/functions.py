@@ -23,9 +23,9 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Function:
-    """One whitelisted function of the expression language."""
+    """One whitelisted function of the expression language (fields by keyword: an entry reads as what it says)."""
 
     name: str  # as written in a model file
     min_args: int  # fewest arguments
@@ -105,9 +105,12 @@ def _sign(a: float) -> float:
     return a
 
 
-def _unary(name: str, strict: Callable[..., float], vector: Callable[..., Any], sympy: str | None = None,
+def _unary(name: str, strict: Callable[..., float], vector: Callable[..., Any], *, sympy: str | None = None,
            c_semantics: Callable[..., float] | None = None) -> Function:
-    return Function(name, 1, 1, strict, c_semantics or _c_function(strict), vector, sympy or name, True)
+    return Function(
+        name=name, min_args=1, max_args=1, strict=strict, c_semantics=c_semantics or _c_function(strict),
+        vector=vector, sympy=sympy or name, tabulated=True,
+    )
 
 
 _REGISTRY = (
@@ -118,7 +121,8 @@ _REGISTRY = (
     _unary("acos", math.acos, np.arccos),
     _unary("atan", math.atan, np.arctan, c_semantics=math.atan),
     # atan2 has two arguments: no one-dimensional table, so fixed point refuses it
-    Function("atan2", 2, 2, math.atan2, math.atan2, np.arctan2, "atan2", False),
+    Function(name="atan2", min_args=2, max_args=2, strict=math.atan2, c_semantics=math.atan2, vector=np.arctan2,
+             sympy="atan2", tabulated=False),
     _unary("sinh", math.sinh, np.sinh),
     _unary("cosh", math.cosh, np.cosh),
     _unary("tanh", math.tanh, np.tanh, c_semantics=math.tanh),
@@ -127,11 +131,15 @@ _REGISTRY = (
     # SymPy writes sqrt(x) as x**(1/2): fixed point tabulates it as a power
     _unary("sqrt", math.sqrt, np.sqrt),
     # abs, min and max are exact in integers: node kinds of their own in fixed point
-    Function("abs", 1, 1, math.fabs, math.fabs, np.abs, "Abs", False),
-    Function("min", 2, None, min, _c_fmin, lambda *v: np.fmin.reduce(np.broadcast_arrays(*v)), "Min", False),
-    Function("max", 2, None, max, _c_fmax, lambda *v: np.fmax.reduce(np.broadcast_arrays(*v)), "Max", False),
+    Function(name="abs", min_args=1, max_args=1, strict=math.fabs, c_semantics=math.fabs, vector=np.abs,
+             sympy="Abs", tabulated=False),
+    Function(name="min", min_args=2, max_args=None, strict=min, c_semantics=_c_fmin,
+             vector=lambda *v: np.fmin.reduce(np.broadcast_arrays(*v)), sympy="Min", tabulated=False),
+    Function(name="max", min_args=2, max_args=None, strict=max, c_semantics=_c_fmax,
+             vector=lambda *v: np.fmax.reduce(np.broadcast_arrays(*v)), sympy="Max", tabulated=False),
     # sign (Coulomb friction): -1, 0 or 1, exact in integers: a node kind of its own in fixed point
-    Function("sign", 1, 1, _sign, _sign, np.sign, "sign", False),
+    Function(name="sign", min_args=1, max_args=1, strict=_sign, c_semantics=_sign, vector=np.sign,
+             sympy="sign", tabulated=False),
 )
 
 #: Every function by the name a model file writes.
