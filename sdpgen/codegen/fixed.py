@@ -17,7 +17,7 @@ from .fixed_printer import FixedPrinter, literal, power_literal
 from .render import GeneratedSources, render
 from .routine import Limits, Routine, Statement, design_summary, shared_fields, start_of
 
-__all__ = ["FixedFormat", "FixedTable", "Helpers", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
+__all__ = ["FixedFormat", "TableArray", "Helpers", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
 
 
 @dataclass(frozen=True)
@@ -33,8 +33,8 @@ class FixedFormat:
 
 
 @dataclass(frozen=True)
-class FixedTable:
-    """One function table: its values in the node's format."""
+class TableArray:
+    """One function table as a C array: its name, its comment and its values (in the node's format) as literals."""
 
     name: str  # C array name
     comment: str
@@ -67,7 +67,7 @@ class FixedRoutine(Routine):
     nearest: bool  # shifts round half up and divisions half away from zero (else floor and truncation)
     formats: tuple[FixedFormat, ...]  # y, r, u, then the measured signals
     slot_lines: tuple[str, ...]  # the Q format of every stored value, for the header
-    tables: tuple[FixedTable, ...]
+    tables: tuple[TableArray, ...]
     law_statements: tuple[Statement, ...]  # NAME_step: the numerator's nodes
     quotient: str  # C expression of u_k (the one division of the law)
     helpers: Helpers
@@ -123,7 +123,7 @@ def _gains_statements(program: FixedProgram, printer: FixedPrinter) -> tuple[Sta
     return tuple(statements)
 
 
-def _tables(program: FixedProgram) -> tuple[FixedTable, ...]:
+def _tables(program: FixedProgram) -> tuple[TableArray, ...]:
     name, word = program.design.model.name, program.word
     tables = []
     for index, table in enumerate(program.tables):
@@ -131,7 +131,7 @@ def _tables(program: FixedProgram) -> tuple[FixedTable, ...]:
             continue
         frac = program.fracs[index]
         argument_frac = program.fracs[program.nodes[index].operands[0]]
-        tables.append(FixedTable(
+        tables.append(TableArray(
             name=f"{name}_table{index}",
             comment=(
                 f"{table.function} on [{table.low:.6g}, {table.high:.6g}]: {len(table.values)} entries 2^{table.step_bits} "

@@ -1,8 +1,11 @@
 """The fixed-point C printer: one planned node of a :class:`~sdpgen.fixedpoint.FixedProgram` to C text.
 
-Each plan type of :mod:`sdpgen.fixedpoint.plans` has one rule here (the
-``_RULES`` table), mirroring the twin's rule in :mod:`sdpgen.fixedpoint.twin`;
-the two are independent code, and their agreement is the bit-exactness check.
+Each plan type of :mod:`sdpgen.fixedpoint.rules` has one C rule here
+(:data:`C_RULES`), mirroring the twin rule of the kind that makes it (its
+``KindRules.twin``); the two are independent code, and their agreement is
+the bit-exactness check. The C rules live here rather than beside the other
+rules of their kind because codegen sits above the fixed-point stage;
+``tests/unit/test_fixed_rules.py`` checks that every plan type has one.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from ..fixedpoint import FixedProgram
-from ..fixedpoint.plans import (
+from ..fixedpoint.rules import (
     AbsPlan,
     ConstPlan,
     FusedPlan,
@@ -25,7 +28,7 @@ from ..fixedpoint.plans import (
 )
 from .floating import Statement
 
-__all__ = ["FixedPrinter", "literal", "power_literal"]
+__all__ = ["FixedPrinter", "C_RULES", "INLINE_PLANS", "literal", "power_literal"]
 
 
 def literal(value: int, word: int) -> str:
@@ -113,7 +116,7 @@ class FixedPrinter:
     def expression(self, index: int) -> str:
         """The C expression of a computed node."""
         plan = self.program.plans[index]
-        rule = _RULES.get(type(plan))
+        rule = C_RULES.get(type(plan))
         if rule is None:
             raise AssertionError(f"no C form for plan {type(plan).__name__}")
         return rule(self, plan)
@@ -122,7 +125,7 @@ class FixedPrinter:
         lines = []
         for index in order:
             plan = self.program.plans[index]
-            if isinstance(plan, _INLINE):
+            if isinstance(plan, INLINE_PLANS):
                 continue
             comment = ""
             frac = self.program.fracs[index]
@@ -133,12 +136,12 @@ class FixedPrinter:
         return lines
 
 
-#: Plans with no statement of their own: read in place, or accumulated inside their sum.
-_INLINE = (LoadPlan, ConstPlan, FusedPlan)
+#: Plans with no statement of their own: read in place (:meth:`FixedPrinter.operand`), or accumulated inside their sum.
+INLINE_PLANS = (LoadPlan, ConstPlan, FusedPlan)
 
 
-# ---------------------------------------------------------------- one rule per plan type
-# Each mirrors the twin's rule for the same plan in sdpgen.fixedpoint.twin.
+# ---------------------------------------------------------------- one C rule per plan type
+# Each mirrors the twin rule of the kind that makes the plan (sdpgen.fixedpoint.rules).
 
 
 def _negate(printer: FixedPrinter, plan: NegatePlan) -> str:
@@ -214,8 +217,8 @@ def _lookup(printer: FixedPrinter, plan: LookupPlan) -> str:
     )
 
 
-#: Plan type -> its C expression.
-_RULES: dict[type, Callable[[FixedPrinter, Any], str]] = {
+#: Plan type -> its C expression (the plans in INLINE_PLANS have none).
+C_RULES: dict[type, Callable[[FixedPrinter, Any], str]] = {
     NegatePlan: _negate,
     AbsPlan: _abs,
     SignPlan: _sign,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["frac_bits", "to_integer", "to_real"]
+__all__ = ["frac_bits", "to_integer", "to_real", "magnitude"]
 
 
 def frac_bits(magnitude: float, word: int) -> int:
@@ -77,3 +77,20 @@ def to_real(value: int, frac: int) -> float:
         ``value * 2**-frac``.
     """
     return math.ldexp(float(value), -frac)
+
+
+def magnitude(low: float, high: float) -> float:
+    """The largest |value| of an observed range (0 for a range never seen or not finite).
+
+    Parameters
+    ----------
+    low, high : float
+        The range; a range never seen is (inf, -inf).
+
+    Returns
+    -------
+    float
+    """
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return 0.0
+    return max(abs(low), abs(high))

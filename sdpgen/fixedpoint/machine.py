@@ -12,10 +12,10 @@ from typing import Any
 from ..contract import GAINS_HELD, ControllerBase
 from .ir import Lowered
 
-__all__: list[str] = []
+__all__ = ["StateMachine"]
 
 
-class _Machine(ControllerBase):
+class StateMachine(ControllerBase):
     """The controller's state machine, shared by the double scaling run and the integer twin.
 
     Subclasses supply the arithmetic: node evaluation, input conversion,

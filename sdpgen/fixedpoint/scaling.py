@@ -1,27 +1,22 @@
 """The scaling run: the IR in double arithmetic, in closed loop, recording every node's range.
 
-:func:`scale_program` runs the model file's verification loop (and any extra
-or Monte Carlo loops); the planner takes each node's Q format from the range
-it records times the headroom.
+:func:`scaling_run` makes the controller the pipeline drives through the model
+file's verification loop (and any extra or Monte Carlo loops); the planner
+takes each node's Q format from the range it records times the headroom.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
 
-from ..design import Design
 from ..errors import DesignError
-from ..expr import table_lookup
-from ..expr.functions import TABULATED_FUNCTIONS
 from .ir import Lowered, Node
-from .machine import _Machine
+from .machine import StateMachine
+from .rules import RULES
 
-__all__ = ["scaling_run"]
-
-_FUNCTIONS = TABULATED_FUNCTIONS
+__all__ = ["ScalingRun", "scaling_run"]
 
 
 class _Recorder:
@@ -38,8 +33,12 @@ class _Recorder:
             self.high[index] = value
 
 
-class _ScalingRun(_Machine):
-    """The IR in double arithmetic, recording every node's range (the scaling run)."""
+class ScalingRun(StateMachine):
+    """The IR in double arithmetic, recording every node's range (the scaling run).
+
+    After the closed loops, :attr:`low` and :attr:`high` hold each node's
+    observed range and :attr:`inputs` each input slot's (y, r, u, signals).
+    """
 
     def __init__(self, model, lowered: Lowered, strict: bool = True):
         self._recorder = _Recorder(len(lowered.nodes))
@@ -48,7 +47,17 @@ class _ScalingRun(_Machine):
         self.failed = False
         self._setup(model, lowered)
 
-    def absorb(self, other: "_ScalingRun") -> None:
+    @property
+    def low(self) -> np.ndarray:
+        """Per node: the least value observed (inf if never evaluated)."""
+        return self._recorder.low
+
+    @property
+    def high(self) -> np.ndarray:
+        """Per node: the greatest value observed (-inf if never evaluated)."""
+        return self._recorder.high
+
+    def absorb(self, other: ScalingRun) -> None:
         """Take in another run's ranges."""
         self._recorder.low = np.minimum(self._recorder.low, other._recorder.low)
         self._recorder.high = np.maximum(self._recorder.high, other._recorder.high)
@@ -71,7 +80,7 @@ class _ScalingRun(_Machine):
     def _evaluate(self, index: int, node: Node, values: dict) -> float:
         operands = [values[i] for i in node.operands]
         kind = node.kind
-        value = _DOUBLE_RULES[kind](self.lowered.design, node, operands)
+        value = RULES[kind].double(self.lowered.design, node, operands)
         if not math.isfinite(value):
             if not self.strict:
                 self.failed = True
@@ -119,55 +128,7 @@ class _ScalingRun(_Machine):
         return u
 
 
-def _true_function(design: Design, node: Node) -> Callable[[float], float]:
-    name = node.function
-    if name == "power":
-        exponent = node.value
-        return lambda x: math.pow(x, exponent)
-    if name == "exponential":
-        base = node.value
-        return lambda x: math.pow(base, x)
-    if name.startswith("table"):
-        return table_lookup(design.model.tables[int(name[5:])])
-    return _FUNCTIONS[name]
-
-
-def _double_quotient(design: Design, node: Node, operands: list[float]) -> float:
-    numerator, divisor = operands
-    return numerator / divisor if divisor != 0.0 else math.copysign(math.inf, numerator)
-
-
-def _double_function(design: Design, node: Node, operands: list[float]) -> float:
-    try:
-        return _true_function(design, node)(operands[0])
-    except (ValueError, OverflowError, ZeroDivisionError):  # outside the function's domain
-        return math.nan
-
-
-#: Node kind -> its value in double arithmetic (loads are read by the state machine).
-_DOUBLE_RULES: dict[str, Callable[[Design, Node, list[float]], float]] = {
-    "const": lambda design, node, operands: node.value,
-    "sum": lambda design, node, operands: math.fsum(operands),
-    "product": lambda design, node, operands: operands[0] * operands[1],
-    "quotient": _double_quotient,
-    "negate": lambda design, node, operands: -operands[0],
-    "abs": lambda design, node, operands: abs(operands[0]),
-    "sign": lambda design, node, operands: float((operands[0] > 0.0) - (operands[0] < 0.0)),
-    "min": lambda design, node, operands: min(operands),
-    "max": lambda design, node, operands: max(operands),
-    "function": _double_function,
-}
-
-
-def _describe_function(node: Node) -> str:
-    if node.function == "power":
-        return f"x**{node.value!r}"
-    if node.function == "exponential":
-        return f"{node.value!r}**x"
-    return f"{node.function}(x)"
-
-
-def scaling_run(spec, lowered: Lowered, strict: bool = True) -> _ScalingRun:
+def scaling_run(spec, lowered: Lowered, strict: bool = True) -> ScalingRun:
     """A controller that runs the IR in double arithmetic and records every node's range.
 
     Drive it through closed loops (the pipeline does: the model file's
@@ -176,4 +137,4 @@ def scaling_run(spec, lowered: Lowered, strict: bool = True) -> _ScalingRun:
     With ``strict`` a non-finite value raises a DesignError; otherwise the run
     is marked ``failed`` (a perturbed plant that diverged).
     """
-    return _ScalingRun(spec, lowered, strict)
+    return ScalingRun(spec, lowered, strict)

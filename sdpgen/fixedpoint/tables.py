@@ -2,25 +2,29 @@
 
 The planner tabulates every function node (atan, a [[table]], a non-integer
 power) over its argument's widened observed range; the C and the twin
-interpolate it linearly.
+interpolate it linearly. :func:`true_function` is the function a node
+stands for, in double arithmetic (the scaling run and the tables read it).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
+from ..design import Design
 from ..errors import DesignError
-from .arithmetic import _interpolate
+from ..expr import table_lookup
+from ..expr.functions import TABULATED_FUNCTIONS
+from .arithmetic import interpolate
 from .formats import frac_bits, to_integer, to_real
 from .ir import Node
-from .scaling import _describe_function, _true_function
 
-__all__ = ["FixedTable"]
+__all__ = ["FunctionTable", "make_table", "true_function", "describe_function"]
 
 
 @dataclass(frozen=True)
-class FixedTable:
+class FunctionTable:
     """A one-argument function tabulated on a power-of-two grid of its argument's integers."""
 
     function: str  # what it replaces, for comments ("atan", "table0", "power 0.5")
@@ -32,9 +36,32 @@ class FixedTable:
     max_error: float  # largest |table - function| over the span, in real units
 
 
-def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_magnitude: float, options, word: int):
-    """Tabulate a one-argument function over its argument's widened range."""
-    function = _true_function(design, node)
+def true_function(design: Design, node: Node) -> Callable[[float], float]:
+    """The one-argument function a function node stands for, in strict double arithmetic (domain errors raise)."""
+    name = node.function
+    if name == "power":
+        exponent = node.value
+        return lambda x: math.pow(x, exponent)
+    if name == "exponential":
+        base = node.value
+        return lambda x: math.pow(base, x)
+    if name.startswith("table"):
+        return table_lookup(design.model.tables[int(name[5:])])
+    return TABULATED_FUNCTIONS[name]
+
+
+def describe_function(node: Node) -> str:
+    """A function node as its messages and comments name it: ``atan(x)``, ``x**0.5``, ``2.0**x``."""
+    if node.function == "power":
+        return f"x**{node.value!r}"
+    if node.function == "exponential":
+        return f"{node.value!r}**x"
+    return f"{node.function}(x)"
+
+
+def make_table(design: Design, node: Node, arg_frac: int, low: float, high: float, out_magnitude: float, options, word: int):
+    """A function node tabulated over its argument's widened range: the :class:`FunctionTable` and its values' fraction bits."""
+    function = true_function(design, node)
     size = options.table_size
     limit = (1 << (word - 1)) - 1
     if not (math.isfinite(low) and math.isfinite(high)):
@@ -73,7 +100,7 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
             start, step_bits, points, values = grid(low, max(high, low + resolution * (size - 1)))
         except (ValueError, OverflowError, ZeroDivisionError):
             raise DesignError(
-                f"{design.model.source}: codegen.fixed: {_describe_function(node)} cannot be tabulated over its observed "
+                f"{design.model.source}: codegen.fixed: {describe_function(node)} cannot be tabulated over its observed "
                 f"argument range (expected a function finite on [{low!r}, {high!r}], got a non-finite value)"
             ) from None
     frac = frac_bits(max([out_magnitude] + [abs(v) for v in values]), word)
@@ -91,10 +118,10 @@ def _make_table(design, node: Node, arg_frac: int, low: float, high: float, out_
                 exact = function(x)
             except (ValueError, OverflowError, ZeroDivisionError):
                 continue
-            approx = to_real(_interpolate(integers, start, step_bits, x_int, options.rounding, [0]), frac)
+            approx = to_real(interpolate(integers, start, step_bits, x_int, options.rounding, [0]), frac)
             error = max(error, abs(approx - exact))
-    table = FixedTable(
-        function=_describe_function(node), start=start, step_bits=step_bits, values=integers,
+    table = FunctionTable(
+        function=describe_function(node), start=start, step_bits=step_bits, values=integers,
         low=points[0], high=points[-1], max_error=error,
     )
     return table, frac

@@ -4,27 +4,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Callable
 
 from ..contract import RATE_LIMIT, SATURATED, U_LIMIT
 from ..errors import DesignError
-from .arithmetic import _divide, _down, _interpolate, _narrow, _scale
+from .arithmetic import narrow, scale
 from .formats import to_integer, to_real
-from .ir import Node, _slot
-from .machine import _Machine
-from .plans import (
-    AbsPlan,
-    ConstPlan,
-    FixedProgram,
-    FusedPlan,
-    LookupPlan,
-    MinMaxPlan,
-    NegatePlan,
-    ProductPlan,
-    QuotientPlan,
-    SignPlan,
-    SumPlan,
-)
+from .ir import Node, NodeKind, slot_of
+from .machine import StateMachine
+from .plans import FixedProgram
+from .rules import RULES, FusedPlan
 
 __all__ = ["FixedTwin", "RangeReport", "watching_twin", "headroom_report", "value_name", "start_integers"]
 
@@ -54,10 +43,11 @@ def start_integers(program: FixedProgram) -> tuple[int, int, tuple[int, ...]]:
     return integers[0], integers[1], tuple(integers[2:])
 
 
-class FixedTwin(_Machine):
+class FixedTwin(StateMachine):
     """The integer controller in Python, bit for bit the generated C.
 
-    Reads the same :class:`FixedProgram` plans as the C. ``step`` and friends
+    Reads the same :class:`FixedProgram` plans as the C, each through its
+    kind's twin rule (:mod:`sdpgen.fixedpoint.rules`). ``step`` and friends
     take and return reals, converted exactly as ``NAME_*_from_real`` and
     ``NAME_u_to_real`` do; ``step_integer`` works on the integers.
     """
@@ -78,20 +68,14 @@ class FixedTwin(_Machine):
 
     def _clip(self, value: int, what: str) -> int:
         """An input saturated to the word (``what`` names it for the saturation report)."""
-        return _narrow(int(value), self.program.limit, self._flags)
+        return narrow(int(value), self.program.limit, self._flags)
 
     # arithmetic ----------------------------------------------------------
     def _evaluate(self, index: int, node: Node, values: dict) -> int:
         plan = self.program.plans[index]
-        return _RULES[type(plan)](self, plan, values)
-
-    def _result(self, value: int, checked: bool) -> int:
-        """A sum's or product's result: saturated where it may overflow, else proven to fit."""
-        if checked:
-            return _narrow(value, self.program.limit, self._flags)
-        if abs(value) > self.program.limit:  # the C would wrap: the plan's proof is wrong
-            raise AssertionError(f"unchecked fixed-point result {value} exceeds the {self.program.word}-bit range")
-        return value
+        if isinstance(plan, FusedPlan):
+            return 0  # accumulated inside its sum; never read
+        return RULES[node.kind].twin(self.program, plan, values, self._flags)
 
     def _assignable(self, divisor: int) -> bool:
         return abs(divisor) >= self.program.b_min
@@ -99,7 +83,7 @@ class FixedTwin(_Machine):
     def _convert(self, value: int, source: str, target: str) -> int:
         """A stored value re-expressed in another slot's format (settle: y0 as r and as y_d)."""
         shift = self.frac(source) - self.frac(target)
-        return _narrow(_scale(value, shift, self.program.rounding, self.program.wide_limit, self._flags), self.program.limit, self._flags)
+        return narrow(scale(value, shift, self.program.rounding, self.program.wide_limit, self._flags), self.program.limit, self._flags)
 
     # the C functions -----------------------------------------------------
     def reset(self) -> None:
@@ -136,10 +120,10 @@ class FixedTwin(_Machine):
         u = self._law(y, r, signals, gains)
         if program.du_max is not None:
             if u > self.u[0] + program.du_max:
-                u = _narrow(self.u[0] + program.du_max, program.limit, self._flags)
+                u = narrow(self.u[0] + program.du_max, program.limit, self._flags)
                 status |= RATE_LIMIT
             if u < self.u[0] - program.du_max:
-                u = _narrow(self.u[0] - program.du_max, program.limit, self._flags)
+                u = narrow(self.u[0] - program.du_max, program.limit, self._flags)
                 status |= RATE_LIMIT
         if program.u_max is not None and u > program.u_max:
             u = program.u_max
@@ -172,87 +156,6 @@ class FixedTwin(_Machine):
 
     def __repr__(self) -> str:
         return f"<sdpgen.FixedTwin {self.model.name} (Q, {self.program.word}-bit) from {self.model.source}>"
-
-
-# ---------------------------------------------------------------- one rule per plan type
-# Each mirrors the C text of the same plan in sdpgen.codegen.fixed_printer;
-# that the two independent rules agree is the bit-exactness check.
-
-
-def _const(twin: FixedTwin, plan: ConstPlan, values: dict) -> int:
-    return plan.value
-
-
-def _fused(twin: FixedTwin, plan: FusedPlan, values: dict) -> int:
-    return 0  # accumulated inside its sum; never read
-
-
-def _negate(twin: FixedTwin, plan: NegatePlan, values: dict) -> int:
-    return -values[plan.operand]
-
-
-def _abs(twin: FixedTwin, plan: AbsPlan, values: dict) -> int:
-    return abs(values[plan.operand])
-
-
-def _sign(twin: FixedTwin, plan: SignPlan, values: dict) -> int:
-    value = values[plan.operand]
-    return plan.one if value > 0 else -plan.one if value < 0 else 0
-
-
-def _sum(twin: FixedTwin, plan: SumPlan, values: dict) -> int:
-    program = twin.program
-    rounding = program.rounding
-    total = 0
-    for term in plan.terms:
-        value = values[term.operand] if term.factor is None else values[term.operand] * values[term.factor]
-        value = _down(value, term.shift, rounding) if term.shift > 0 else value << -term.shift  # left shifts fit by construction
-        total += value if term.sign > 0 else -value
-    return twin._result(_scale(total, plan.shift, rounding, program.wide_limit, twin._flags), plan.checked)
-
-
-def _product(twin: FixedTwin, plan: ProductPlan, values: dict) -> int:
-    program = twin.program
-    product = values[plan.a] * values[plan.b]
-    return twin._result(_scale(product, plan.shift, program.rounding, program.wide_limit, twin._flags), plan.checked)
-
-
-def _quotient(twin: FixedTwin, plan: QuotientPlan, values: dict) -> int:
-    program = twin.program
-    numerator = values[plan.numerator] << plan.scale_up
-    divisor = values[plan.divisor]
-    divisor = _down(divisor, plan.rest, program.rounding) if plan.rest > 0 else divisor << -plan.rest
-    return _divide(numerator, divisor, program.limit, program.rounding, twin._flags)
-
-
-def _min_max(twin: FixedTwin, plan: MinMaxPlan, values: dict) -> int:
-    program, flags = twin.program, twin._flags
-    candidates = [
-        values[term.operand] << term.align if term.align >= 0 else _down(values[term.operand], -term.align, program.rounding)
-        for term in plan.operands
-    ]  # in the common format: exact left shifts, rounded right shifts
-    picked = min(candidates) if plan.pick == "min" else max(candidates)
-    return _narrow(_scale(picked, plan.shift, program.rounding, program.wide_limit, flags), program.limit, flags)
-
-
-def _lookup(twin: FixedTwin, plan: LookupPlan, values: dict) -> int:
-    table = twin.program.tables[plan.table]
-    return _interpolate(table.values, table.start, table.step_bits, values[plan.argument], twin.program.rounding, twin._flags)
-
-
-#: Plan type -> its integer evaluation (loads are read by the state machine, not here).
-_RULES: dict[type, Callable[[FixedTwin, Any, dict], int]] = {
-    ConstPlan: _const,
-    FusedPlan: _fused,
-    NegatePlan: _negate,
-    AbsPlan: _abs,
-    SignPlan: _sign,
-    SumPlan: _sum,
-    ProductPlan: _product,
-    QuotientPlan: _quotient,
-    MinMaxPlan: _min_max,
-    LookupPlan: _lookup,
-}
 
 
 @dataclass(frozen=True)
@@ -367,13 +270,13 @@ def headroom_report(twin: _Watching) -> RangeReport:
     tightest = "none"
     per_node = {}
     for index, node in enumerate(program.nodes):
-        if node.kind == "const" or twin.largest[index] == 0:
+        if node.kind == NodeKind.CONST or twin.largest[index] == 0:
             continue
         bits = math.log2(program.limit / twin.largest[index])
         per_node[index] = bits
         if bits < best:
             frac = program.fracs[index]
-            what = f"stored {_slot(node.ref)}" if node.kind == "load" else f"v{index}, {node.kind}"
+            what = f"stored {slot_of(node.ref)}" if node.kind == NodeKind.LOAD else f"v{index}, {node.kind}"
             best, tightest = bits, f"{what}, Q{program.word - 1 - frac}.{frac}"
     value, sample = twin.first_saturated or ("", None)
     return RangeReport(best, tightest, per_node=per_node, saturated_value=value, saturated_sample=sample)

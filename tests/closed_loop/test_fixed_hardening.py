@@ -251,7 +251,7 @@ def test_armv6m_product_is_bit_exact_with_the_twin(name, workdir):
 @pytest.mark.parametrize("rounding", ["nearest", "floor"])
 def test_armv6m_helpers_against_python(rounding, tmp_path):
     """NAME_mul and NAME_divide's ARMv6-M branches, called directly on the host with extreme and random operands."""
-    from sdpgen.fixedpoint.arithmetic import _divide
+    from sdpgen.fixedpoint.arithmetic import divide
 
     gcc = require("gcc")
     data = _spec({"word": 32, "rounding": rounding})
@@ -285,7 +285,7 @@ def test_armv6m_helpers_against_python(rounding, tmp_path):
     result = subprocess.run([str(tmp_path / "helpers")], input=lines, capture_output=True, text=True, check=True).stdout.split("\n")
     for (n, d), (a, b), line in zip(cases, factors, result):
         flags = [0]
-        expected = _divide(n, d, limit, rounding, flags)
+        expected = divide(n, d, limit, rounding, flags)
         q, status, product = (int(x) for x in line.split())
         assert (q, status) == (expected, flags[0]), (n, d)
         assert product == a * b, (a, b)

@@ -73,7 +73,7 @@ def test_sign_prints_as_two_comparisons_passing_zero_and_nan_through(real, suffi
 
 
 def test_sign_lowers_to_its_own_node_and_plan():
-    from sdpgen.fixedpoint.plans import SignPlan
+    from sdpgen.fixedpoint.rules import SignPlan
 
     program = fixed_spec(spec_from_mapping(_fixed_model("sign"), "f.toml"))
     signs = [index for index, node in enumerate(program.nodes) if node.kind == "sign"]
