@@ -53,6 +53,7 @@ class Helpers:
     lookup: bool
     min: bool
     max: bool
+    atan2: bool
 
 
 @dataclass(frozen=True)
@@ -129,8 +130,7 @@ def _tables(program: FixedProgram) -> tuple[TableArray, ...]:
     for index, table in enumerate(program.tables):
         if table is None:
             continue
-        frac = program.fracs[index]
-        argument_frac = program.fracs[program.nodes[index].operands[0]]
+        frac, argument_frac = table.value_frac, table.argument_frac
         tables.append(TableArray(
             name=f"{name}_table{index}",
             comment=(
@@ -253,7 +253,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         helpers=Helpers(
             up="up" in used, down="down" in used or "lookup" in used, mul="mul" in used, divide="divide" in used,
             long_divide="divide" in used and word == 32,
-            lookup="lookup" in used, min="min" in used, max="max" in used,
+            lookup="lookup" in used, min="min" in used, max="max" in used, atan2="atan2" in used,
         ),
     )
 

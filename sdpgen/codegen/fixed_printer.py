@@ -15,6 +15,7 @@ from typing import Any, Callable
 from ..fixedpoint import FixedProgram
 from ..fixedpoint.rules import (
     AbsPlan,
+    Atan2Plan,
     ConstPlan,
     FusedPlan,
     LoadPlan,
@@ -217,6 +218,18 @@ def _lookup(printer: FixedPrinter, plan: LookupPlan) -> str:
     )
 
 
+def _atan2(printer: FixedPrinter, plan: Atan2Plan) -> str:
+    printer.used.update(("atan2", "divide", "lookup"))
+    table = printer.program.tables[plan.table]
+    y = printer.scale(printer.wide_operand(plan.y), plan.align_y)  # to the common format: rounded right shifts
+    x = printer.scale(printer.wide_operand(plan.x), plan.align_x)
+    angle = (
+        f"{printer.name}_atan2({y}, {x}, {printer.name}_table{plan.table}, {len(table.values) - 1}, {table.step_bits}, "
+        f"{plan.ratio_bits}, {literal(plan.half_pi, 2 * printer.program.word)}, status)"
+    )
+    return printer.narrow(printer.scale(angle, plan.shift))
+
+
 #: Plan type -> its C expression (the plans in INLINE_PLANS have none).
 C_RULES: dict[type, Callable[[FixedPrinter, Any], str]] = {
     NegatePlan: _negate,
@@ -227,4 +240,5 @@ C_RULES: dict[type, Callable[[FixedPrinter, Any], str]] = {
     QuotientPlan: _quotient,
     MinMaxPlan: _min_max,
     LookupPlan: _lookup,
+    Atan2Plan: _atan2,
 }

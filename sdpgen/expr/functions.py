@@ -120,7 +120,7 @@ _REGISTRY = (
     _unary("asin", math.asin, np.arcsin),
     _unary("acos", math.acos, np.arccos),
     _unary("atan", math.atan, np.arctan, c_semantics=math.atan),
-    # atan2 has two arguments: no one-dimensional table, so fixed point refuses it
+    # atan2 has two arguments, so no one-dimensional table: a node kind of its own in fixed point (a table of atan on [0, 1])
     Function(name="atan2", min_args=2, max_args=2, strict=math.atan2, c_semantics=math.atan2, vector=np.arctan2,
              sympy="atan2", tabulated=False),
     _unary("sinh", math.sinh, np.sinh),

@@ -32,6 +32,7 @@ class NodeKind(StrEnum):
     MIN = "min"
     MAX = "max"
     FUNCTION = "function"  # a one-argument function, tabulated (Node.function; Node.value: a power's exponent)
+    ATAN2 = "atan2"  # atan2(y, x): operands y, x
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,9 @@
 
 :func:`lower_design` turns the design into a flat, hash-consed list of
 :class:`~.ir.Node`: loads of the state, constants, sums, products, quotients
-and negation from SymPy's Add, Mul and Pow, and every call a kind's rules
-lower (:meth:`~.rules.KindRules.lower_call`: abs, sign, min, max, the
-tabulated one-argument functions).
+and negation from SymPy's Add, Mul and Pow, and every call the rules of a
+kind lower (:meth:`~.rules.KindRules.lower_call`: abs, min, the tabulated
+one-argument functions, ...).
 """
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def lower_design(design: Design) -> Lowered:
     Raises
     ------
     DesignError
-        If an SDP uses something without a fixed-point form (``atan2``, a
+        If an SDP uses something without a fixed-point form (a power with a
         variable exponent).
     """
     model = design.model

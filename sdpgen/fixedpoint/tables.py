@@ -20,20 +20,22 @@ from .arithmetic import interpolate
 from .formats import frac_bits, to_integer, to_real
 from .ir import Node
 
-__all__ = ["FunctionTable", "make_table", "true_function", "describe_function"]
+__all__ = ["FunctionTable", "make_table", "interpolation_error", "true_function", "describe_function"]
 
 
 @dataclass(frozen=True)
 class FunctionTable:
     """A one-argument function tabulated on a power-of-two grid of its argument's integers."""
 
-    function: str  # what it replaces, for comments ("atan", "table0", "power 0.5")
+    function: str  # what it replaces, for comments ("atan(x)", "table0(x)", "x**0.5")
     start: int  # argument integer of entry 0
     step_bits: int  # entries are 2**step_bits argument integers apart
-    values: tuple[int, ...]  # function values in the node's format
+    values: tuple[int, ...]  # function values, with value_frac fraction bits
     low: float  # the real span covered
     high: float
     max_error: float  # largest |table - function| over the span, in real units
+    argument_frac: int  # fraction bits of the argument the table is indexed by
+    value_frac: int  # fraction bits of the values (a function node's own format)
 
 
 def true_function(design: Design, node: Node) -> Callable[[float], float]:
@@ -105,9 +107,19 @@ def make_table(design: Design, node: Node, arg_frac: int, low: float, high: floa
             ) from None
     frac = frac_bits(max([out_magnitude] + [abs(v) for v in values]), word)
     integers = tuple(to_integer(v, frac, word) for v in values)
-    # the largest error of the interpolated table, 8 points per interval
+    error = interpolation_error(function, integers, start, step_bits, arg_frac, frac, options.rounding, limit)
+    table = FunctionTable(
+        function=describe_function(node), start=start, step_bits=step_bits, values=integers,
+        low=points[0], high=points[-1], max_error=error, argument_frac=arg_frac, value_frac=frac,
+    )
+    return table, frac
+
+
+def interpolation_error(function: Callable[[float], float], values: tuple[int, ...], start: int, step_bits: int,
+                        arg_frac: int, frac: int, rounding: str, limit: int) -> float:
+    """The largest |interpolated table - function| in real units, 8 points per interval (the reachable ones)."""
     error = 0.0
-    for i in range(len(integers) - 1):
+    for i in range(len(values) - 1):
         for j in range(8):
             offset = (j << step_bits) // 8
             x_int = start + (i << step_bits) + offset
@@ -118,10 +130,6 @@ def make_table(design: Design, node: Node, arg_frac: int, low: float, high: floa
                 exact = function(x)
             except (ValueError, OverflowError, ZeroDivisionError):
                 continue
-            approx = to_real(interpolate(integers, start, step_bits, x_int, options.rounding, [0]), frac)
+            approx = to_real(interpolate(values, start, step_bits, x_int, rounding, [0]), frac)
             error = max(error, abs(approx - exact))
-    table = FunctionTable(
-        function=describe_function(node), start=start, step_bits=step_bits, values=integers,
-        low=points[0], high=points[-1], max_error=error,
-    )
-    return table, frac
+    return error

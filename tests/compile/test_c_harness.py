@@ -14,7 +14,7 @@ from sdpgen.spec import spec_from_mapping
 
 from tests.conftest import C_SOURCES, EXAMPLES, STRICT_FLAGS, require
 from tests.helpers.c_harness import models, run, write
-from tests.helpers.models import B_CROSSING, SEVERAL_FUNCTIONS
+from tests.helpers.models import ATAN2, B_CROSSING, SEVERAL_FUNCTIONS
 
 
 HARNESS = C_SOURCES / "harness.c"
@@ -108,12 +108,13 @@ FIXED_FUZZ = C_SOURCES / "fixed_fuzz.c"
 
 @pytest.mark.slow
 @pytest.mark.parametrize("word", [32, 16])
-@pytest.mark.parametrize("model_name", ["paper_example", "b_crosses_zero", "several", "identified_tables", "short_lag_prediction", "scheduled_fan"])
+@pytest.mark.parametrize("model_name", ["paper_example", "b_crosses_zero", "several", "angle", "identified_tables", "short_lag_prediction", "scheduled_fan"])
 def test_fixed_point_sanitizers_fuzz_100k_steps(word, model_name, tmp_path):
     """Extreme integer inputs: saturation, never signed overflow or an out-of-range shift (UBSan)."""
     model = {
         "b_crosses_zero": lambda: spec_from_mapping(B_CROSSING),
         "several": lambda: spec_from_mapping(SEVERAL_FUNCTIONS),
+        "angle": lambda: spec_from_mapping(ATAN2),
     }.get(model_name, lambda: sdpgen.load_model(EXAMPLES / f"{model_name}.toml"))()
     model = replace(model, codegen=replace(model.codegen, real="fixed", fixed=replace(model.codegen.fixed, word=word)))
     source = write(model, tmp_path, "fixed")

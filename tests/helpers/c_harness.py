@@ -10,7 +10,7 @@ from sdpgen.pipeline import generate
 from sdpgen.spec import spec_from_mapping, with_real
 
 from tests.conftest import EXAMPLES
-from tests.helpers.models import B_CROSSING, COULOMB, SEVERAL_FUNCTIONS
+from tests.helpers.models import ATAN2, B_CROSSING, COULOMB, SEVERAL_FUNCTIONS
 
 
 def models():
@@ -19,6 +19,7 @@ def models():
     yield spec_from_mapping(B_CROSSING)
     yield spec_from_mapping(SEVERAL_FUNCTIONS)
     yield spec_from_mapping(COULOMB)  # sign(): comparisons in every build
+    yield spec_from_mapping(ATAN2)  # atan2: NAME_atan2 in fixed point
     # lookup tables, predicted outputs and a measured signal
     for name in ("identified_tables", "short_lag_prediction", "scheduled_fan"):
         yield sdpgen.load_model(EXAMPLES / f"{name}.toml")

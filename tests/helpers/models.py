@@ -72,6 +72,21 @@ COULOMB = {
 }
 
 
+# atan2 of arguments whose signs all change in the run: every quadrant, and at rest the y = 0 edge
+# (atan2(0, 0.2)), the origin (atan2(0, 0)) and the x = 0 edge (atan2(-0.1, 0))
+ATAN2 = {
+    "name": "angle",
+    "model": {
+        "n": 2,
+        "delay": 1,
+        "a": ["-0.5 + 0.1*atan2(y[k-1], u[k-2] + 0.2)", "0.05*atan2(y[k-2], u[k-3])"],
+        "b": "1.0 + 0.2*atan2(u[k-2] - 0.1, y[k-1])",
+    },
+    "design": {"poles": [0.5, 0.4, 0.3]},
+    "simulation": {"steps": 160, "reference": [[0, 0.0], [10, 1.0], [60, -0.8], [110, 0.3]]},
+}
+
+
 MIXED = {
     "name": "mixed_model",
     "model": {

@@ -52,9 +52,9 @@ def test_fixed_options_defaults_and_signal_ranges():
     assert spec.codegen.fixed.range_of("y") is None
 
 
-def test_two_argument_function_has_no_fixed_point_form():
-    spec = spec_from_mapping(_spec(b="1.0 + 0.1*atan2(y[k-1], u[k-2] - 3)"), "m.toml")
-    with pytest.raises(DesignError, match=r"m\.toml: codegen\.real: function atan2 has no fixed-point form"):
+def test_variable_exponent_has_no_fixed_point_form():
+    spec = spec_from_mapping(_spec(b="1.5 + 0.1*(2 + y[k-1])**u[k-2]"), "m.toml")
+    with pytest.raises(DesignError, match=r"m\.toml: codegen\.real: a power with a variable exponent has no fixed-point form"):
         generate(spec)
 
 

@@ -23,8 +23,8 @@ from sdpgen.spec import spec_from_mapping
 #: What each kind's rules object must implement: one method per consumer.
 CONSUMERS = ("double", "format", "plan", "interval", "twin")
 
-#: Registry functions the fixed-point build refuses, with the reason (none may be refused silently).
-REFUSED: dict[str, str] = {"atan2": "two arguments: no one-dimensional table"}
+#: Registry functions the fixed-point build refuses, with the reason (none may be refused silently; none is today).
+REFUSED: dict[str, str] = {}
 
 
 def coverage_gaps(rules: dict, c_rules: dict, inline: tuple = INLINE_PLANS, functions: dict = FUNCTIONS) -> list[str]:
@@ -96,7 +96,8 @@ EVERY_KIND = {
         "n": 2,
         "delay": 1,
         "a": ["-0.5 + 0.1*y[k-1]**2", "0.05*abs(u[k-2]) - 0.02*sign(y[k-1] - 0.25)"],
-        "b": "1 + 0.1*atan(y[k-1]) + 0.05*min(-y[k-1], 0.5) + 0.05*max(u[k-2], -0.5) + 0.1/(2 + y[k-1]**2)",
+        "b": "1 + 0.1*atan(y[k-1]) + 0.05*min(-y[k-1], 0.5) + 0.05*max(u[k-2], -0.5) + 0.1/(2 + y[k-1]**2)"
+             " + 0.05*atan2(y[k-1], u[k-2])",
     },
     "design": {"poles": [0.3, 0.2, 0.1]},
     "codegen": {"real": "fixed"},
@@ -116,7 +117,7 @@ def test_one_model_reaches_every_kind_through_every_consumer():
     intervals = interval_ranges(program)
     assert len(intervals) == len(program.nodes)
     source = generate_fixed_sources(program).source
-    for needed in ("kinds_lookup(", "kinds_divide(", "kinds_min(", "kinds_max(", " < 0 ? "):
+    for needed in ("kinds_lookup(", "kinds_divide(", "kinds_min(", "kinds_max(", "kinds_atan2(", " < 0 ? "):
         assert needed in source, needed
     twin = FixedTwin(spec, program)
     assert len({twin.step(0.2 * k - 0.5, 1.0) for k in range(8)}) > 1

@@ -34,11 +34,9 @@ def _fixed_model(name: str) -> dict:
 def test_every_registered_function_reaches_the_fixed_point_consumers(name):
     # lowering, formats, plans, the twin and the fixed-point C printer all read the registry
     spec = spec_from_mapping(_fixed_model(name), "f.toml")
-    if name == "atan2":  # two arguments: no one-dimensional table
-        with pytest.raises(sdpgen.DesignError, match=r"^f.toml: codegen.real: function atan2 has no fixed-point form"):
-            fixed_spec(spec)
-        return
     program = fixed_spec(spec)
+    if not FUNCTIONS[name].tabulated:  # exact or two-argument: a node kind of its own, named as the function
+        assert name in {node.kind for node in program.nodes}
     sources = generate_fixed_sources(program)
     assert "f_step(" in sources.source
     twin = FixedTwin(spec, program)

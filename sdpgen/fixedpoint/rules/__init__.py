@@ -18,12 +18,13 @@ a helper in ``templates/fixed.c.j2`` if it needs one).
 Modules: :mod:`.base` (the interface, the shared plans, what the rules read),
 :mod:`.values` (load, const), :mod:`.operations` (sum, product, quotient,
 negate), :mod:`.comparisons` (abs, sign, min, max), :mod:`.lookups`
-(one-argument functions by table).
+(one-argument functions by table), :mod:`.atan2` (atan2).
 """
 
 from __future__ import annotations
 
 from ..ir import NodeKind
+from .atan2 import Atan2Plan, Atan2Rules
 from .base import ConstPlan, FormatContext, FusedPlan, Interval, KindRules, LoadPlan, Plan, PlanContext
 from .comparisons import AbsPlan, AbsRules, Aligned, MinMaxPlan, MinMaxRules, SignPlan, SignRules
 from .lookups import FunctionRules, LookupPlan
@@ -43,7 +44,7 @@ from .values import ConstRules, LoadRules
 __all__ = [
     "RULES", "KindRules", "FormatContext", "PlanContext", "Interval", "Plan", "PLAN_TYPES",
     "LoadPlan", "ConstPlan", "FusedPlan", "SumTerm", "SumPlan", "ProductPlan", "QuotientPlan", "NegatePlan",
-    "AbsPlan", "SignPlan", "Aligned", "MinMaxPlan", "LookupPlan",
+    "AbsPlan", "SignPlan", "Aligned", "MinMaxPlan", "LookupPlan", "Atan2Plan",
 ]
 
 #: Every node kind's rules (min and max share one object).
@@ -51,7 +52,7 @@ RULES: dict[NodeKind, KindRules] = {
     kind: rules
     for rules in (
         LoadRules(), ConstRules(), SumRules(), ProductRules(), QuotientRules(), NegateRules(),
-        AbsRules(), SignRules(), MinMaxRules(), FunctionRules(),
+        AbsRules(), SignRules(), MinMaxRules(), FunctionRules(), Atan2Rules(),
     )
     for kind in rules.kinds
 }
