@@ -20,8 +20,8 @@ from sdpgen.fixedpoint.rules import PLAN_TYPES, RULES, KindRules, SignRules
 from sdpgen.pipeline import fixed_spec
 from sdpgen.spec import spec_from_mapping
 
-#: What each kind's rules object must implement: one method per consumer.
-CONSUMERS = ("double", "format", "plan", "interval", "twin")
+#: What each kind's rules object must implement: one method per consumer (a consumer added to KindRules is added here).
+CONSUMERS = tuple(sorted(KindRules.__abstractmethods__))
 
 #: Registry functions the fixed-point build refuses, with the reason (none may be refused silently; none is today).
 REFUSED: dict[str, str] = {}
@@ -55,6 +55,7 @@ def coverage_gaps(rules: dict, c_rules: dict, inline: tuple = INLINE_PLANS, func
 
 
 def test_every_kind_has_every_rule_and_every_plan_its_c():
+    assert CONSUMERS == ("double", "format", "interval", "plan", "twin")  # none with a default a kind could silently inherit
     assert coverage_gaps(RULES, C_RULES) == []
     assert set(PLAN_TYPES) <= set(C_RULES) | set(INLINE_PLANS)
 
