@@ -17,7 +17,7 @@ from .fixed_printer import FixedPrinter, literal, power_literal
 from .render import GeneratedSources, render
 from .routine import InputLimits, Routine, Statement, design_summary, shared_fields, start_of
 
-__all__ = ["FixedFormat", "FixedTable", "Helpers", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
+__all__ = ["FixedFormat", "TableArray", "Helpers", "FixedRoutine", "fixed_routine", "generate_fixed_sources"]
 
 
 @dataclass(frozen=True)
@@ -33,8 +33,8 @@ class FixedFormat:
 
 
 @dataclass(frozen=True)
-class FixedTable:
-    """One function table: its values in the node's format."""
+class TableArray:
+    """One function table as a C array: its name, its comment and its values (in the node's format) as literals."""
 
     name: str  # C array name
     comment: str
@@ -53,6 +53,7 @@ class Helpers:
     lookup: bool
     min: bool
     max: bool
+    atan2: bool
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class FixedRoutine(Routine):
     nearest: bool  # shifts round half up and divisions half away from zero (else floor and truncation)
     formats: tuple[FixedFormat, ...]  # y, r, u, then the measured signals
     slot_lines: tuple[str, ...]  # the Q format of every stored value, for the header
-    tables: tuple[FixedTable, ...]
+    tables: tuple[TableArray, ...]
     law_statements: tuple[Statement, ...]  # NAME_step: the numerator's nodes
     quotient: str  # C expression of u_k (the one division of the law)
     helpers: Helpers
@@ -123,15 +124,14 @@ def _gains_statements(program: FixedProgram, printer: FixedPrinter) -> tuple[Sta
     return tuple(statements)
 
 
-def _tables(program: FixedProgram) -> tuple[FixedTable, ...]:
+def _tables(program: FixedProgram) -> tuple[TableArray, ...]:
     name, word = program.design.model.name, program.word
     tables = []
     for index, table in enumerate(program.tables):
         if table is None:
             continue
-        frac = program.fracs[index]
-        argument_frac = program.fracs[program.nodes[index].operands[0]]
-        tables.append(FixedTable(
+        frac, argument_frac = table.value_frac, table.argument_frac
+        tables.append(TableArray(
             name=f"{name}_table{index}",
             comment=(
                 f"{table.function} on [{table.low:.6g}, {table.high:.6g}]: {len(table.values)} entries 2^{table.step_bits} "
@@ -253,7 +253,7 @@ def fixed_routine(program: FixedProgram) -> FixedRoutine:
         helpers=Helpers(
             up="up" in used, down="down" in used or "lookup" in used, mul="mul" in used, divide="divide" in used,
             long_divide="divide" in used and word == 32,
-            lookup="lookup" in used, min="min" in used, max="max" in used,
+            lookup="lookup" in used, min="min" in used, max="max" in used, atan2="atan2" in used,
         ),
     )
 
