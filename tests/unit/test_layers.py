@@ -167,12 +167,7 @@ def test_every_subpackage_ships_in_the_wheel():
 # identification, target) still import from a sibling: each goes when its module makes the
 # name public or moves it; the list may only shrink.
 PRIVATE_IMPORTS_LEFT = frozenset({
-    "sdpgen/fixedpoint/plans.py: _slot", "sdpgen/fixedpoint/plans.py: _ScalingRun", "sdpgen/fixedpoint/plans.py: _make_table",
-    "sdpgen/fixedpoint/scaling.py: _Machine", "sdpgen/fixedpoint/tables.py: _interpolate",
-    "sdpgen/fixedpoint/tables.py: _describe_function", "sdpgen/fixedpoint/tables.py: _true_function",
-    "sdpgen/fixedpoint/twin.py: _divide", "sdpgen/fixedpoint/twin.py: _down", "sdpgen/fixedpoint/twin.py: _interpolate",
-    "sdpgen/fixedpoint/twin.py: _narrow", "sdpgen/fixedpoint/twin.py: _scale", "sdpgen/fixedpoint/twin.py: _slot",
-    "sdpgen/fixedpoint/twin.py: _Machine", "sdpgen/identification/tables.py: _series",
+    "sdpgen/identification/tables.py: _series",
 })
 
 
