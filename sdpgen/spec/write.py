@@ -7,9 +7,10 @@ spec; :mod:`sdpgen.writer` puts it on disk.
 from __future__ import annotations
 
 import json
+from typing import Sequence
 
 from ..expr import Expr, Number, format_expression, tables_in
-from .schema import ModelSection, Spec
+from .schema import CodegenSection, ModelSection, Spec
 
 __all__ = ["model_file_text"]
 
@@ -32,8 +33,14 @@ def _entry(tree: Expr, text: str) -> str:
     return _toml_string(text)
 
 
-def model_file_text(spec: Spec) -> str:
-    """The model file of ``model`` as TOML text (what ``sdpgen linearize`` writes)."""
+def model_file_text(spec: Spec, *, header: Sequence[str] | None = None, defaults: bool = True) -> str:
+    """The model file of ``spec`` as TOML text (what ``sdpgen linearize`` and ``sdpgen identify`` write).
+
+    ``header``: the comment lines at the top, without their ``#`` (None: the line
+    ``linearize`` writes). ``defaults``: also write ``b_min`` at its default value
+    (a copy of a loaded model keeps every setting in view; a new file, such as
+    identify's, leaves it to the reader).
+    """
 
     def section(label: str, part: ModelSection) -> list[str]:
         lines = [f"[{label}]", f"n = {part.n}", f"delay = {part.delay}"]
@@ -45,7 +52,8 @@ def model_file_text(spec: Spec) -> str:
         return lines + [""]
 
     options = spec.codegen
-    lines = [f"# written by sdpgen linearize from {spec.source}", "format = 1", f"name = {_toml_string(spec.name)}"]
+    comments = [f"written by sdpgen linearize from {spec.source}"] if header is None else list(header)
+    lines = [f"# {line}" for line in comments] + ["format = 1", f"name = {_toml_string(spec.name)}"]
     if spec.sample_time is not None:
         lines.append(f"sample_time = {spec.sample_time!r}")
     lines.append("")
@@ -53,7 +61,9 @@ def model_file_text(spec: Spec) -> str:
     lines += ["[design]", "poles = [" + ", ".join(_pole_text(pole) for pole in spec.design.poles) + "]"]
     if spec.design.future_outputs != "error":
         lines.append(f"future_outputs = {_toml_string(spec.design.future_outputs)}")
-    lines += ["", "[codegen]", f"real = {_toml_string(options.real)}", f"b_min = {options.b_min!r}"]
+    lines += ["", "[codegen]", f"real = {_toml_string(options.real)}"]
+    if defaults or options.b_min != CodegenSection.b_min:
+        lines.append(f"b_min = {options.b_min!r}")
     for key in ("u_min", "u_max", "du_max"):
         if getattr(options, key) is not None:
             lines.append(f"{key} = {getattr(options, key)!r}")
