@@ -23,6 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from sdpgen.identification.data import log_from_arrays  # noqa: E402
 from sdpgen.identification.identify import identify  # noqa: E402
 from sdpgen.identification.tables import free_run  # noqa: E402
 
@@ -44,9 +45,10 @@ def heldout_rmse(result, u, y, cut: int) -> tuple[float, float]:
     sdps = result.sdps
     values = [t.v[None, :] for t in sdps]
     limits = getattr(result, "limits", (None, None))
-    whole = free_run(result.structure, sdps, values, y, u, {}, (1, len(y)), limits=limits)[0, 0]
+    whole = free_run(result.structure, sdps, values, log_from_arrays(u, y), segments=(1, len(y)), limits=limits)[0, 0]
     L = result.structure.start
-    tail = free_run(result.structure, sdps, values, y[cut - L:], u[cut - L:], {}, (1, len(y) - cut + L), limits=limits)[0, 0][L:]
+    tail = free_run(result.structure, sdps, values, log_from_arrays(u[cut - L:], y[cut - L:]), segments=(1, len(y) - cut + L),
+                    limits=limits)[0, 0][L:]
     return float(np.sqrt(np.mean((whole[cut:] - y[cut:]) ** 2))), float(np.sqrt(np.mean((tail - y[cut:]) ** 2)))
 
 

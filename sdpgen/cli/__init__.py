@@ -25,8 +25,7 @@ from ..spec import load_spec
 from .analysis_commands import add_linearize, add_montecarlo, add_scan, add_simulate
 from .codes import EXIT_BAD_INPUT, EXIT_BUILD_FAILED, EXIT_INTERNAL_ERROR, EXIT_OK, EXIT_OUT_OF_TOLERANCE
 from .controller_commands import add_generate, add_show, add_verify
-from .identification_commands import add_validate
-from .identify_command import add_identify
+from .identification_commands import add_identify, add_validate
 from .project_commands import add_cmake_dir, add_examples, add_init
 from .prove_command import add_prove
 

@@ -36,9 +36,10 @@ from ..expr.parse import SHORT, excerpt, short
 from ..spec.files import FileRefused, read_limited
 from ..spec.schema import MAX_DATA_FILE
 
-__all__ = ["Log", "read_log", "log_from_arrays", "MIN_SAMPLES", "MAX_DATA_FILE"]
+__all__ = ["Log", "read_log", "log_from_arrays", "float_vector", "MIN_SAMPLES", "MAX_DATA_FILE"]
 
-#: The fewest samples a record may have (after missing rows at its ends are dropped).
+#: The fewest samples a record may have (after missing rows at its ends are dropped);
+#: identification asks for more (:data:`sdpgen.identification.identify.MIN_IDENTIFICATION_SAMPLES`).
 MIN_SAMPLES = 20
 
 _FINITE = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
@@ -69,6 +70,19 @@ class Log:
 
     def __len__(self) -> int:
         return len(self.y)
+
+    def series(self, name: str) -> np.ndarray:
+        """The samples of one logged quantity: ``"y"``, ``"u"`` or a measured signal's name."""
+        if name == "y":
+            return self.y
+        if name == "u":
+            return self.u
+        return self.signals[name]
+
+    def head(self, samples: int) -> Log:
+        """The record's first ``samples`` samples (a fit on part of the record), the same source."""
+        return Log(source=self.source, u=self.u[:samples], y=self.y[:samples],
+                   signals={name: values[:samples] for name, values in self.signals.items()}, rows=self.rows[:samples])
 
 
 def read_log(path: str | Path, signals: Sequence[str] = ()) -> Log:
@@ -122,15 +136,7 @@ def log_from_arrays(u: Iterable[float], y: Iterable[float], signals: Mapping[str
     """
     given = dict(signals or {})
     names = _requested(source, tuple(given))
-    arrays = []
-    for name, values in zip(names, [u, y, *given.values()]):
-        try:
-            array = np.array(values, dtype=float)
-        except (TypeError, ValueError):
-            raise SpecError(located(source, name, "not numbers (expected a sequence of floats)")) from None
-        if array.ndim != 1:
-            raise SpecError(located(source, name, f"not a sequence (expected a 1-D array, got {array.ndim} dimensions)"))
-        arrays.append(array)
+    arrays = [float_vector(source, name, values) for name, values in zip(names, [u, y, *given.values()])]
     if len({len(array) for array in arrays}) > 1:
         lengths = ", ".join(f"{name} {len(array)}" for name, array in zip(names, arrays))
         raise SpecError(located(source, "", f"arrays of different lengths (expected one length, got {lengths})"))
@@ -139,6 +145,19 @@ def log_from_arrays(u: Iterable[float], y: Iterable[float], signals: Mapping[str
             index = int(np.flatnonzero(np.isinf(array))[0])
             raise SpecError(located(source, f"sample {index}", f"{name} is not finite (expected a finite number or NaN for missing, got {array[index]!r})"))
     return _checked_log(source, names, arrays, np.arange(len(arrays[0])), "sample")
+
+
+def float_vector(source: str, name: str, values: object, length: int | None = None) -> np.ndarray:
+    """``values`` as a new 1-D float array (``length`` values when given), or one ``SpecError`` line naming ``name``."""
+    try:
+        array = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise SpecError(located(source, name, "not numbers (expected a sequence of floats)")) from None
+    if array.ndim != 1:
+        raise SpecError(located(source, name, f"not a sequence (expected a 1-D array, got {array.ndim} dimensions)"))
+    if length is not None and len(array) != length:
+        raise SpecError(located(source, name, f"wrong length (expected {length} values, one per sample of u, got {len(array)})"))
+    return array
 
 
 def _requested(source: str, signals: Sequence[str]) -> tuple[str, ...]:

@@ -1,13 +1,16 @@
 """``identify``: from logged u, y (and measured signals) to a complete SDP model file.
 
-Stage (a) (:mod:`.estimate`) on the structures of the search (:mod:`.search`);
+Stage (a), the estimator named by ``kind`` (:mod:`.estimators`, the default
+backfitting of :mod:`.backfitting`), on the structures of the search (:mod:`.search`);
 stage (b) (:mod:`.tables`) on the best-ranked structure of each n (up to
 FINAL_CANDIDATES = 4), fitted on the first 2/3 of the record; the one written
 simulates the held-out last third best, with parsimony: the smallest n within
 10 % of the best held-out simulation RMSE (or within 1 % of std(y)), refitted
 on the whole record (control design needs a model that simulates well, and
 stage (a) ranks with unrefined tables). Nothing the user wrote is evaluated as code:
-``--sdp`` values go through the model file's expression parser.
+``--sdp`` values go through the model file's expression parser. The options are
+one frozen dataclass (:class:`~.options.IdentifyOptions`); the file is written by
+the model file's one writer (:mod:`.model_file`).
 
 Output saturation (:func:`output_limits`): when the record's largest (smallest)
 y recurs exactly on at least SATURATION_FRACTION = 1 % of the samples and at
@@ -23,30 +26,36 @@ from __future__ import annotations
 
 import time
 import tomllib
-from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping, Sequence, Unpack
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import SpecError, UsageError
 from ..expr import Signal, parse_expression
 from ..spec import spec_from_mapping
-from .estimate import KINDS, SdpCurve, Structure, backfit
-from .model_text import default_poles, model_text
-from .search import Candidate, search, simulation_error, split_point
-from .tables import NO_LIMITS, Limits, TableSdp, free_run, refine
+from .data import Log
+from .estimators import estimator
+from .fit import FitOptions, SdpCurve, SdpEstimate
+from .model_file import default_poles, model_file
+from .options import IdentifyKeywords, IdentifyOptions, SdpChoice
+from .search import N_RANGE, Candidate, Fitting, search, simulation_error, split_point
+from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var
+from .tables import RefinedTables, TableSdp, free_run, refine
 
-__all__ = ["Identification", "identify", "identify_log", "parse_sdp", "parse_poles", "output_limits", "FINAL_CANDIDATES"]
+__all__ = [
+    "Identification", "IdentifyOptions", "identify", "identify_log", "parse_sdp", "parse_poles", "output_limits",
+    "FINAL_CANDIDATES", "MIN_IDENTIFICATION_SAMPLES",
+]
 
 FINAL_CANDIDATES = 4
 PARSIMONY = 0.1
 NOISE_FLOOR = 0.01
-MIN_SAMPLES = 30
+MIN_IDENTIFICATION_SAMPLES = 30  # identify's floor, above a log's (data.MIN_SAMPLES): the search needs more (search.search)
 SATURATION_FRACTION = 0.01
 SATURATION_SAMPLES = 3
 SATURATION_RATIO = 3.0
-
-Var = tuple[str, int]
 
 
 @dataclass
@@ -60,7 +69,7 @@ class Identification:
     sdps: list[TableSdp]
     poles: list[complex]
     figures: dict[str, Any] = field(default_factory=dict)
-    limits: Limits = NO_LIMITS  # (y_min, y_max) written into [model]: the output saturation, None where there is none
+    limits: OutputLimits = NO_OUTPUT_LIMITS  # (y_min, y_max) written into [model]: the output saturation, None where there is none
 
     def ranking_text(self, limit: int = 10) -> str:
         lines = ["rank  held-out sim. RMSE  pred. RMSE    P   edf  structure (stage (a) on the first 2/3, tables not refined)"]
@@ -105,14 +114,14 @@ def parse_poles(text: str) -> list[complex]:
     return poles
 
 
-def output_limits(y) -> Limits:
+def output_limits(y: ArrayLike) -> OutputLimits:
     """(y_min, y_max): the output saturation the record shows (module docstring), None on a side without one."""
     y = np.asarray(y, dtype=float).ravel()
     values, counts = np.unique(y, return_counts=True)
     needed = max(SATURATION_SAMPLES, SATURATION_FRACTION * len(y))
 
     if len(values) < 2:
-        return NO_LIMITS
+        return NO_OUTPUT_LIMITS
     most = float(np.max(counts[1:-1])) if len(values) > 2 else 0.0  # the most frequent value between the extremes
 
     def saturated(index: int) -> float | None:
@@ -121,8 +130,9 @@ def output_limits(y) -> Limits:
     return saturated(0), saturated(len(values) - 1)
 
 
-def _limits(y, detect: bool, y_min: float | None, y_max: float | None) -> tuple[Limits, Limits]:
+def _limits(y: np.ndarray, options: IdentifyOptions) -> tuple[OutputLimits, OutputLimits]:
     """(the limits used, the detected ones): forced values win over detected ones, each side on its own."""
+    y_min, y_max = options.y_min, options.y_max
     for label, value, ok in (("--y-min", y_min, lambda v: v <= float(np.min(y))), ("--y-max", y_max, lambda v: v >= float(np.max(y)))):
         if value is None:
             continue
@@ -133,7 +143,7 @@ def _limits(y, detect: bool, y_min: float | None, y_max: float | None) -> tuple[
             relation = "<=" if label == "--y-min" else ">="
             value_at = float(np.min(y)) if label == "--y-min" else float(np.max(y))
             raise UsageError(f"{label}: the record passes it (expected {relation} {extreme} = {value_at!r}, got {float(value)!r})")
-    detected = output_limits(y) if detect else NO_LIMITS
+    detected = output_limits(y) if options.detect_limits else NO_OUTPUT_LIMITS
     low = float(y_min) if y_min is not None else detected[0]
     high = float(y_max) if y_max is not None else detected[1]
     if low is not None and high is not None and not low < high:
@@ -141,13 +151,14 @@ def _limits(y, detect: bool, y_min: float | None, y_max: float | None) -> tuple[
     return (low, high), detected
 
 
-def _check_data(u, y, signals) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+def _checked_log(u: ArrayLike, y: ArrayLike, signals: Mapping[str, ArrayLike] | None, source: str) -> Log:
+    """The record as a :class:`Log`, after identify's rules: equal lengths, enough samples, finite, an exciting input."""
     u = np.asarray(u, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
     if len(u) != len(y):
         raise SpecError(f"u and y differ in length (expected equal, got {len(u)} and {len(y)})")
-    if len(y) < MIN_SAMPLES:
-        raise SpecError(f"too few samples (expected at least {MIN_SAMPLES}, got {len(y)})")
+    if len(y) < MIN_IDENTIFICATION_SAMPLES:
+        raise SpecError(f"too few samples (expected at least {MIN_IDENTIFICATION_SAMPLES}, got {len(y)})")
     out = {}
     for name, values in (signals or {}).items():
         values = np.asarray(values, dtype=float).ravel()
@@ -159,11 +170,32 @@ def _check_data(u, y, signals) -> tuple[np.ndarray, np.ndarray, dict[str, np.nda
             raise SpecError(f"{name}: non-finite samples (expected finite numbers, got NaN or inf at sample {int(np.argmin(np.isfinite(values)))})")
     if np.ptp(u) <= 1e-12 * max(1.0, float(np.max(np.abs(u)))):
         raise SpecError("u does not excite the plant (expected a varying input, got a constant)")
-    return u, y, out
+    return Log(source=source, u=u, y=y, signals=out, rows=np.arange(len(y)))
 
 
-def _fixed_states(sdp, signal_names) -> dict[str, Var]:
-    fixed: dict[str, Var] = {}
+@dataclass(frozen=True)
+class _StructureChoice:
+    """What the search may try: the given n and delay, the scheduling variables fixed by ``sdp``."""
+
+    n: int | None  # None: searched
+    delay: int | None  # None: searched
+    fixed: dict[str, Var | None]  # SDP name -> its scheduling variable (None: constant), as given
+    at_least: int | None  # without n: the largest a-parameter named in ``sdp`` (the search starts there)
+
+
+def _structure_choice(options: IdentifyOptions, signal_names: tuple[str, ...]) -> _StructureChoice:
+    """The structure options checked: n and delay integers >= 1, the fixed states known and causal."""
+    n, delay = options.n, options.delay
+    for label, value in (("n", n), ("delay", delay)):
+        if value is not None and (not isinstance(value, (int, np.integer)) or value < 1):
+            raise UsageError(f"--{label}: expected an integer >= 1, got {value!r:.20}")
+    fixed = _fixed_states(options.sdp, signal_names)
+    orders = _allowed(fixed, n, delay)
+    return _StructureChoice(n, delay, fixed, None if n is not None or not orders else max(orders))
+
+
+def _fixed_states(sdp: SdpChoice | None, signal_names: tuple[str, ...]) -> dict[str, Var | None]:
+    fixed: dict[str, Var | None] = {}
     items = sdp.items() if isinstance(sdp, Mapping) else (parse_sdp(t, signal_names) for t in (sdp or ()))
     for name, state in items:
         if isinstance(state, str):
@@ -174,8 +206,8 @@ def _fixed_states(sdp, signal_names) -> dict[str, Var]:
     return fixed
 
 
-def _allowed(fixed: dict[str, Var], n: int | None, delay: int | None) -> tuple[int | None, list[int] | None]:
-    """Check the fixed states' causality for a given delay."""
+def _allowed(fixed: dict[str, Var | None], n: int | None, delay: int | None) -> list[int]:
+    """Check the fixed states' causality for a given delay; the orders m of the a_m named."""
     if delay is not None:
         for name, state in fixed.items():
             if state is None:
@@ -187,50 +219,63 @@ def _allowed(fixed: dict[str, Var], n: int | None, delay: int | None) -> tuple[i
     orders = [int(name[1:]) for name in fixed if name != "b"]
     if n is not None and orders and max(orders) > n:
         raise UsageError(f"--sdp: a{max(orders)} names more a-parameters than n (expected a1..a{n})")
-    return n, orders
+    return orders
 
 
-def identify(u, y, *, signals: Mapping[str, Any] | None = None, n: int | None = None, delay: int | None = None,
-             sdp: Mapping[str, Any] | Sequence[str] | None = None, name: str = "identified",
-             poles: Sequence[complex] | str | None = None, source: str = "<memory>", kind: str = "RW",
-             detect_limits: bool = True, y_min: float | None = None, y_max: float | None = None) -> Identification:
+def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | None = None, source: str = "<memory>",
+             options: IdentifyOptions | None = None, **keywords: Unpack[IdentifyKeywords]) -> Identification:
     """Identify an SDP model from u, y (and measured signals) and write its model file text.
 
-    ``detect_limits`` looks for an output saturation in y (:func:`output_limits`);
-    ``y_min``/``y_max`` force a limit on that side (they must not cut the record).
-    The limits found or given are written into ``[model]`` and clamp every free run.
+    The options are :class:`~sdpgen.identification.options.IdentifyOptions`,
+    given as ``options`` or as keywords of the same names (keywords win):
+    ``n``, ``delay``, ``sdp``, ``name``, ``poles``, ``kind`` (the estimator,
+    a name in :data:`~sdpgen.identification.estimators.ESTIMATORS`),
+    ``detect_limits`` (look for an output saturation in y, :func:`output_limits`),
+    ``y_min``/``y_max`` (force a limit on that side; they must not cut the record),
+    ``sample_time`` and ``units`` (written into the file). The limits found
+    or given are written into ``[model]`` and clamp every free run.
+
+    Raises
+    ------
+    SpecError
+        Bad data (lengths, too few samples, non-finite values, a constant input),
+        or a model that breaks a model file's rule.
+    UsageError
+        Bad options.
     """
     started = time.perf_counter()
-    u, y, signals = _check_data(u, y, signals)
-    limits, detected = _limits(y, detect_limits, y_min, y_max)
-    if kind not in KINDS:
-        raise UsageError(f"kind: expected one of {', '.join(KINDS)}, got {str(kind)[:20]!r}")
-    for label, value in (("n", n), ("delay", delay)):
-        if value is not None and (not isinstance(value, (int, np.integer)) or value < 1):
-            raise UsageError(f"--{label}: expected an integer >= 1, got {value!r:.20}")
-    fixed = _fixed_states(sdp, tuple(signals))
-    _, orders = _allowed(fixed, n, delay)
-    ns = None if n is not None or not orders else max(orders)
-    ranking = _ranking(y, u, signals, n, delay, fixed, kind, ns, limits)
+    chosen = replace(options or IdentifyOptions(), **keywords)
+    return _identify(_checked_log(u, y, signals, source), chosen, started)
+
+
+def identify_log(log: Log, options: IdentifyOptions | None = None, **keywords: Unpack[IdentifyKeywords]) -> Identification:
+    """:func:`identify` on a :class:`~sdpgen.identification.data.Log` (fields source, u, y, signals)."""
+    return identify(log.u, log.y, signals=log.signals, source=log.source, options=options, **keywords)
+
+
+def _identify(log: Log, options: IdentifyOptions, started: float) -> Identification:
+    """The identification of the module docstring, on a checked record."""
+    limits, detected = _limits(log.y, options)
+    fitting = Fitting(estimator(options.kind), limits)
+    choice = _structure_choice(options, tuple(log.signals))
+    ranking = _ranking(log, choice, fitting)
     searched = time.perf_counter()
-    chosen, score, finals = _final_choice(y, u, signals, ranking, kind, limits)
+    chosen, score, finals = _final_choice(log, ranking, fitting)
     structure = chosen.structure
-    stage_a = backfit(y, u, signals, structure, kind=kind)
-    stage_b = refine(stage_a, y, u, signals, limits=limits)
-    medians = {"y": float(np.median(y)), "u": float(np.median(u)), **{k: float(np.median(v)) for k, v in signals.items()}}
-    if isinstance(poles, str):
-        poles = parse_poles(poles)
-    chosen_poles = [complex(p) for p in poles] if poles is not None else default_poles(structure, stage_b.sdps, medians)
-    figures = _figures(y, u, signals, structure, stage_a, stage_b, chosen, score, limits)
+    estimate = fitting.estimator(log, structure, FitOptions())
+    tables = refine(estimate, log, limits=limits)
+    medians = {name: float(np.median(log.series(name))) for name in ("y", "u", *log.signals)}
+    poles = parse_poles(options.poles) if isinstance(options.poles, str) else options.poles
+    chosen_poles = [complex(p) for p in poles] if poles is not None else default_poles(structure, tables.sdps, medians)
+    figures = _figures(log, estimate, tables, chosen, score, limits)
     figures.update(seconds_search=searched - started, seconds=time.perf_counter() - started,
                    final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value} for value, c in finals],
                    y_min=limits[0], y_max=limits[1], y_min_detected=detected[0], y_max_detected=detected[1],
-                   samples_at_y_min=_at(y, limits[0]), samples_at_y_max=_at(y, limits[1]))
-    header = _header(source, len(y), structure, figures, poles is None, chosen_poles)
-    text = model_text(name=name, structure=structure, sdps=stage_b.sdps, poles=chosen_poles, y=y,
-                      signal_levels={k: medians[k] for k in signals}, header=header, limits=limits)
-    spec_from_mapping(tomllib.loads(text), source=f"model identified from {source}")  # it must read back
-    return Identification(text, structure, ranking, stage_a.curves, stage_b.sdps, chosen_poles, figures, limits)
+                   samples_at_y_min=_at(log.y, limits[0]), samples_at_y_max=_at(log.y, limits[1]))
+    header = _header(log, structure, figures, poles is None, chosen_poles)
+    text = model_file(log, tables, chosen_poles, limits, options, header)
+    spec_from_mapping(tomllib.loads(text), source=f"model identified from {log.source}")  # it must read back
+    return Identification(text, structure, ranking, estimate.curves, tables.sdps, chosen_poles, figures, limits)
 
 
 def _at(y: np.ndarray, limit: float | None) -> int:
@@ -238,13 +283,14 @@ def _at(y: np.ndarray, limit: float | None) -> int:
     return 0 if limit is None else int(np.count_nonzero(y == limit))
 
 
-def _final_choice(y, u, signals, ranking, kind, limits=NO_LIMITS) -> tuple[Candidate, float, list[tuple[float, Candidate]]]:
+def _final_choice(log: Log, ranking: list[Candidate], fitting: Fitting) -> tuple[Candidate, float, list[tuple[float, Candidate]]]:
     """Of the best structure of each n, the one whose refined tables (fitted on the first part)
     simulate the held-out part best, with parsimony (module docstring)."""
     if len(ranking) == 1:
         return ranking[0], ranking[0].criterion, []
+    y = log.y
     cut = split_point(len(y))
-    head = {k: v[:cut] for k, v in signals.items()}
+    head = log.head(cut)
     finals: list[Candidate] = []
     for candidate in ranking:  # the best of each n, so that parsimony has a choice
         if all(c.structure.n != candidate.structure.n for c in finals):
@@ -253,8 +299,8 @@ def _final_choice(y, u, signals, ranking, kind, limits=NO_LIMITS) -> tuple[Candi
     start = max(c.structure.start for c in finals)
     scores = []
     for candidate in finals:
-        stage_b = refine(backfit(y[:cut], u[:cut], head, candidate.structure, kind=kind), y[:cut], u[:cut], head, limits=limits)
-        error = simulation_error(candidate.structure, stage_b.sdps, y, u, signals, start, limits)[cut - start:]
+        tables = refine(fitting.estimator(head, candidate.structure, FitOptions()), head, limits=fitting.limits)
+        error = simulation_error(log, candidate.structure, tables.sdps, start, fitting.limits)[cut - start:]
         scores.append((float(np.sqrt(np.mean(error ** 2))), candidate))
     best = min(score for score, _ in scores)
     # parsimony for control: the smallest n (then the fewest parameters) within PARSIMONY of the best
@@ -265,17 +311,11 @@ def _final_choice(y, u, signals, ranking, kind, limits=NO_LIMITS) -> tuple[Candi
     return chosen, score, scores
 
 
-def identify_log(log, **options) -> Identification:
-    """:func:`identify` on a :class:`~sdpgen.identification.data.Log` (fields source, u, y, signals)."""
-    return identify(log.u, log.y, signals=log.signals, source=log.source, **options)
-
-
-def _ranking(y, u, signals, n, delay, fixed, kind, at_least, limits=NO_LIMITS) -> list[Candidate]:
-    if at_least is not None:
-        from .search import N_RANGE
-        if at_least > max(N_RANGE):
-            raise UsageError(f"--sdp: a{at_least} needs --n (the search covers n = 1..{max(N_RANGE)})")
-    ranking = search(y, u, signals, n=n, delay=delay, fixed=fixed, kind=kind, limits=limits)
+def _ranking(log: Log, choice: _StructureChoice, fitting: Fitting) -> list[Candidate]:
+    at_least = choice.at_least
+    if at_least is not None and at_least > max(N_RANGE):
+        raise UsageError(f"--sdp: a{at_least} needs --n (the search covers n = 1..{max(N_RANGE)})")
+    ranking = search(log, fitting, n=choice.n, delay=choice.delay, fixed=choice.fixed)
     if at_least is not None:
         ranking = [c for c in ranking if c.structure.n >= at_least]
     ranking = [c for c in ranking if _causal(c.structure)]
@@ -295,26 +335,29 @@ def _causal(structure: Structure) -> bool:
     return True
 
 
-def _figures(y, u, signals, structure, stage_a, stage_b, chosen, score, limits=NO_LIMITS) -> dict[str, Any]:
+def _figures(log: Log, estimate: SdpEstimate, tables: RefinedTables, chosen: Candidate, score: float,
+             limits: OutputLimits) -> dict[str, Any]:
+    y = log.y
+    structure = estimate.structure
     L = structure.start
-    simulated = free_run(structure, stage_b.sdps, [t.v[None, :] for t in stage_b.sdps], y, u, signals, (1, len(y)), limits=limits)[0, 0]
+    simulated = free_run(structure, tables.sdps, [t.v[None, :] for t in tables.sdps], log, segments=(1, len(y)), limits=limits)[0, 0]
     error = simulated[L:] - y[L:]
     rt2 = 1.0 - float(np.var(error)) / max(float(np.var(y[L:])), 1e-300)
     return {
         "samples": int(len(y)), "heldout_rmse_stage_a": float(chosen.criterion), "heldout_rmse": float(score),
-        "prediction_rmse": stage_a.prediction_rmse, "simulation_rmse": stage_b.simulation_rmse,
-        "simulation_rmse_stage_a": stage_b.initial_rmse, "rt2": rt2, "backfitting_iterations": stage_a.iterations,
-        "simulations": stage_b.evaluations, "table_values": int(sum(len(t.v) for t in stage_b.sdps)),
+        "prediction_rmse": estimate.prediction_rmse, "simulation_rmse": tables.simulation_rmse,
+        "simulation_rmse_stage_a": tables.initial_rmse, "rt2": rt2, "backfitting_iterations": estimate.iterations,
+        "simulations": tables.evaluations, "table_values": int(sum(len(t.v) for t in tables.sdps)),
     }
 
 
-def _header(source, samples, structure, figures, default, poles) -> list[str]:
+def _header(log: Log, structure: Structure, figures: dict[str, Any], default: bool, poles: list[complex]) -> list[str]:
     rule = ("default design: all poles at the one real pole settling twice as fast as the model's dominant mode "
             "at its median operating point") if default else "poles given"
     limits = [f"{key} = {figures[key]!r} ({figures[f'samples_at_{key}']} samples at it)"
               for key in ("y_min", "y_max") if figures[key] is not None]
     return [
-        f"identified by sdpgen identify from {source}: {samples} samples",
+        f"identified by sdpgen identify from {log.source}: {log.samples} samples",
         *([f"output saturation: {', '.join(limits)}; the model's free run is clamped there"] if limits else []),
         f"structure: {structure.label()} (held-out simulation RMSE {figures['heldout_rmse']:.4g}; one-step RMSE {figures['prediction_rmse']:.4g})",
         f"free-run simulation RMSE {figures['simulation_rmse']:.4g} (stage (a) tables {figures['simulation_rmse_stage_a']:.4g}), "

@@ -38,27 +38,38 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .estimate import Structure, backfit, regression
-from .tables import NO_LIMITS, Limits, TableSdp, choose_knots, free_run
+from ..errors import SpecError
+from .data import Log
+from .fit import Estimator, FitOptions
+from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var, regression
+from .tables import TableSdp, choose_knots, free_run
 
-__all__ = ["Candidate", "candidates", "screen", "search", "bic", "split_point", "simulation_error"]
+__all__ = ["Candidate", "Fitting", "candidates", "screen", "search", "bic", "split_point", "simulation_error", "N_RANGE", "DELAY_RANGE"]
 
 N_RANGE = (1, 2, 3, 4)
 DELAY_RANGE = (1, 2, 3, 4, 5, 6)
 TIE = 2.0
 FIT_FRACTION = 2.0 / 3.0
 
-Var = tuple[str, int]
+
+@dataclass(frozen=True)
+class Fitting:
+    """How every structure is fitted and judged: the estimator, and the output limits of every free run."""
+
+    estimator: Estimator  # the SDPs of a structure from a log (:mod:`.estimators`)
+    limits: OutputLimits = NO_OUTPUT_LIMITS  # (y_min, y_max): every free run is clamped to them
 
 
 @dataclass
 class Candidate:
+    """One structure tried, with its figures."""
+
     structure: Structure
-    criterion: float
-    prediction_rmse: float
-    edf: float
-    simulation_rmse: float
-    parameters: int
+    criterion: float  # what ranks: the held-out simulation RMSE (the one-step BIC in the delay screen)
+    prediction_rmse: float  # the one-step RMSE of the estimate
+    edf: float  # the estimate's effective number of parameters
+    simulation_rmse: float  # the free run's RMSE that the criterion is computed from
+    parameters: int  # the table values and constants written
 
 
 def bic(residual: np.ndarray, edf: float) -> float:
@@ -66,11 +77,11 @@ def bic(residual: np.ndarray, edf: float) -> float:
     return float(N * np.log(max(float(np.mean(residual ** 2)), 1e-300)) + edf * np.log(N))
 
 
-def simulation_error(structure: Structure, sdps: list[TableSdp], y, u, signals, start: int,
-                     limits: Limits = NO_LIMITS) -> np.ndarray:
+def simulation_error(log: Log, structure: Structure, sdps: list[TableSdp], start: int,
+                     limits: OutputLimits = NO_OUTPUT_LIMITS) -> np.ndarray:
     """Free run from the first ``start`` measured samples (clamped to ``limits``); the error over samples start..N-1."""
-    simulated = free_run(structure, sdps, [t.v[None, :] for t in sdps], y, u, signals, (1, len(y)), start=start, limits=limits)
-    return simulated[0, 0, start:] - y[start:]
+    simulated = free_run(structure, sdps, [t.v[None, :] for t in sdps], log, segments=(1, len(log.y)), start=start, limits=limits)
+    return simulated[0, 0, start:] - log.y[start:]
 
 
 def split_point(N: int) -> int:
@@ -90,22 +101,23 @@ def candidates(delay: int, signal_names: tuple[str, ...]) -> list[Var | None]:
     return found
 
 
-def _common_start(ns, delays) -> int:
+def _common_start(ns: tuple[int, ...], delays: tuple[int, ...]) -> int:
     return max(max(ns), max(delays) + 2, max(delays) + 1)
 
 
-def screen(y, u, ns=N_RANGE, delays=DELAY_RANGE, start: int | None = None, limits: Limits = NO_LIMITS) -> list[Candidate]:
+def screen(log: Log, ns: tuple[int, ...] = N_RANGE, delays: tuple[int, ...] = DELAY_RANGE, start: int | None = None,
+           limits: OutputLimits = NO_OUTPUT_LIMITS) -> list[Candidate]:
     """Linear ARX (constant SDPs) by least squares for every (n, delay), by BIC."""
     L0 = _common_start(ns, delays) if start is None else start
     found = []
     for n in ns:
         for delay in delays:
             structure = Structure(n, delay, (None,) * (n + 1))
-            z, Phi, _ = regression(y, u, {}, structure, L0)
-            theta, *_ = np.linalg.lstsq(Phi, z, rcond=None)
-            residual = z - Phi @ theta
+            layout = regression(log, structure, L0)
+            theta, *_ = np.linalg.lstsq(layout.phi, layout.z, rcond=None)
+            residual = layout.z - layout.phi @ theta
             sdps = [TableSdp(name, None, None, np.array([value])) for name, value in zip(structure.names, theta)]
-            error = simulation_error(structure, sdps, y, u, {}, L0, limits)
+            error = simulation_error(log, structure, sdps, L0, limits)
             found.append(Candidate(structure, bic(residual, n + 1), _rms(residual), n + 1, _rms(error), n + 1))
     return sorted(found, key=lambda c: c.criterion)
 
@@ -119,46 +131,45 @@ def _keep(screened: list[Candidate]) -> list[Candidate]:
     return sorted((c for c in screened if c.structure.delay == delay), key=lambda c: c.structure.n)
 
 
-def _evaluate(y, u, signals, structure, L0, kind, cache, limits=NO_LIMITS):
+def _evaluate(log: Log, structure: Structure, L0: int, fitting: Fitting, cache: dict[Structure, Candidate]) -> Candidate:
+    """The held-out simulation RMSE of ``structure`` fitted on the first part (screening), tables not refined."""
     if structure in cache:
         return cache[structure]
-    cut = split_point(len(y))
-    fit = backfit(y[:cut], u[:cut], {k: v[:cut] for k, v in signals.items()}, structure, kind=kind, start=L0, max_iter=8)
+    cut = split_point(len(log.y))
+    fit = fitting.estimator(log.head(cut), structure, FitOptions(start=L0, screening=True))
     sdps = [choose_knots(curve) for curve in fit.curves]
-    error = simulation_error(structure, sdps, y, u, signals, L0, limits)[cut - L0:]
+    error = simulation_error(log, structure, sdps, L0, fitting.limits)[cut - L0:]
     parameters = sum(len(t.v) for t in sdps)
     candidate = Candidate(structure, _rms(error), fit.prediction_rmse, fit.edf, _rms(error), parameters)
     cache[structure] = candidate
     return candidate
 
 
-def search(y, u, signals=None, *, n: int | None = None, delay: int | None = None,
-           fixed: dict[str, Var | None] | None = None, kind: str = "RW", limits: Limits = NO_LIMITS) -> list[Candidate]:
-    """Every structure tried, best first (see the module docstring); every free run clamped to ``limits``."""
-    signals = signals or {}
+def search(log: Log, fitting: Fitting, *, n: int | None = None, delay: int | None = None,
+           fixed: dict[str, Var | None] | None = None) -> list[Candidate]:
+    """Every structure tried, best first (see the module docstring); every free run clamped to ``fitting.limits``."""
     fixed = fixed or {}
     ns = (n,) if n else N_RANGE
     delays = (delay,) if delay else DELAY_RANGE
     lags = [state[1] for state in fixed.values() if state is not None]
     L0 = max([_common_start(ns, delays)] + lags)
-    if len(y) - L0 < 4 * (max(ns) + 2):
-        from ..errors import SpecError
-        raise SpecError(f"too few samples for the structure search (expected at least {L0 + 4 * (max(ns) + 2)}, got {len(y)})")
-    kept = _keep(screen(y, u, ns, delays, L0, limits))
+    if len(log.y) - L0 < 4 * (max(ns) + 2):
+        raise SpecError(f"too few samples for the structure search (expected at least {L0 + 4 * (max(ns) + 2)}, got {len(log.y)})")
+    kept = _keep(screen(log, ns, delays, L0, fitting.limits))
     cache: dict[Structure, Candidate] = {}
-    names_all = tuple(signals)
+    names_all = tuple(log.signals)
     for screened in kept:
         order, lag = screened.structure.n, screened.structure.delay
         names = tuple(f"a{m + 1}" for m in range(order)) + ("b",)
         states: list[Var | None] = [fixed.get(name) for name in names]
-        best = _evaluate(y, u, signals, Structure(order, lag, tuple(states)), L0, kind, cache, limits)
+        best = _evaluate(log, Structure(order, lag, tuple(states)), L0, fitting, cache)
         for i, name in enumerate(names):
             if name in fixed:
                 continue
             for option in candidates(lag, names_all):
                 trial = list(states)
                 trial[i] = option
-                result = _evaluate(y, u, signals, Structure(order, lag, tuple(trial)), L0, kind, cache, limits)
+                result = _evaluate(log, Structure(order, lag, tuple(trial)), L0, fitting, cache)
                 if result.criterion < best.criterion:
                     best, states = result, trial
     return sorted(cache.values(), key=lambda c: c.criterion)

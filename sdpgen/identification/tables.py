@@ -1,6 +1,6 @@
 """Stage (b): each SDP as a table() with few breakpoints, refined by the simulation error.
 
-Breakpoints: for each varying SDP of stage (a), the fewest equally spaced knots
+Breakpoints: for each varying SDP of the estimate (stage (a), :mod:`.fit`), the fewest equally spaced knots
 K = 1, 2, ..., MAX_KNOTS over its visited range whose piecewise-linear least-
 squares fit to the smoothed curve (weights 1/se^2) stays inside the +-2 sigma
 band on at least COVERAGE of the sorted samples (K = 1 is a constant). Then
@@ -23,9 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .estimate import SdpCurve, StageA, Structure, _series
+from .data import Log
+from .fit import SdpCurve, SdpEstimate
+from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var
 
-__all__ = ["TableSdp", "StageB", "choose_knots", "free_run", "refine", "MAX_KNOTS", "COVERAGE", "Limits", "NO_LIMITS"]
+__all__ = ["TableSdp", "RefinedTables", "choose_knots", "free_run", "refine", "MAX_KNOTS", "COVERAGE"]
 
 MAX_KNOTS = 5
 COVERAGE = 0.98
@@ -33,30 +35,29 @@ LONG = 4096
 SEGMENT = 2048
 B_FLOOR = 0.1
 
-Limits = tuple[float | None, float | None]  # (y_min, y_max) of the model's output, None: no limit
-NO_LIMITS: Limits = (None, None)
-
 
 @dataclass
 class TableSdp:
     """One SDP: constant (x is None, v has one value) or table(state, x, v) with uniform x."""
 
-    name: str
-    state: tuple[str, int] | None
-    x: np.ndarray | None
-    v: np.ndarray
+    name: str  # a1 .. an or b
+    state: Var | None  # the table's scheduling variable, None for a constant
+    x: np.ndarray | None  # the breakpoints, equally spaced (None for a constant)
+    v: np.ndarray  # the value at each breakpoint (one value for a constant)
 
 
 @dataclass
-class StageB:
+class RefinedTables:
+    """The tables of one structure after the refinement by the simulation error."""
+
     structure: Structure
-    sdps: list[TableSdp]
-    simulation_rmse: float
-    initial_rmse: float
-    evaluations: int
+    sdps: list[TableSdp]  # one per SDP, a1 .. an then b
+    simulation_rmse: float  # the free run's RMSE over samples L .. N-1 with the refined tables
+    initial_rmse: float  # the same with the tables reduced from the estimate, before the refinement
+    evaluations: int  # simulations run (parameter sets, the Jacobian's included)
 
 
-def _hat(x: np.ndarray, knots: np.ndarray):
+def _hat(x: np.ndarray, knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Index j and fraction f of uniform-knot interpolation, clamped at the ends."""
     K = len(knots)
     step = (knots[-1] - knots[0]) / (K - 1)
@@ -115,9 +116,9 @@ def _lookup(V: np.ndarray, j: np.ndarray, f: np.ndarray) -> np.ndarray:
     return V[:, j] * (1.0 - f) + V[:, j + 1] * f
 
 
-def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray], y, u, signals,
+def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray], log: Log, *,
              segments: tuple[int, int] | None = None, clip: bool = True, start: int | None = None,
-             limits: Limits = NO_LIMITS) -> np.ndarray:
+             limits: OutputLimits = NO_OUTPUT_LIMITS) -> np.ndarray:
     """Free-run simulation for a batch of parameter sets.
 
     values[i] is (B, K_i): the table values (or the constant) of SDP i for each
@@ -128,6 +129,7 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
     """
     L = max(structure.start, start or 0)
     n = structure.n
+    y, u = log.y, log.u
     C, M = segments or _segments(len(y), L)
     B = values[0].shape[0]
     ym = y[:C * M].reshape(C, M)
@@ -138,7 +140,7 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
         low = max(low, limits[0]) if clip else limits[0]
     if limits[1] is not None:
         high = min(high, limits[1]) if clip else limits[1]
-    bounded = clip or limits != NO_LIMITS
+    bounded = clip or limits != NO_OUTPUT_LIMITS
     Y = np.empty((B, C, M))
     Y[:, :, :L] = ym[None, :, :L]
     fixed: dict[int, np.ndarray] = {}
@@ -149,7 +151,7 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
         elif sdp.state[0] == "y":
             dynamic[i] = (sdp.state[1], sdp.x, values[i])
         else:
-            series = _series(sdp.state[0], y, u, signals)[:C * M].reshape(C, M)
+            series = log.series(sdp.state[0])[:C * M].reshape(C, M)
             shifted = np.zeros((C, M))
             lag = sdp.state[1]
             shifted[:, lag:] = series[:, :M - lag]
@@ -211,14 +213,14 @@ def _b_bounds(sdps: list[TableSdp], sizes: list[int]) -> tuple[np.ndarray, np.nd
     return lower, upper
 
 
-def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
-           max_knots: int = MAX_KNOTS, knots: int | None = None, limits: Limits = NO_LIMITS) -> StageB:
-    """Tables from the stage (a) curves, then least-squares on the simulation error (free runs clamped to ``limits``)."""
+def refine(estimate: SdpEstimate, log: Log, *, limits: OutputLimits = NO_OUTPUT_LIMITS, max_nfev: int = 40,
+           max_knots: int = MAX_KNOTS, knots: int | None = None) -> RefinedTables:
+    """Tables from the estimate's curves, then least-squares on the simulation error (free runs clamped to ``limits``)."""
     from scipy.optimize import least_squares  # scipy loads when identifying, not with sdpgen
-    signals = signals or {}
-    structure = stage_a.structure
+    y = log.y
+    structure = estimate.structure
     L = structure.start
-    sdps = [choose_knots(curve, max_knots, knots=knots) for curve in stage_a.curves]
+    sdps = [choose_knots(curve, max_knots, knots=knots) for curve in estimate.curves]
     sizes = [len(sdp.v) for sdp in sdps]
     theta0 = np.concatenate([sdp.v for sdp in sdps])
     segments = _segments(len(y), L)
@@ -228,13 +230,13 @@ def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
 
     def residuals_batch(batch: np.ndarray) -> np.ndarray:
         count[0] += batch.shape[0]
-        Y = free_run(structure, sdps, _split(theta0, sizes, batch), y, u, signals, segments, limits=limits)
+        Y = free_run(structure, sdps, _split(theta0, sizes, batch), log, segments=segments, limits=limits)
         return (Y[:, :, L:] - target[None]).reshape(batch.shape[0], -1)
 
-    def fun(theta):
+    def fun(theta: np.ndarray) -> np.ndarray:
         return residuals_batch(theta[None, :])[0]
 
-    def jac(theta):
+    def jac(theta: np.ndarray) -> np.ndarray:
         step = 1e-6 * np.maximum(1.0, np.abs(theta))
         batch = np.vstack([theta[None, :], theta[None, :] + np.diag(step)])
         r = residuals_batch(batch)
@@ -247,6 +249,6 @@ def refine(stage_a: StageA, y, u, signals=None, *, max_nfev: int = 40,
     theta = result.x if np.all(np.isfinite(result.x)) else theta0
     for sdp, part in zip(sdps, _split(theta, sizes)):
         sdp.v = part[0].copy()
-    full = free_run(structure, sdps, [sdp.v[None, :] for sdp in sdps], y, u, signals, (1, len(y)), limits=limits)
+    full = free_run(structure, sdps, [sdp.v[None, :] for sdp in sdps], log, segments=(1, len(y)), limits=limits)
     rmse = float(np.sqrt(np.mean((full[0, 0, L:] - y[L:]) ** 2)))
-    return StageB(structure, sdps, rmse, initial, count[0])
+    return RefinedTables(structure, sdps, rmse, initial, count[0])

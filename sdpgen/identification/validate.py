@@ -31,7 +31,7 @@ from ..errors import SpecError, located
 from ..expr import compile_numeric, signals_in
 from ..spec import Spec, load_spec
 from ..spec.schema import ModelSection
-from .data import Log, read_log
+from .data import Log, float_vector, read_log
 
 __all__ = ["Validation", "validate", "simulate_open_loop", "predict_one_step", "initial_samples", "report_text"]
 
@@ -69,29 +69,17 @@ def predict_one_step(spec: Spec, u: Sequence[float], y: Sequence[float],
                      signals: Mapping[str, Sequence[float]] | None = None, start: int | None = None) -> np.ndarray:
     """The one-step-ahead prediction of the ``[model]`` from the measured ``y``: NaN before ``start`` (default L)."""
     begin = initial_samples(spec) if start is None else start
-    outputs = _vector(spec.source, "y", y)
+    outputs = float_vector(spec.source, "y", y)
     inputs, _, measured = _arguments(spec, u, outputs[:begin], signals)
-    outputs = _vector(spec.source, "y", outputs, len(inputs))
+    outputs = float_vector(spec.source, "y", outputs, len(inputs))
     return _recursion(spec.model, inputs, outputs, measured, begin, free=False)
-
-
-def _vector(source: str, name: str, values: Any, length: int | None = None) -> np.ndarray:
-    try:
-        array = np.array(values, dtype=float)
-    except (TypeError, ValueError):
-        raise SpecError(located(source, name, "not numbers (expected a sequence of floats)")) from None
-    if array.ndim != 1:
-        raise SpecError(located(source, name, f"not a sequence (expected a 1-D array, got {array.ndim} dimensions)"))
-    if length is not None and len(array) != length:
-        raise SpecError(located(source, name, f"wrong length (expected {length} values, one per sample of u, got {len(array)})"))
-    return array
 
 
 def _arguments(spec: Spec, u: Any, y_init: Any, signals: Mapping[str, Any] | None) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """The checked inputs of a simulation: u, the initial outputs, the signals by name."""
     source = spec.source
-    inputs = _vector(source, "u", u)
-    initial = _vector(source, "y_init", y_init)
+    inputs = float_vector(source, "u", u)
+    initial = float_vector(source, "y_init", y_init)
     needed = initial_samples(spec)
     if len(initial) < needed:
         raise SpecError(located(source, "y_init", (
@@ -107,7 +95,7 @@ def _arguments(spec: Spec, u: Any, y_init: Any, signals: Mapping[str, Any] | Non
             f"expected exactly the model's measured signals ({', '.join(declared) or 'none'}), "
             f"got {', '.join(str(name)[:20] for name in given) or 'none'}"
         )))
-    measured = {name: _vector(source, f"signals[{name}]", given[name], len(inputs)) for name in declared}
+    measured = {name: float_vector(source, f"signals[{name}]", given[name], len(inputs)) for name in declared}
     return inputs, initial, measured
 
 

@@ -14,8 +14,10 @@ import numpy as np
 import pytest
 
 import sdpgen
-from sdpgen.identification.estimate import Structure, backfit
+from sdpgen.identification.backfitting import Backfitting
+from sdpgen.identification.data import log_from_arrays
 from sdpgen.identification.identify import identify
+from sdpgen.identification.structure import Structure
 from sdpgen.identification.tables import free_run
 from sdpgen.spec import spec_from_mapping
 from sdpgen.verify import verify
@@ -51,7 +53,7 @@ def record(seed: int, noise: bool = True):
 @pytest.fixture(scope="module")
 def study():
     u, y = record(1)
-    stage_a = backfit(y, u, {}, Structure(1, 1, (SDP["a1"], SDP["b"])))
+    stage_a = Backfitting()(log_from_arrays(u, y), Structure(1, 1, (SDP["a1"], SDP["b"])))
     result = identify(u, y, n=1, delay=1, sdp=SDP, name="recovered")
     return u, y, stage_a, result
 
@@ -76,7 +78,7 @@ def test_true_sdps_inside_the_bands_on_90_percent_of_the_visited_range(study):
 def test_validated_simulation_on_a_fresh_noise_free_record_within_5_percent(study):
     *_, result = study
     u2, y2 = record(99, noise=False)
-    simulated = free_run(result.structure, result.sdps, [t.v[None, :] for t in result.sdps], y2, u2, {}, (1, N))[0, 0]
+    simulated = free_run(result.structure, result.sdps, [t.v[None, :] for t in result.sdps], log_from_arrays(u2, y2), segments=(1, N))[0, 0]
     L = result.structure.start
     rmse = float(np.sqrt(np.mean((simulated[L:] - y2[L:]) ** 2)))
     assert rmse <= 0.05 * np.std(y2), rmse / np.std(y2)

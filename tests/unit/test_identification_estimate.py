@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-import sys
 import tomllib
-import types
 
 import numpy as np
 import pytest
 
 from sdpgen.errors import SpecError, UsageError
-from sdpgen.identification.estimate import Structure, _inverse_diagonal, _penalty, backfit, smooth
+from sdpgen.identification.backfitting import INTEGRATED_RANDOM_WALK, RANDOM_WALK, Backfitting, _inverse_diagonal, _penalty, smooth
+from sdpgen.identification.data import log_from_arrays
+from sdpgen.identification.fit import SdpCurve
 from sdpgen.identification.identify import identify, parse_poles, parse_sdp
 from sdpgen.identification.search import candidates
+from sdpgen.identification.structure import Structure
 from sdpgen.identification.tables import TableSdp, choose_knots, free_run
 from sdpgen.spec import spec_from_mapping
 
@@ -88,11 +89,11 @@ def data():
     return u, _plant(u)
 
 
-@pytest.mark.parametrize("kind", ["RW", "IRW"])
-def test_backfitting_recovers_sdps_at_60_db(data, kind):
+@pytest.mark.parametrize("order", [RANDOM_WALK, INTEGRATED_RANDOM_WALK])
+def test_backfitting_recovers_sdps_at_60_db(data, order):
     u, y = data
     y = y + np.random.default_rng(4).normal(0.0, 1e-3 * np.std(y), len(y))
-    fit = backfit(y, u, {}, Structure(1, 1, (("y", 1), ("u", 2))), kind=kind)
+    fit = Backfitting(order=order)(log_from_arrays(u, y), Structure(1, 1, (("y", 1), ("u", 2))))
     a1, b = fit.curves
     interior = slice(len(a1.x) // 10, -len(a1.x) // 10)  # the ends carry few samples
     informative = np.abs(a1.x[interior]) > 0.25  # a1 multiplies y[k-1]: near y = 0 the data say little about it
@@ -103,8 +104,6 @@ def test_backfitting_recovers_sdps_at_60_db(data, kind):
 
 
 def test_knots_follow_the_band():
-    from sdpgen.identification.estimate import SdpCurve
-
     x = np.linspace(0, 1, 200)
     straight = SdpCurve("a1", ("y", 1), x, 2 * x, np.full(200, 0.01), 1.0, 2.0)
     assert len(choose_knots(straight).v) == 2
@@ -119,7 +118,7 @@ def test_free_run_equals_a_plain_loop(data):
     structure = Structure(1, 1, (("y", 1), ("u", 2)))
     sdps = [TableSdp("a1", ("y", 1), np.array([-1.0, 0.5, 2.0]), np.array([-0.3, -0.5, -0.8])),
             TableSdp("b", ("u", 2), np.array([-2.0, 2.0]), np.array([0.4, 0.6]))]
-    simulated = free_run(structure, sdps, [t.v[None, :] for t in sdps], y, u, {}, (1, len(y)))[0, 0]
+    simulated = free_run(structure, sdps, [t.v[None, :] for t in sdps], log_from_arrays(u, y), segments=(1, len(y)))[0, 0]
     expected = y.copy()
     for k in range(2, len(y)):
         a1 = np.interp(expected[k - 1], sdps[0].x, sdps[0].v)
@@ -174,20 +173,13 @@ def test_bad_data_is_one_line_errors(data):
         identify(u, y, n=1, delay=2, sdp={"b": "u[k-2]"})
 
 
-def test_identify_command_writes_the_model(data, tmp_path, monkeypatch, capsys):
-    """The CLI through a stand-in for the CSV reader (sdpgen.identification.data is another change)."""
+def test_identify_command_writes_the_model(data, tmp_path, capsys):
     u, y = data
     path = tmp_path / "log.csv"
     path.write_text("k,u,y\n" + "".join(f"{k},{a:.17g},{b:.17g}\n" for k, (a, b) in enumerate(zip(u, y))))
-
-    def read_log(name, signals=()):
-        table = np.genfromtxt(name, delimiter=",", names=True)
-        return types.SimpleNamespace(source=str(name), u=table["u"], y=table["y"], signals={})
-
-    monkeypatch.setitem(sys.modules, "sdpgen.identification.data", types.SimpleNamespace(read_log=read_log))
     import argparse
 
-    from sdpgen.cli.identify_command import add_identify
+    from sdpgen.cli.identification_commands import add_identify
 
     parser = argparse.ArgumentParser()
     add_identify(parser.add_subparsers())
@@ -220,7 +212,7 @@ def test_a_measured_signal_schedules_b_and_is_declared():
 @pytest.mark.parametrize("a, n, delay", [((-1.92, 0.9267), 2, 2), ((-0.8,), 1, 1), ((-1.2, 0.35), 2, 3), ((-0.99,), 1, 4)])
 def test_default_poles_settle_twice_as_fast_as_the_dominant_mode(a, n, delay):
     from sdpgen.design.assignment import characteristic_polynomial
-    from sdpgen.identification.model_text import POLE_MAX, POLE_MIN, default_poles
+    from sdpgen.identification.model_file import POLE_MAX, POLE_MIN, default_poles
     from sdpgen.sim.profiles import settling_samples
 
     sdps = [TableSdp(f"a{m + 1}", None, None, np.array([value])) for m, value in enumerate(a)] + [TableSdp("b", None, None, np.array([0.1]))]

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from sdpgen import Plant, SpecError
+from sdpgen.identification.data import Log
 from sdpgen.identification.identify import output_limits
-from sdpgen.identification.model_text import _reference
+from sdpgen.identification.model_file import reference_profile
+from sdpgen.identification.structure import Structure
 from sdpgen.identification.tables import TableSdp, free_run
-from sdpgen.identification.estimate import Structure
 from sdpgen.identification.validate import predict_one_step, simulate_open_loop
 from sdpgen.spec import model_file_text, spec_from_mapping
 
@@ -144,10 +145,11 @@ def test_free_run_limits():
     sdps = [TableSdp("a1", None, None, np.array([-0.9])), TableSdp("b", None, None, np.array([1.0]))]
     u = np.ones(60)
     y = np.linspace(0.0, 9.0, 60)
-    free = free_run(structure, sdps, [t.v[None, :] for t in sdps], y, u, {}, (1, 60))[0, 0]
-    limited = free_run(structure, sdps, [t.v[None, :] for t in sdps], y, u, {}, (1, 60), limits=(None, 4.0))[0, 0]
+    log = Log("<test>", u, y)  # a constant input: not a record log_from_arrays accepts
+    free = free_run(structure, sdps, [t.v[None, :] for t in sdps], log, segments=(1, 60))[0, 0]
+    limited = free_run(structure, sdps, [t.v[None, :] for t in sdps], log, segments=(1, 60), limits=(None, 4.0))[0, 0]
     assert free.max() > 8.0 and limited.max() == 4.0
-    unclipped = free_run(structure, sdps, [t.v[None, :] for t in sdps], y, u, {}, (1, 60), clip=False, limits=(-1.0, 4.0))[0, 0]
+    unclipped = free_run(structure, sdps, [t.v[None, :] for t in sdps], log, segments=(1, 60), clip=False, limits=(-1.0, 4.0))[0, 0]
     np.testing.assert_array_equal(unclipped, limited)
 
 
@@ -181,7 +183,7 @@ def test_a_quantised_signal_is_not_taken_for_a_saturation():
 
 def test_verification_reference_stays_inside_the_limits():
     y = np.concatenate([np.linspace(0.0, 10.0, 100), np.full(200, 10.0)])  # more than a quarter at the limit
-    levels = [value for _, value in _reference(y, (None, 10.0))]
+    levels = [value for _, value in reference_profile(y, (None, 10.0))]
     assert max(levels) <= 10.0 - 0.05 * 10.0
-    assert [value for _, value in _reference(y)] != levels  # without the limit a level sits at 10
+    assert [value for _, value in reference_profile(y)] != levels  # without the limit a level sits at 10
 

@@ -1,4 +1,4 @@
-"""The identified model as a complete model file (TOML text), and its default design.
+"""The identified model as a complete model file, written by the model-file writer, and its default design.
 
 Default design (``--poles`` overrides it): the identified model is linearised
 at the operating point, each SDP taken at the median of its measured state;
@@ -19,20 +19,28 @@ of the measured y, so that ``sdpgen verify`` runs the model where it was
 identified; with output limits each level is kept at least LIMIT_MARGIN = 5 %
 of the measured span inside them (a design response into the limit would fail
 verify's Theorem-2 check). [codegen]: no input limits.
+
+The file is laid out as a model file's mapping, read by the model file's own
+loader (:func:`sdpgen.spec.spec_from_mapping`, every rule of a model file
+applies) and written by its one writer (:func:`sdpgen.spec.model_file_text`,
+which ``linearize`` uses too).
 """
 
 from __future__ import annotations
 
-import json
+from typing import Any, Sequence
 
 import numpy as np
 
 from ..design.assignment import characteristic_polynomial
 from ..sim.profiles import settling_samples
-from .estimate import Structure
-from .tables import TableSdp
+from ..spec import model_file_text, spec_from_mapping
+from .data import Log
+from .options import IdentifyOptions
+from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure
+from .tables import RefinedTables, TableSdp
 
-__all__ = ["default_poles", "model_text", "operating_point_model", "SPEED_UP", "POLE_MIN", "POLE_MAX"]
+__all__ = ["default_poles", "model_file", "operating_point_model", "reference_profile", "SPEED_UP", "POLE_MIN", "POLE_MAX"]
 
 SPEED_UP = 2.0
 POLE_MIN = 0.5
@@ -40,14 +48,6 @@ POLE_MAX = 0.98
 SETTLING = 0.02
 STEP_SAMPLES = 150
 LIMIT_MARGIN = 0.05
-
-
-def _string(text: str) -> str:
-    return json.dumps(text)
-
-
-def _number(value: float) -> str:
-    return repr(float(value))
 
 
 def _value_at(sdp: TableSdp, state_value: float) -> float:
@@ -84,21 +84,21 @@ def default_poles(structure: Structure, sdps: list[TableSdp], medians: dict[str,
     return [complex(low / 10_000)] * order
 
 
-def _pole_text(pole: complex) -> str:
-    return _number(pole.real) if pole.imag == 0 else _string(f"{pole.real!r}{pole.imag:+}j")
-
-
-def sdp_text(sdp: TableSdp) -> str:
-    """One SDP as model-file text: a number, or table(var[k-L], x=[...], v=[...])."""
+def _entry(sdp: TableSdp) -> float | str:
+    """One SDP as the model file gives it: a number, or the expression table(var[k-L], x=[...], v=[...])."""
     if sdp.x is None:
-        return _number(sdp.v[0])
+        return float(sdp.v[0])
     name, lag = sdp.state
-    xs = ", ".join(_number(x) for x in sdp.x)
-    vs = ", ".join(_number(v) for v in sdp.v)
-    return _string(f"table({name}[k-{lag}], x=[{xs}], v=[{vs}])")
+    return f"table({name}[k-{lag}], x=[{', '.join(map(repr, map(float, sdp.x)))}], v=[{', '.join(map(repr, map(float, sdp.v)))}])"
 
 
-def _reference(y: np.ndarray, limits: tuple[float | None, float | None] = (None, None)) -> list[tuple[int, float]]:
+def _pole(pole: complex) -> float | str:
+    """A pole as the model file gives it: a number, or a complex literal."""
+    return float(pole.real) if pole.imag == 0 else str(complex(pole))
+
+
+def reference_profile(y: np.ndarray, limits: OutputLimits = NO_OUTPUT_LIMITS) -> list[tuple[int, float]]:
+    """[simulation] reference: the steps between the quantiles of the measured ``y`` (module docstring)."""
     margin = LIMIT_MARGIN * (float(np.ptp(y)) or 1.0)
     low = -np.inf if limits[0] is None else limits[0] + margin
     high = np.inf if limits[1] is None else limits[1] - margin
@@ -108,24 +108,32 @@ def _reference(y: np.ndarray, limits: tuple[float | None, float | None] = (None,
     return [(0, q25), (STEP_SAMPLES, q75), (2 * STEP_SAMPLES, q50), (3 * STEP_SAMPLES, q25)]
 
 
-def model_text(*, name: str, structure: Structure, sdps: list[TableSdp], poles: list[complex], y: np.ndarray,
-               signal_levels: dict[str, float], header: list[str],
-               limits: tuple[float | None, float | None] = (None, None)) -> str:
-    """The complete model file (``limits``: the output saturation as [model] y_min, y_max)."""
-    lines = [f"# {line}" for line in header]
-    lines += ["format = 1", f"name = {_string(name)}", "", "[model]", f"n = {structure.n}",
-              f"delay = {structure.delay}"]
-    lines.append("a = [" + ", ".join(sdp_text(sdp) for sdp in sdps[:structure.n]) + "]")
-    lines.append(f"b = {sdp_text(sdps[structure.n])}")
-    if signal_levels:
-        lines.append("signals = [" + ", ".join(_string(s) for s in signal_levels) + "]")
-    lines += [f"{key} = {_number(value)}" for key, value in zip(("y_min", "y_max"), limits) if value is not None]
-    lines += ["", "[design]", "poles = [" + ", ".join(_pole_text(p) for p in poles) + "]"]
+def model_file(log: Log, tables: RefinedTables, poles: Sequence[complex], limits: OutputLimits,
+               options: IdentifyOptions, header: Sequence[str]) -> str:
+    """The complete model file of the identified model (``limits``: the output saturation as [model] y_min, y_max).
+
+    Raises
+    ------
+    SpecError
+        When the model breaks a model file's rule (given poles, the name, the sample time or the units),
+        ``model identified from SOURCE: FIELD: ...``.
+    """
+    structure, sdps = tables.structure, tables.sdps
+    model: dict[str, Any] = {"n": structure.n, "delay": structure.delay,
+                             "a": [_entry(sdp) for sdp in sdps[:structure.n]], "b": _entry(sdps[structure.n])}
+    simulation: dict[str, Any] = {"steps": 4 * STEP_SAMPLES, "reference": [list(step) for step in reference_profile(log.y, limits)]}
+    if log.signals:
+        model["signals"] = list(log.signals)
+        simulation["signals"] = {name: [[0, float(np.median(values))]] for name, values in log.signals.items()}
+    model.update((key, float(value)) for key, value in zip(("y_min", "y_max"), limits) if value is not None)
+    design: dict[str, Any] = {"poles": [_pole(pole) for pole in poles]}
     if any(state is not None and state[0] == "y" and state[1] < structure.delay for state in structure.states):
-        lines.append('future_outputs = "model"')
-    lines += ["", "[codegen]", 'real = "double"', "", "[simulation]", f"steps = {4 * STEP_SAMPLES}"]
-    lines.append("reference = [" + ", ".join(f"[{k}, {_number(v)}]" for k, v in _reference(y, limits)) + "]")
-    if signal_levels:
-        entries = ", ".join(f"{key} = [[0, {_number(level)}]]" for key, level in signal_levels.items())
-        lines.append(f"signals = {{ {entries} }}")
-    return "\n".join(lines) + "\n"
+        design["future_outputs"] = "model"
+    mapping: dict[str, Any] = {"format": 1, "name": options.name, "model": model, "design": design,
+                               "codegen": {"real": "double"}, "simulation": simulation}
+    if options.sample_time is not None:
+        mapping["sample_time"] = options.sample_time
+    if options.units is not None:
+        mapping["units"] = dict(options.units)
+    spec = spec_from_mapping(mapping, source=f"model identified from {log.source}")
+    return model_file_text(spec, header=header, defaults=False)
