@@ -24,8 +24,8 @@ def add_identify(commands: argparse._SubParsersAction) -> None:
         "identify",
         help="estimate an SDP model file from a CSV log",
         description=(
-            "Estimate an SDP model from logged data: backfitting random walks along the sorted states (ML NVRs, "
-            "+-2 sigma bands), a structure search by held-out simulation error, table() lookups refined by the "
+            "Estimate an SDP model from logged data: each SDP along its sorted state (by default backfitting random walks "
+            "with ML NVRs and +-2 sigma bands; --kind), a structure search by held-out simulation error, table() lookups refined by the "
             "simulation error, and a complete model file with a default design that `sdpgen verify` passes."
         ),
     )

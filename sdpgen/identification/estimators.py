@@ -16,6 +16,7 @@ from typing import Mapping
 from ..errors import UsageError
 from .backfitting import INTEGRATED_RANDOM_WALK, RANDOM_WALK, Backfitting
 from .fit import Estimator
+from .least_squares import LeastSquaresTables
 
 __all__ = ["Registered", "ESTIMATORS", "DEFAULT_ESTIMATOR", "estimator", "estimators_help"]
 
@@ -31,6 +32,7 @@ class Registered:
 ESTIMATORS: Mapping[str, Registered] = MappingProxyType({
     "RW": Registered(Backfitting(order=RANDOM_WALK), "random walk"),
     "IRW": Registered(Backfitting(order=INTEGRATED_RANDOM_WALK), "integrated random walk"),
+    "LS": Registered(LeastSquaresTables(), "least squares on tables with fixed breakpoints"),
 })
 DEFAULT_ESTIMATOR = "RW"
 
@@ -44,6 +46,6 @@ def estimator(name: str) -> Estimator:
 
 
 def estimators_help() -> str:
-    """``random walk (default) or integrated random walk``: the choices as the command line's help lists them."""
-    parts = [entry.summary + (" (default)" if name == DEFAULT_ESTIMATOR else "") for name, entry in ESTIMATORS.items()]
-    return ", ".join(parts[:-1]) + " or " + parts[-1] if len(parts) > 1 else parts[0]
+    """``the SDPs' estimator: RW random walk (default), ...``: the choices as the command line's help lists them."""
+    parts = [f"{name} {entry.summary}" + (" (default)" if name == DEFAULT_ESTIMATOR else "") for name, entry in ESTIMATORS.items()]
+    return "the SDPs' estimator: " + (", ".join(parts[:-1]) + " or " + parts[-1] if len(parts) > 1 else parts[0])

@@ -27,7 +27,7 @@ from .data import Log
 from .fit import SdpCurve, SdpEstimate
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var
 
-__all__ = ["TableSdp", "RefinedTables", "choose_knots", "free_run", "refine", "MAX_KNOTS", "COVERAGE"]
+__all__ = ["TableSdp", "RefinedTables", "choose_knots", "hat_basis", "flat_range", "free_run", "refine", "MAX_KNOTS", "COVERAGE"]
 
 MAX_KNOTS = 5
 COVERAGE = 0.98
@@ -70,6 +70,21 @@ def _hat(x: np.ndarray, knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return j, f
 
 
+def hat_basis(x: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """(len(x), K): the weight of each of the K equally spaced knots in table()'s interpolation at each x."""
+    j, f = _hat(x, knots)
+    basis = np.zeros((len(x), len(knots)))
+    rows = np.arange(len(x))
+    basis[rows, j] = 1.0 - f
+    basis[rows, j + 1] += f
+    return basis
+
+
+def flat_range(lo: float, hi: float) -> bool:
+    """Whether a state visits no range to put breakpoints on (its SDP is then a constant)."""
+    return hi - lo <= 1e-12 * max(1.0, abs(lo))
+
+
 def choose_knots(curve: SdpCurve, max_knots: int = MAX_KNOTS, coverage: float = COVERAGE, knots: int | None = None) -> TableSdp:
     """The fewest equally spaced knots whose fit stays inside the curve's +-2 sigma band
     (``knots``: exactly that many for a varying SDP instead)."""
@@ -81,19 +96,15 @@ def choose_knots(curve: SdpCurve, max_knots: int = MAX_KNOTS, coverage: float = 
     lo, hi = float(x[0]), float(x[-1])
     best = None
     for K in range(1 if knots is None or curve.state is None else knots, max_knots + 1):
-        if K == 1 or hi - lo <= 1e-12 * max(1.0, abs(lo)):
+        if K == 1 or flat_range(lo, hi):
             level = float(np.sum(value * weight ** 2) / np.sum(weight ** 2))
             table = TableSdp(curve.name, None, None, np.array([level]))
             fitted = np.full(len(x), level)
-            if hi - lo <= 1e-12 * max(1.0, abs(lo)):
+            if flat_range(lo, hi):
                 return table
         else:
             knots = np.linspace(lo, hi, K)
-            j, f = _hat(x, knots)
-            basis = np.zeros((len(x), K))
-            rows = np.arange(len(x))
-            basis[rows, j] = 1.0 - f
-            basis[rows, j + 1] += f
+            basis = hat_basis(x, knots)
             v, *_ = np.linalg.lstsq(basis * weight[:, None], value * weight, rcond=None)
             fitted = basis @ v
             table = TableSdp(curve.name, curve.state, knots, v)
