@@ -29,7 +29,7 @@ def plot_identified_sdps(identification: Any, path: str) -> None:
             state = f"{curve.state[0]}[k-{curve.state[1]}]"
             axis.fill_between(curve.x, curve.value - 2 * curve.se, curve.value + 2 * curve.se, color="C0", alpha=0.25,
                               label="stage (a) +-2 sigma")
-            axis.plot(curve.x, curve.value, color="C0", label=f"stage (a), NVR {curve.nvr:.2g}")
+            axis.plot(curve.x, curve.value, color="C0", label="stage (a)" + ("" if curve.nvr is None else f", NVR {curve.nvr:.2g}"))
             if table.x is not None:
                 axis.plot(table.x, table.v, "o-", color="C1", label="table, stage (b)")
             else:

@@ -123,8 +123,8 @@ def test_the_command_line_offers_every_registered_estimator(tmp_path, capsys):
     data.write_text("u,w,y\n" + "".join(f"{a:.17g},{b:.17g},{c:.17g}\n" for a, b, c in zip(u, w, y)))
     out = tmp_path / "known.toml"
     code = main(["identify", str(data), "-o", str(out), "--signals", "w", "--n", "1", "--delay", "1",
-                 "--sdp", "a1=w[k-1]", "--sdp", "b=u[k-2]", "--kind", "LS", "--json"])
-    assert code == 0
+                 "--sdp", "a1=w[k-1]", "--sdp", "b=u[k-2]", "--kind", "LS", "--json", "--plot", str(tmp_path / "sdps.png")])
+    assert code == 0 and (tmp_path / "sdps.png").read_bytes().startswith(b"\x89PNG")  # a curve without an NVR draws too
     printed = json.loads(capsys.readouterr().out)
     assert printed["structure"] == "n=1 delay=1 a1{w[k-1]} b{u[k-2]}" and printed["sdps"][0]["nvr"] is None
     assert spec_from_mapping(tomllib.loads(out.read_text()), source="known.toml").model.n == 1
