@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import json
 import tomllib
+from pathlib import Path
 from typing import get_type_hints
 
 import numpy as np
@@ -167,3 +169,23 @@ def test_identify_writes_the_sample_time_and_the_units():
     assert "sample_time" not in plain.text and "[units]" not in plain.text
     with pytest.raises(SpecError, match=r"^model identified from <memory>: sample_time: "):
         identify(u, y, signals={"w": w}, n=1, delay=1, sdp={"a1": "w[k-1]", "b": "u[k-2]"}, kind="LS", sample_time=-1.0)
+
+
+def test_every_identification_parameter_is_typed_and_no_function_takes_more_than_8():
+    """Issue 21: identification's signatures are typed (32 % were not) and narrow (identify took 13)."""
+    package = Path(__file__).resolve().parents[2] / "sdpgen" / "identification"
+    untyped, wide = [], []
+    for path in sorted(package.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            arguments = node.args
+            parameters = [*arguments.posonlyargs, *arguments.args, *arguments.kwonlyargs,
+                          *([arguments.vararg] if arguments.vararg else []), *([arguments.kwarg] if arguments.kwarg else [])]
+            if parameters and parameters[0].arg in ("self", "cls"):
+                parameters = parameters[1:]
+            where = f"{path.name}:{node.lineno} {node.name}"
+            untyped += [f"{where}({p.arg})" for p in parameters if p.annotation is None]
+            if len(parameters) > 8:
+                wide.append(f"{where}: {len(parameters)}")
+    assert not untyped and not wide, (untyped, wide)
