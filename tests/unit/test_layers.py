@@ -163,12 +163,6 @@ def test_every_subpackage_ships_in_the_wheel():
     assert present <= listed, f"add to pyproject's packages: {sorted(present - listed)}"
 
 
-# Private names that modules of the areas other work of issue 21 reshapes (fixed point,
-# identification, target) still import from a sibling: each goes when its module makes the
-# name public or moves it; the list may only shrink.
-PRIVATE_IMPORTS_LEFT = frozenset({
-    "sdpgen/identification/tables.py: _series",
-})
 
 
 def _private_imports(root: Path) -> set[str]:
@@ -187,8 +181,7 @@ def _private_imports(root: Path) -> set[str]:
 
 def test_no_private_name_is_imported_across_modules():
     found = _private_imports(PACKAGE.parent)
-    assert sorted(found - PRIVATE_IMPORTS_LEFT) == [], "make the name public (or move it where it is used)"
-    assert sorted(PRIVATE_IMPORTS_LEFT - found) == [], "gone: remove it from PRIVATE_IMPORTS_LEFT"
+    assert sorted(found) == [], "make the name public (or move it where it is used)"
 
 
 def test_the_check_sees_a_private_import(tmp_path, monkeypatch):
