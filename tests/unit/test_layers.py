@@ -159,7 +159,8 @@ def test_every_subpackage_ships_in_the_wheel():
     import tomllib
 
     listed = set(tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    present = {"sdpgen"} | {f"sdpgen.{path.parent.name}" for path in PACKAGE.glob("*/__init__.py")}
+    # nested packages too (sdpgen.fixedpoint.rules): every folder below sdpgen/ with an __init__.py
+    present = {".".join(("sdpgen", *path.parent.relative_to(PACKAGE).parts)) for path in PACKAGE.rglob("__init__.py")}
     assert present <= listed, f"add to pyproject's packages: {sorted(present - listed)}"
 
 
