@@ -152,7 +152,7 @@ def test_writer_rolls_back_when_the_second_rename_fails(tmp_path, monkeypatch):
         return real_replace(source, target)
 
     monkeypatch.setattr(writer.os, "replace", failing_replace)
-    with pytest.raises(OutputError, match="cannot write the generated files"):
+    with pytest.raises(OutputError, match=r"paper_example\.c: cannot write the file \(Permission denied; none of the 2 files of this group was written\)"):
         writer.write_sources(sources, tmp_path)
     assert (tmp_path / "paper_example.h").read_text() == "old header"
     assert (tmp_path / "paper_example.c").read_text() == "old source"
