@@ -14,10 +14,10 @@ from ..errors import UsageError
 from ..pipeline import build
 from ..sim import Plant, closed_loop
 from ..spec import MAX_MONTECARLO_RUNS, Spec, load_spec, model_file_text, with_real
-from ..writer import write_text
+from ..writer import output_group, write_text
 from .codes import EXIT_OK
 from .options import grid, number, operating_point, spread
-from .shared import add_json_option, add_real_option, model_command
+from .shared import add_json_option, add_real_option, files_read, model_command
 
 __all__ = ["add_simulate", "add_linearize", "add_montecarlo", "add_scan", "MAX_SEED"]
 
@@ -44,20 +44,20 @@ def run_simulate(arguments: argparse.Namespace, spec: Spec) -> int:
         if path:
             figure_format(path)  # every output refused before any is written
     spec = with_real(spec, arguments.real)
-    trace = closed_loop(build(spec), Plant.from_model(spec))
-    traces = [(spec.name, trace)]
-    for other in arguments.compare:
-        compared = with_real(load_spec(other), arguments.real)
-        traces.append((compared.name, closed_loop(build(compared), Plant.from_model(compared))))
+    compared = [with_real(load_spec(other), arguments.real) for other in arguments.compare]
     written = []
-    if arguments.plot:
-        plot_response(traces, arguments.plot, f"{spec.name}: closed loop through the generated C")
-        written.append(arguments.plot)
-    if arguments.sdp_plot:
-        plot_sdps(trace, arguments.sdp_plot, f"{spec.name}: state dependent parameters")
-        written.append(arguments.sdp_plot)
-    if arguments.csv:
-        written.append(str(trace.to_csv(arguments.csv)))
+    # the plots and the CSV: all of them or none, never over a model or table file of the run
+    with output_group(files_read(spec, *compared), {"--plot": arguments.plot, "--sdp-plot": arguments.sdp_plot, "--csv": arguments.csv}):
+        trace = closed_loop(build(spec), Plant.from_model(spec))
+        traces = [(spec.name, trace)] + [(other.name, closed_loop(build(other), Plant.from_model(other))) for other in compared]
+        if arguments.plot:
+            plot_response(traces, arguments.plot, f"{spec.name}: closed loop through the generated C")
+            written.append(arguments.plot)
+        if arguments.sdp_plot:
+            plot_sdps(trace, arguments.sdp_plot, f"{spec.name}: state dependent parameters")
+            written.append(arguments.sdp_plot)
+        if arguments.csv:
+            written.append(str(trace.to_csv(arguments.csv)))
     deviation = float(np.max(np.abs(trace.y - trace.y_design)))
     duration = "" if spec.sample_time is None else f" ({len(trace.k) * spec.sample_time:.6g} s at {spec.sample_time!r} s)"
     print(f"{spec.name}: {len(trace.k)} samples{duration}, max |y - y_d| = {deviation:.3e}, max |u| = {float(np.max(np.abs(trace.u))):.6g}")
@@ -89,7 +89,9 @@ def run_linearize(arguments: argparse.Namespace, spec: Spec) -> int:
     u0 = number(point["u"], "--at") if "u" in point else equilibrium_input(spec, y0)
     text = model_file_text(linearize(spec, y0, u0))
     if arguments.output:
-        print(f"wrote {write_text(arguments.output, text)}")
+        with output_group(files_read(spec), {"-o": arguments.output}):
+            written = write_text(arguments.output, text)
+        print(f"wrote {written}")
     else:
         sys.stdout.write(text)
     return EXIT_OK
@@ -121,11 +123,12 @@ def run_montecarlo(arguments: argparse.Namespace, spec: Spec) -> int:
         raise UsageError(f"--noise: expected a finite number >= 0, got {arguments.noise}")
     if arguments.plot:
         figure_format(arguments.plot)
-    nominal = build(spec)
-    result = monte_carlo(spec, nominal.clone, arguments.runs, spread(arguments.param_spread), arguments.noise, arguments.seed, progress=sys.stderr)
+    with output_group(files_read(spec), {"--plot": arguments.plot}):  # the plot's target checked before the runs
+        nominal = build(spec)
+        result = monte_carlo(spec, nominal.clone, arguments.runs, spread(arguments.param_spread), arguments.noise, arguments.seed, progress=sys.stderr)
+        if arguments.plot:
+            plot_envelope(result, arguments.plot, f"{spec.name}: Monte Carlo envelope", spec=spec)
     summary = result.summary()
-    if arguments.plot:
-        plot_envelope(result, arguments.plot, f"{spec.name}: Monte Carlo envelope", spec=spec)
     if arguments.json:
         print(json.dumps({key: (value if math.isfinite(value) else None) for key, value in summary.items()}, sort_keys=True))
     else:

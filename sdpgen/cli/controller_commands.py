@@ -8,6 +8,7 @@ from decimal import Decimal
 from pathlib import Path
 
 from .. import contract
+from ..errors import UsageError
 from ..design import explain, symbolic_model
 from ..pipeline import generate
 from ..spec import Spec, with_real
@@ -17,7 +18,7 @@ from ..verify import report_text, verify, verify_on_target
 from ..writer import write_sources
 from .codes import EXIT_OK
 from .progress import Progress
-from .shared import add_json_option, add_real_option, model_command, report_verdict
+from .shared import add_json_option, add_real_option, files_read, model_command, report_verdict
 
 __all__ = ["add_generate", "add_verify", "add_show"]
 
@@ -40,11 +41,15 @@ def run_generate(arguments: argparse.Namespace, spec: Spec) -> int:
     if arguments.list_files:
         output = Path(arguments.output).resolve()
         # NAME.h and NAME.c: the generator's file names (docs/c-api.md)
-        for path in (output / f"{spec.name}.h", output / f"{spec.name}.c", Path(spec.source).resolve(), *table_files(spec)):
+        listed = (output / f"{spec.name}.h", output / f"{spec.name}.c", Path(spec.source).resolve(), *table_files(spec))
+        for path in listed:  # one path per line: a line break inside one would read as two
+            if "\n" in str(path) or "\r" in str(path):
+                raise UsageError(f"{spec.source}: --list-files: a listed path holds a line break (expected one path per line, got {str(path)!r})")
+        for path in listed:
             print(path)
         return EXIT_OK
     sources = generate(with_real(spec, arguments.real))
-    header, source = write_sources(sources, arguments.output)
+    header, source = write_sources(sources, arguments.output, inputs=files_read(spec))
     print(f"wrote {header} and {source}")
     return EXIT_OK
 

@@ -13,8 +13,9 @@ from ..identification.identify import identify_log, parse_poles, parse_sdp
 from ..identification.plots import plot_validation
 from ..identification.validate import report_text, validate
 from ..spec import Spec
-from ..writer import figure_format, write_text
+from ..writer import figure_format, output_group, write_text
 from .codes import EXIT_OK
+from .shared import files_read
 
 __all__ = ["add_identify", "run_identify", "add_validate", "run_validate"]
 
@@ -57,14 +58,16 @@ def run_identify(arguments: argparse.Namespace, spec: object = None) -> int:
     poles = parse_poles(arguments.poles) if arguments.poles else None
     if arguments.plot:
         figure_format(arguments.plot)  # refused before any work
-    log = read_log(arguments.data, signal_names)
-    result = identify_log(log, n=arguments.n, delay=arguments.delay, sdp=sdp, name=arguments.name, poles=poles,
-                          kind=arguments.kind, detect_limits=not arguments.no_output_limits,
-                          y_min=arguments.y_min, y_max=arguments.y_max)
-    written = write_text(arguments.output, result.text)
-    if arguments.plot:
-        from ..identification.plots_sdp import plot_identified_sdps
-        plot_identified_sdps(result, arguments.plot)
+    # the model file and its plot: both or neither, checked before any work, never over the log
+    with output_group([arguments.data], {"-o": arguments.output, "--plot": arguments.plot}):
+        log = read_log(arguments.data, signal_names)
+        result = identify_log(log, n=arguments.n, delay=arguments.delay, sdp=sdp, name=arguments.name, poles=poles,
+                              kind=arguments.kind, detect_limits=not arguments.no_output_limits,
+                              y_min=arguments.y_min, y_max=arguments.y_max)
+        written = write_text(arguments.output, result.text)
+        if arguments.plot:
+            from ..identification.plots_sdp import plot_identified_sdps
+            plot_identified_sdps(result, arguments.plot)
     if arguments.json:
         print(json.dumps({**result.as_dict(), "output": str(written)}, sort_keys=True, allow_nan=False))
     else:
@@ -101,15 +104,16 @@ def add_validate(commands: argparse._SubParsersAction) -> None:
 def run_validate(arguments: argparse.Namespace, spec: Spec) -> int:
     if arguments.plot:
         figure_format(arguments.plot)  # an unknown suffix is refused before any work
-    result = validate(spec, read_log(arguments.data, spec.model.signals))
+    with output_group([*files_read(spec), arguments.data], {"--plot": arguments.plot}):
+        result = validate(spec, read_log(arguments.data, spec.model.signals))
+        if arguments.plot:
+            plot_validation(result, arguments.plot)
     if result.diverged:  # reported, not an error: the figures say how badly the model simulates
         print(
             f"sdpgen: warning: {result.data}: the free run of {result.model} is not finite at {result.nonfinite} "
             f"of {result.samples} samples, first at sample {result.first_nonfinite} (the model diverges on this record)",
             file=sys.stderr,
         )
-    if arguments.plot:
-        plot_validation(result, arguments.plot)
     if arguments.json:
         print(json.dumps(result.as_dict(), sort_keys=True, allow_nan=False))
     else:

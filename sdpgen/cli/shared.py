@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Callable, TypeVar
 
-from ..spec import REAL_TYPES
+from ..spec import REAL_TYPES, Spec
+from ..spec.tables import table_files
 from .codes import EXIT_OK, EXIT_OUT_OF_TOLERANCE
 
-__all__ = ["REAL_HELP", "model_command", "add_real_option", "add_json_option", "report_verdict"]
+__all__ = ["REAL_HELP", "model_command", "add_real_option", "add_json_option", "report_verdict", "files_read"]
 
 REAL_HELP = f"C real type, overriding [codegen] real ({' or '.join(REAL_TYPES)})"
 
@@ -28,6 +30,11 @@ def model_command(
     parser.add_argument("spec", metavar="SPEC", help="model file (TOML)")
     parser.set_defaults(run=run)
     return parser
+
+
+def files_read(*specs: Spec) -> list[Path]:
+    """The files a run read for these specs (each model file and its table files): no output may be one of them."""
+    return [path for spec in specs for path in (Path(spec.source), *table_files(spec))]
 
 
 def add_real_option(parser: argparse.ArgumentParser) -> None:
