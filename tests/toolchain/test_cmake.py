@@ -109,14 +109,7 @@ add_executable(uses_odd main.c)
 target_link_libraries(uses_odd PRIVATE odd)
 """
 
-ODD_MAIN = """#include "odd.h"
-int main(void)
-{
-    odd_state s;
-    odd_init(&s);
-    return odd_step(&s, 0.0, 1.0) == odd_step(&s, 0.0, 1.0) ? 0 : 0;
-}
-"""
+ODD_MAIN = MAIN.replace("identified_tables", "odd").replace("0.0f, 1.0f", "0.0, 1.0")  # the model is double
 
 
 def test_table_files_with_names_cmake_splits_build_and_regenerate(tmp_path):
