@@ -124,7 +124,7 @@ def _checked(path: Path, field: str, inputs: _Inputs, new_only: bool, make_folde
     except FileNotFoundError:
         status = None
     except NotADirectoryError:
-        raise _refusal(path, field, f"cannot write the file (expected a folder above it, got a file in its path)") from None
+        raise _refusal(path, field, "cannot write the file (expected a folder above it, got a file in its path)") from None
     except (OSError, ValueError) as exc:
         raise _refusal(path, field, f"cannot write the file ({expected}, got {getattr(exc, 'strerror', None) or exc})") from None
     if status is not None and stat.S_ISLNK(status.st_mode):
