@@ -16,6 +16,7 @@ from typing import Callable
 
 from ..errors import SpecError, located
 from .functions import FUNCTIONS, FUNCTION_ARITY, STRICT_BINARY
+from .numbers import DECIMAL
 from .tree import (
     MAX_DEPTH, MAX_EXPONENT, MAX_LAG, MAX_TEXT, Binary, Call, Expr, NamedConstant, Number, Signal, Table, TableReader, Unary, table_problem,
 )
@@ -33,9 +34,12 @@ _LEFT_DEEP = 32
 # How much of a bad text or value a message quotes.
 EXCERPT = 60
 SHORT = 20
-_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-# Inline table data, x=[...] or v=[...] of plain numbers: not counted in MAX_TEXT.
-_TABLE_DATA = re.compile(rf"(?<![A-Za-z0-9_])[xv]\s*=\s*\[(\s*(?:{_NUMBER}\s*,\s*)*(?:{_NUMBER}\s*,?\s*)?)\]")
+# Inline table data, x=[...] or v=[...] of plain numbers, is not counted in MAX_TEXT. It is found
+# in linear time, without a pattern that repeats a group of repetitions (one such backtracked
+# exponentially over a list without its closing bracket): the key, the run of characters a list
+# of numbers can hold after it, a closing bracket, and then the run split at its commas.
+_TABLE_KEY = re.compile(r"(?<![A-Za-z0-9_])[xv][ \t\n\r\f\v]*=[ \t\n\r\f\v]*\[")
+_NUMBER_LIST_RUN = re.compile(r"[-+0-9.eE, \t\n\r\f\v]*")
 
 
 def excerpt(text: str, limit: int = EXCERPT) -> str:
@@ -50,8 +54,23 @@ def short(text: object) -> str:
 
 
 def counted_length(text: str) -> int:
-    """The length MAX_TEXT limits: the text without the numbers of inline table data."""
-    return len(text) - sum(len(match.group(1)) for match in _TABLE_DATA.finditer(text))
+    """The length MAX_TEXT limits: the text without the numbers of inline table data (linear time)."""
+    data = 0
+    for key in _TABLE_KEY.finditer(text):
+        run = _NUMBER_LIST_RUN.match(text, key.end())
+        if text.startswith("]", run.end()) and _is_number_list(run.group()):
+            data += len(run.group())
+    return len(text) - data
+
+
+def _is_number_list(inside: str) -> bool:
+    """Whether ``inside`` of ``[...]`` is empty or numbers separated by commas (one trailing comma allowed)."""
+    if not inside.strip():
+        return True
+    items = inside.split(",")
+    if len(items) > 1 and not items[-1].strip():
+        items.pop()
+    return all(DECIMAL.fullmatch(item.strip()) for item in items)
 
 
 class _Refused(Exception):

@@ -9,6 +9,9 @@ from __future__ import annotations
 import json
 import math
 import re
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -17,6 +20,7 @@ import sympy as sp
 from sdpgen import SpecError, load_model
 from sdpgen.design import symbolic_model
 from sdpgen.expr import MAX_DEPTH, MAX_TEXT, compile_numeric, format_expression, parse_expression, signals_in, tables_in
+from sdpgen.expr.parse import counted_length
 from sdpgen.pipeline import generate
 from sdpgen.sim.batch import perturbed_numeric
 
@@ -157,3 +161,43 @@ def test_long_chain_tree_is_shallow_and_exact():
             if child is not None:
                 stack.append((child, level + 1))
     assert depth <= 20
+
+
+# Issue 22 item 1: the table-data pattern behind counted_length backtracked exponentially over an
+# x=[...] list without its closing bracket (24 elements: over 60 s), before any length limit.
+UNCLOSED_TABLE = "table(y[k-1], x=[" + "111," * 24 + " v=[1,2])"
+
+
+def test_an_unclosed_table_list_is_refused_at_once_through_the_cli(tmp_path):
+    path = write_model(tmp_path, UNCLOSED_TABLE)
+    assert len(path.read_bytes()) < 260  # the 209-byte file of the issue, give or take the name
+    command = [sys.executable, "-m", "sdpgen.cli", "generate", "--list-files", str(path)]
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        pytest.fail("a 24-element unclosed x=[...] list hangs the model loader")
+    assert result.returncode == 2, result.stderr
+    assert "model.b: invalid expression" in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("count", [24, 1000, 100_000])
+def test_counted_length_of_unclosed_lists_is_immediate(count):
+    text = "table(y[k-1], x=[" + "111," * count + " v=[1,2])"
+    start = time.perf_counter()
+    assert counted_length(text) == len(text) - len("1,2")  # the v list is data, the unclosed x list is not
+    assert time.perf_counter() - start < 1.0
+
+
+@pytest.mark.parametrize(
+    ("text", "data"),
+    [
+        ("table(y[k-1], x=[1, 2.5, -3e-2], v=[4,5,6])", ["1, 2.5, -3e-2", "4,5,6"]),
+        ("table(y[k-1], x=[ 1 , 2 , ], v = [ ])", [" 1 , 2 , ", " "]),
+        ("table(y[k-1], x=[1,,2], v=[1,2])", ["1,2"]),  # not a list of numbers: counted
+        ("table(y[k-1], x=[,], v=[.5, 3.])", [".5, 3."]),
+        ("table(y[k-1], xx=[1,2], v=[1,2])", ["1,2"]),  # xx is not a key
+        ("2*x[k-1]", []),
+    ],
+)
+def test_counted_length_leaves_out_exactly_the_inline_numbers(text, data):
+    assert counted_length(text) == len(text) - sum(len(part) for part in data)
