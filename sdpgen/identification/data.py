@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import csv
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
@@ -32,6 +31,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from ..errors import SpecError, located
+from ..expr.numbers import NUMBER_FORM, decimal
 from ..expr.parse import SHORT, excerpt, short
 from ..spec.files import FileRefused, read_limited
 from ..spec.schema import MAX_DATA_FILE
@@ -42,8 +42,8 @@ __all__ = ["Log", "read_log", "log_from_arrays", "float_vector", "MIN_SAMPLES", 
 #: identification asks for more (:data:`sdpgen.identification.identify.MIN_IDENTIFICATION_SAMPLES`).
 MIN_SAMPLES = 20
 
-_FINITE = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _MISSING = {"", "nan", "+nan", "-nan"}
+SPACES = " \t\r\f\v"  # what may stand around a cell: ASCII spaces only (and the CR of a CRLF line end)
 _INFINITE = {"inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 _SHOWN_NAMES = 12  # header names listed in a message, at most
 
@@ -177,11 +177,11 @@ def _requested(source: str, signals: Sequence[str]) -> tuple[str, ...]:
 def _data_lines(text: str) -> Iterable[tuple[int, list[str]]]:
     """(1-based line number, stripped cells) of every line that is neither blank nor a ``#`` comment."""
     for number, line in enumerate(text.split("\n"), start=1):
-        stripped = line.strip()
+        stripped = line.strip(SPACES)
         if not stripped or stripped.startswith("#"):
             continue
         cells = line.split(",") if '"' not in line else next(csv.reader([line], skipinitialspace=True), [])
-        yield number, [cell.strip() for cell in cells]
+        yield number, [cell.strip(SPACES) for cell in cells]
 
 
 def _positions(source: str, row: int, header: list[str], names: tuple[str, ...]) -> list[int]:
@@ -201,8 +201,8 @@ def _positions(source: str, row: int, header: list[str], names: tuple[str, ...])
 
 def _cell(source: str, row: int, name: str, cell: str) -> float:
     """The number in ``cell``; NaN when it is missing (empty or nan)."""
-    if _FINITE.fullmatch(cell):
-        value = float(cell)
+    value = decimal(cell)
+    if value is not None:
         if math.isfinite(value):
             return value
         raise SpecError(located(source, f"row {row}, column {name}", f"not finite (expected a finite double, got {excerpt(cell, SHORT)})"))
@@ -211,7 +211,7 @@ def _cell(source: str, row: int, name: str, cell: str) -> float:
         return math.nan
     if lowered in _INFINITE:
         raise SpecError(located(source, f"row {row}, column {name}", f"not finite (expected a finite number, or an empty cell or nan for a missing value, got {excerpt(cell, SHORT)})"))
-    raise SpecError(located(source, f"row {row}, column {name}", f"not a number (expected a decimal number such as 1.5 or -2e-3, got {excerpt(cell, SHORT)})"))
+    raise SpecError(located(source, f"row {row}, column {name}", f"not a number (expected {NUMBER_FORM}, got {excerpt(cell, SHORT)})"))
 
 
 def _checked_log(source: str, names: tuple[str, ...], columns: list[np.ndarray], rows: np.ndarray, unit: str) -> Log:

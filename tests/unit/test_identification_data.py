@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -88,13 +90,17 @@ def test_from_arrays_follows_the_same_rules():
         log_from_arrays(np.arange(30.0), np.zeros((30, 2)))
 
 
+FULLWIDTH = "\uff11.\uff15"  # float() reads 1.5
+ARABIC_INDIC = "\u0663\u0665"  # float() reads 35.0
+NBSP_AROUND = "\u00a01\u00a0"  # only ASCII spaces around a cell are spaces
+
 BAD = [
     # (file text, the message's pattern)
     ("k,u\n" + "\n".join(f"{k},{k}" for k in range(30)), r"log.csv: header \(row 1\): missing column y \(expected a header row naming u, y; the header has 'k', 'u'\)"),
     ("k,t\n" + "\n".join(f"{k},{k}" for k in range(30)), r"missing columns u, y \(expected"),
     ("0.5,1.5\n" + "\n".join(f"{k},{k}" for k in range(30)), r"missing columns u, y .*the header has '0.5', '1.5'"),
     ("u,y,u\n" + "\n".join(f"{k},{k},{k}" for k in range(30)), r"header \(row 1\): column 'u' named twice \(expected distinct column names, got columns 1 and 3\)"),
-    ("u,y\n" + "\n".join(f"{k},{k}" for k in range(5)) + "\n5,abc\n", r"log.csv: row 7, column y: not a number \(expected a decimal number such as 1.5 or -2e-3, got 'abc'\)"),
+    ("u,y\n" + "\n".join(f"{k},{k}" for k in range(5)) + "\n5,abc\n", r"log.csv: row 7, column y: not a number \(expected a decimal number in ASCII digits, such as 1.5 or -2e-3, got 'abc'\)"),
     ("u,y\n1,2\n3,4,5\n", r"row 3: wrong number of cells \(expected 2 as in the header, got 3\)"),
     ("u,y\n1,2\n3\n", r"row 3: wrong number of cells \(expected 2 as in the header, got 1\)"),
     ("u,y\n" + "\n".join(f"{k},{k}" for k in range(19)), rf"log.csv: samples: too few samples \(expected at least {MIN_SAMPLES} rows with u, y, got 19\)"),
@@ -107,6 +113,10 @@ BAD = [
     ("u,y\n" + "\n".join(f"{k},{'1e999' if k == 3 else k}" for k in range(30)), r"row 5, column y: not finite \(expected a finite double, got '1e999'\)"),
     ("u,y\n" + "\n".join(f"{k},{'1_000' if k == 3 else k}" for k in range(30)), r"row 5, column y: not a number .*got '1_000'"),
     ("u,y\n" + "\n".join(f"{k},{'0x10' if k == 3 else k}" for k in range(30)), r"row 5, column y: not a number .*got '0x10'"),
+    # issue 22 item 8: only ASCII digits are digits (float() reads fullwidth and Arabic-Indic ones)
+    ("u,y\n" + "\n".join(f"{k},{FULLWIDTH if k == 3 else k}" for k in range(30)), rf"row 5, column y: not a number \(expected a decimal number in ASCII digits.*got '{FULLWIDTH}'"),
+    ("u,y\n" + "\n".join(f"{ARABIC_INDIC if k == 3 else k},{k}" for k in range(30)), rf"row 5, column u: not a number .*got '{ARABIC_INDIC}'"),
+    ("u,y\n" + "\n".join(f"{k},{NBSP_AROUND if k == 3 else k}" for k in range(30)), r"row 5, column y: not a number"),
     ("u,y\n" + "\n".join(f"{k},{'__import__(1)' if k == 3 else k}" for k in range(30)), r"not a number .*got '__import__\(1\)'"),
     ("", r"log.csv: header: no header row \(expected a row naming the columns u, y, got an empty file\)"),
     ("# only a comment\n\n", r"header: no header row"),
@@ -176,3 +186,17 @@ def test_not_utf8(tmp_path):
     path.write_bytes(b"u,y\n1,2\n\xe9,3\n")
     with pytest.raises(SpecError, match=r"latin.csv: not UTF-8 text \(byte 8\)"):
         read_log(path)
+
+
+def test_a_long_digit_run_that_is_not_a_number_is_refused_at_once(tmp_path):
+    """Issue 22 item 2: the number pattern was quadratic on digits that do not end as a number
+    (100 000 digits then x: over 120 s in identify and validate)."""
+    rows = [f"{k},{k}" for k in range(30)]
+    rows[5] = "5," + "1" * 100_000 + "x"
+    path = _write(tmp_path, "u,y\n" + "\n".join(rows) + "\n")
+    code = "import sys; from sdpgen.identification.data import read_log; read_log(sys.argv[1])"
+    try:
+        result = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        pytest.fail("a 100 000-digit cell hangs the data reader")
+    assert "log.csv: row 7, column y: not a number" in result.stderr and "got '11111111111111111111'..." in result.stderr
