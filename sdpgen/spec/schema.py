@@ -16,7 +16,7 @@ from ..expr import Expr
 __all__ = [
     "REAL_TYPES", "FIXED_WORDS", "ROUNDING_MODES", "MIN_TABLE_SIZE", "MAX_TABLE_SIZE", "FUTURE_OUTPUTS",
     "FORMAT_VERSIONS", "MAX_STEPS", "MAX_MONTECARLO_RUNS", "MAX_MODEL_FILE", "MAX_TABLE_FILE",
-    "MAX_DATA_FILE", "MAX_UNIT",
+    "MAX_DATA_FILE", "MAX_CELL", "MAX_UNIT",
     "ModelSection", "DesignSection", "FixedSection", "CodegenSection", "SimulationSection", "Spec", "with_real",
     "OperatingPointSection",
 ]
@@ -32,6 +32,7 @@ MAX_MONTECARLO_RUNS = 10_000
 MAX_MODEL_FILE = 1 << 20  # bytes: a model file is at most 1 MiB
 MAX_TABLE_FILE = 4 << 20  # bytes: a table file is at most 4 MiB
 MAX_DATA_FILE = 64 << 20  # bytes: a data file (a CSV log for identify and validate) is at most 64 MiB
+MAX_CELL = 128 << 10  # characters of one cell of a table file or a data log, in any column (csv's default limit)
 MAX_UNIT = 32  # characters of a [units] entry
 
 

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import csv
+import math
 import os
 import subprocess
 import sys
+import tracemalloc
 
 import numpy as np
 import pytest
 
 from sdpgen.errors import SpecError
 from sdpgen.identification.data import MIN_SAMPLES, Log, log_from_arrays, read_log
-from sdpgen.spec.schema import MAX_DATA_FILE
+from sdpgen.spec.schema import MAX_CELL, MAX_DATA_FILE
+from tests.conftest import EXAMPLES
+from tests.helpers.cli import assert_one_line_error, sdpgen as run_sdpgen
 
 
 def _rows(count: int = 30, signals: bool = False) -> list[str]:
@@ -200,3 +205,128 @@ def test_a_long_digit_run_that_is_not_a_number_is_refused_at_once(tmp_path):
     except subprocess.TimeoutExpired:
         pytest.fail("a 100 000-digit cell hangs the data reader")
     assert "log.csv: row 7, column y: not a number" in result.stderr and "got '11111111111111111111'..." in result.stderr
+
+
+# Issue 22, "data readers stream": memory proportional to the used columns, one chunk of text at a time.
+
+
+def _wide_log(path, megabytes: float, unused: int = 40) -> int:
+    """A log of ``megabytes`` with ``unused`` ignored columns around u and y; returns its rows."""
+    header = "k,t," + ",".join(f"c{index}" for index in range(unused)) + ",u,y\n"
+    filler = ",".join("0" for _ in range(unused))
+    lines, size, k = [header], len(header), 0
+    while size < megabytes * (1 << 20):
+        line = f"{k},{k / 100:.2f},{filler},{(-1.0) ** k * 0.5 + 1e-3 * (k % 97):.4f},{0.001 * k:.3f}\n"
+        lines.append(line)
+        size += len(line)
+        k += 1
+    path.write_text("".join(lines))
+    return k
+
+
+def _reader_memory(path) -> tuple[int, int, Log]:
+    """(peak, retained) bytes that read_log allocates (tracemalloc), and the log."""
+    tracemalloc.start()
+    try:
+        log = read_log(path)
+        retained, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return peak, retained, log
+
+
+def test_the_reader_streams_memory_is_the_used_columns_and_one_chunk(tmp_path):
+    small, large = tmp_path / "small.csv", tmp_path / "large.csv"
+    _wide_log(small, 1.0)
+    rows = _wide_log(large, 4.0)
+    small_peak, small_retained, _ = _reader_memory(small)
+    large_peak, large_retained, log = _reader_memory(large)
+    assert log.samples == rows
+    kept = rows * 3 * 8  # u, y and the row numbers, 8 bytes each
+    assert kept <= large_retained < 1.3 * kept + (1 << 16), (large_retained, kept)
+    # the work beyond what is kept is one chunk's, whatever the file's size (before: the whole text, several times)
+    small_work, large_work = small_peak - small_retained, large_peak - large_retained
+    assert large_work < 2 * small_work + (1 << 20), (small_work, large_work)
+    assert large_peak < kept + 40 * (1 << 20), (large_peak, kept)
+
+
+def _reference_read(text: str, names=("u", "y")) -> dict[str, list[float]]:
+    """The format of docs/identification.md read the plain way (whole text, csv per line): what the streaming reader must equal."""
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    header, values, rows = None, {name: [] for name in names}, []
+    for number, line in enumerate(text.split("\n"), start=1):
+        if not line.strip(" \t\r") or line.strip(" \t\r").startswith("#"):
+            continue
+        cells = [cell.strip(" \t\r") for cell in next(csv.reader([line], skipinitialspace=True))]
+        if header is None:
+            header = cells
+            continue
+        for name in names:
+            cell = cells[header.index(name)]
+            values[name].append(math.nan if cell.lower() in ("", "nan") else float(cell))
+        rows.append(number)
+    present = [index for index in range(len(rows)) if not any(math.isnan(values[name][index]) for name in names)]
+    kept = slice(present[0], present[-1] + 1)
+    return {"rows": rows[kept], **{name: column[kept] for name, column in values.items()}}
+
+
+def _mixed_log(rows: int, plain: bool) -> str:
+    """A log over several 1 MiB chunks: a BOM, CRLF ends, multi-byte text in an ignored column; unless plain,
+    also comments, blank lines, quoted cells and missing values at the ends."""
+    lines = ["\ufeffk,note,u,y"] if plain else ["\ufeff# a log", "k,note,u,y", ""]
+    for k in range(rows):
+        u, y = f"{(-1.0) ** k * 0.5 + 1e-4 * k:.6g}", f"{math.sin(k / 7):.9g}"
+        note = "température ±ü" * (k % 3)
+        if not plain and k % 1000 == 7:
+            lines.append(f"  # comment {k}")
+        if not plain and k % 777 == 3:
+            lines.append(f'{k}, "{note}, quoted" ,"{u}", {y}')
+        elif not plain and k in (0, rows - 1):
+            lines.append(f"{k},{note},,{y}")
+        else:
+            lines.append(f"{k},{note},{u},{y}")
+    return "\r\n".join(lines)  # no line end after the last row
+
+
+@pytest.mark.parametrize("plain", [True, False], ids=["block path", "line path"])
+def test_streaming_reads_what_the_whole_text_says_across_chunks(tmp_path, plain):
+    text = _mixed_log(60_000, plain)
+    assert len(text.encode()) > 2.5 * (1 << 20)  # several chunks, lines and multi-byte characters across their edges
+    path = tmp_path / "log.csv"
+    path.write_bytes(text.encode())
+    log = read_log(path)
+    expected = _reference_read(text)
+    assert list(log.rows) == expected["rows"]
+    assert np.array_equal(log.u, expected["u"]) and np.array_equal(log.y, expected["y"])
+    assert log.u.dtype == np.float64 and log.rows.dtype == np.int64 and not log.u.flags.writeable
+
+
+def test_a_bad_byte_past_the_first_chunk_is_located_in_the_file(tmp_path):
+    good = "u,y\n" + "".join(f"{k % 7},{k}\n" for k in range(300_000))
+    path = tmp_path / "log.csv"
+    path.write_bytes(good.encode() + b"1,\xff\n")
+    with pytest.raises(SpecError, match=rf"log.csv: not UTF-8 text \(byte {len(good) + 2}\)"):
+        read_log(path)
+
+
+# Issue 22 item 5: a quoted cell over csv's 128 KiB field limit (any column, ignored ones too) was
+# `field larger than field limit`, an internal error (exit 4); every cell now has that stated limit.
+
+
+@pytest.mark.parametrize("quoted", [True, False], ids=["quoted", "plain"])
+def test_a_cell_over_128_kib_is_one_line_naming_row_and_column(tmp_path, quoted):
+    long = "x" * (MAX_CELL + 1)
+    rows = [f"{k},note,{k % 3},{k}" for k in range(30)]
+    rows[1] = f'1,"{long}",1,1' if quoted else f"1,{long},1,1"
+    path = _write(tmp_path, "k,note,u,y\n" + "\n".join(rows) + "\n")
+    with pytest.raises(SpecError, match=rf"log.csv: row 3, column 'note': cell too long \(expected at most {MAX_CELL} characters, got {MAX_CELL + 1}\)$"):
+        read_log(path)
+    result = run_sdpgen("validate", str(EXAMPLES / "paper_example.toml"), str(path))
+    assert_one_line_error(result, 2, "sdpgen: error: ", "row 3, column 'note': cell too long")
+
+
+def test_a_cell_at_the_limit_is_read(tmp_path):
+    rows = [f"{k},note,{k % 3},{k}" for k in range(30)]
+    rows[1] = f'1,"{"x" * MAX_CELL}",1,1'
+    assert read_log(_write(tmp_path, "k,note,u,y\n" + "\n".join(rows) + "\n")).samples == 30
