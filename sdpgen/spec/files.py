@@ -17,6 +17,7 @@ from typing import Iterator
 __all__ = ["FileRefused", "read_limited", "limited_chunks", "contained_path", "CHUNK"]
 
 CHUNK = 1 << 20  # bytes a streaming reader takes at a time
+NUL_IN_NAME = "not a valid file name (expected a name without NUL characters, got one with \\x00)"
 
 
 class FileRefused(Exception):
@@ -64,6 +65,8 @@ def _open_regular(path: Path) -> int:
         descriptor = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
     except FileNotFoundError:
         raise FileRefused("not found") from None
+    except ValueError:  # a NUL character in the name
+        raise FileRefused(NUL_IN_NAME) from None
     except OSError as exc:
         raise FileRefused(f"cannot be read ({exc.strerror or type(exc).__name__})") from None
     try:
@@ -98,6 +101,8 @@ def _too_large(limit: int) -> str:
 
 def contained_path(folder: Path, name: str) -> Path:
     """``folder / name``, refusing absolute names and any path (symlinks resolved) outside ``folder``."""
+    if "\0" in name:
+        raise FileRefused(NUL_IN_NAME)
     if not name or os.path.isabs(name) or Path(name).is_absolute() or Path(name).drive:
         raise FileRefused("outside the model file's folder (expected a relative path in the model file's folder or below, got an absolute path)")
     path = folder / name

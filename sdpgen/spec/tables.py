@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
 from ..errors import SpecError, located
 from ..expr.parse import SHORT, excerpt, parse_expression, short
+from .cells import CellTooLong, split_cells
 from .files import FileRefused, contained_path, read_limited
 from .schema import MAX_TABLE_FILE, Spec
 
@@ -70,8 +70,11 @@ def read_table_file(source: str, field_name: str, file: str) -> tuple[tuple[floa
     x: list[float] = []
     v: list[float] = []
     seen_data = False
-    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
-        cells = [cell.strip() for cell in row]
+    for number, line in enumerate(text.splitlines(), start=1):
+        try:
+            cells = [cell.strip() for cell in split_cells(line)]
+        except CellTooLong as exc:
+            raise bad(f"row {number}, column {exc.column + 1}: {exc}") from None
         if not any(cells) or cells[0].startswith("#"):
             continue
         if len(cells) != 2:

@@ -13,7 +13,8 @@ import pytest
 
 from sdpgen import SpecError, load_model
 from sdpgen.spec.files import FileRefused, read_limited
-from sdpgen.spec.schema import MAX_MODEL_FILE, MAX_TABLE_FILE
+from sdpgen.spec.schema import MAX_CELL, MAX_MODEL_FILE, MAX_TABLE_FILE
+from tests.helpers.cli import assert_one_line_error, sdpgen_cli
 
 BASE = 'name = "t"\n[model]\nn = 1\ndelay = 1\na = [{a}]\nb = 1.0\n[design]\npoles = [0.1, 0.2]\n'
 
@@ -124,3 +125,33 @@ def test_utf8_byte_order_mark_is_accepted(tmp_path):
     assert load_model(path).name == "t"
     (tmp_path / "a.csv").write_bytes(b"\xef\xbb\xbfx,v\n0,1\n1,2\n")
     assert load_model(model_with_table(tmp_path, "a.csv", "tab.toml")).model.a[0].x == (0.0, 1.0)
+
+
+# Issue 22 item 5: a table cell over csv's 128 KiB field limit and a NUL in a file name were
+# internal errors (`field larger than field limit`, `embedded null byte`: exit 4).
+
+
+@pytest.mark.parametrize("quoted", [True, False], ids=["quoted", "plain"])
+def test_a_table_cell_over_128_kib_is_one_line_naming_the_row(tmp_path, quoted):
+    long = "1" * (MAX_CELL + 1)
+    (tmp_path / "a.csv").write_text("x,v\n0,1\n" + (f'1,"{long}"' if quoted else f"1,{long}") + "\n")
+    path = model_with_table(tmp_path, "a.csv")
+    refused(path, rf"model\.a\[0\]: table file 'a.csv': row 3, column 2: cell too long \(expected at most {MAX_CELL} characters, got {MAX_CELL + 1}\)$")
+    assert_one_line_error(sdpgen_cli("show", str(path)), 2, "sdpgen: error: ", "row 3, column 2: cell too long")
+
+
+def test_a_nul_in_a_table_file_name_is_a_spec_error(tmp_path):
+    path = tmp_path / "model.toml"
+    path.write_text(BASE.format(a=json.dumps('table(y[k-1], file="\\u0000.csv")')))
+    assert "\\u0000" in path.read_text()  # the expression's own escape: the file name holds a NUL
+    refused(path, r"model\.a\[0\]: table file '\\x00.csv': not a valid file name \(expected a name without NUL characters")
+    assert_one_line_error(sdpgen_cli("generate", "--list-files", str(path)), 2, "sdpgen: error: ", "not a valid file name")
+
+
+def test_a_nul_in_a_model_or_data_path_is_a_spec_error(tmp_path):
+    with pytest.raises(SpecError, match=r"cannot read the model file: not a valid file name"):
+        load_model(str(tmp_path / "a\0.toml"))
+    from sdpgen import read_log
+
+    with pytest.raises(SpecError, match=r"cannot read the data file: not a valid file name"):
+        read_log(str(tmp_path / "a\0.csv"))
