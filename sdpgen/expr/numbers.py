@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["DECIMAL", "NUMBER_FORM", "decimal"]
+__all__ = ["DECIMAL", "NUMBER_FORM", "decimal", "decimal_or_word"]
 
 DECIMAL = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 #: What an error message says a number is.
@@ -30,3 +30,16 @@ def decimal(text: str) -> float | None:
     ``float()``; the caller decides whether that is finite enough.
     """
     return float(text) if DECIMAL.fullmatch(text) else None
+
+
+_WORDS = ("inf", "infinity", "nan")
+
+
+def decimal_or_word(text: str) -> float | None:
+    """:func:`decimal`, or the value of ``inf``, ``infinity`` or ``nan`` (any case, signed), else None.
+
+    For the readers that say "not finite" rather than "not a number" when
+    ``float()`` would have read a word (the caller refuses what is not finite).
+    """
+    unsigned = text[1:] if text.startswith(("+", "-")) else text
+    return float(text) if unsigned.lower() in _WORDS else decimal(text)

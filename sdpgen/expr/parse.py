@@ -9,9 +9,11 @@ constants and huge integer exponents are refused before SymPy sees them.
 from __future__ import annotations
 
 import ast
+import io
 import math
 import re
 import sys
+import tokenize
 from typing import Callable
 
 from ..errors import SpecError, located
@@ -140,6 +142,12 @@ def parse_expression(
         raise refuse(f"{too_deep}, got more)") from None
     except ValueError as exc:
         raise refuse(f"malformed ({str(exc)[:EXCERPT]})") from None
+    foreign = _foreign_character(text)
+    if foreign is not None:
+        raise refuse(
+            f"character {foreign!r} (U+{ord(foreign):04X}) is not ASCII "
+            f"(expected names, digits 0-9 and operators in ASCII; only a table's file name may hold other characters)"
+        )
     depth = _depth(tree.body)
     if depth > MAX_DEPTH:
         raise refuse(f"{too_deep}, got {depth})")
@@ -162,6 +170,24 @@ def _parse(text: str) -> ast.Expression:
         return ast.parse(text, mode="eval")
     finally:
         sys.setrecursionlimit(old)
+
+
+def _foreign_character(text: str) -> str | None:
+    """The first non-ASCII character outside a string literal of parsed ``text``, or None.
+
+    ``ast`` normalises identifiers (NFKC), so a fullwidth ``ｙ[k-1]`` would
+    read as ``y[k-1]``; only a file name in ``table(..., file="...")`` may
+    hold other characters.
+    """
+    if text.isascii():
+        return None
+    try:
+        for token in tokenize.generate_tokens(io.StringIO(text).readline):
+            if token.type != tokenize.STRING and not token.string.isascii():
+                return next(character for character in token.string if not character.isascii())
+    except (tokenize.TokenError, SyntaxError):
+        pass  # ast.parse read the text: tokenize gives up only past its end
+    return None
 
 
 def _depth(root: ast.AST) -> int:

@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import SpecError, located
 from ..expr.numbers import DECIMAL, NUMBER_FORM, decimal
 from ..expr.parse import SHORT, excerpt, short
-from ..spec.cells import CellTooLong, split_cells
+from ..spec.cells import SPACES, CellTooLong, split_cells
 from ..spec.files import FileRefused, limited_chunks
 from ..spec.schema import MAX_CELL, MAX_DATA_FILE
 
@@ -52,7 +52,6 @@ __all__ = ["Log", "read_log", "log_from_arrays", "float_vector", "MIN_SAMPLES", 
 MIN_SAMPLES = 20
 
 _MISSING = {"", "nan", "+nan", "-nan"}
-SPACES = " \t\r\f\v"  # what may stand around a cell: ASCII spaces only (and the CR of a CRLF line end)
 _INFINITE = {"inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 _SHOWN_NAMES = 12  # header names listed in a message, at most
 

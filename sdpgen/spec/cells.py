@@ -12,8 +12,9 @@ from __future__ import annotations
 
 from .schema import MAX_CELL
 
-__all__ = ["CellTooLong", "split_cells"]
+__all__ = ["CellTooLong", "split_cells", "SPACES"]
 
+SPACES = " \t\r\f\v"  # what may stand around a cell: ASCII spaces only (and the CR of a CRLF line end)
 _BLANKS = " \t"  # what may stand before the opening quote of a quoted cell
 
 

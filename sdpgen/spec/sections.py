@@ -165,12 +165,12 @@ def _parse_pole(source: str, field_name: str, value: Any) -> complex:
             return complex(float(value))
         except OverflowError:  # an integer too large for a double
             return complex(math.inf)
-    if isinstance(value, str):
+    if isinstance(value, str) and value.isascii():  # complex() would read other scripts' digits too ("０.５")
         try:
             return complex(value.replace(" ", ""))
         except ValueError:
             pass
-    raise SpecError(located(source, field_name, f"not a pole (expected a number or a complex literal like \"0.5+0.4j\", got {describe(value)})"))
+    raise SpecError(located(source, field_name, f"not a pole (expected a number or a complex literal like \"0.5+0.4j\" in ASCII digits, got {describe(value)})"))
 
 
 def _read_codegen(top: Reader, signals: tuple[str, ...]) -> CodegenSection:

@@ -6,8 +6,9 @@ import math
 from pathlib import Path
 
 from ..errors import SpecError, located
+from ..expr.numbers import NUMBER_FORM, decimal_or_word
 from ..expr.parse import SHORT, excerpt, parse_expression, short
-from .cells import CellTooLong, split_cells
+from .cells import SPACES, CellTooLong, split_cells
 from .files import FileRefused, contained_path, read_limited
 from .schema import MAX_TABLE_FILE, Spec
 
@@ -72,20 +73,20 @@ def read_table_file(source: str, field_name: str, file: str) -> tuple[tuple[floa
     seen_data = False
     for number, line in enumerate(text.splitlines(), start=1):
         try:
-            cells = [cell.strip() for cell in split_cells(line)]
+            cells = [cell.strip(SPACES) for cell in split_cells(line)]
         except CellTooLong as exc:
             raise bad(f"row {number}, column {exc.column + 1}: {exc}") from None
         if not any(cells) or cells[0].startswith("#"):
             continue
         if len(cells) != 2:
             raise bad(f"row {number}: expected 2 columns (x, v), got {len(cells)}")
-        values = [_number(cell) for cell in cells]
+        values = [decimal_or_word(cell) for cell in cells]
         if None in values:
-            if not seen_data and not x:
+            cell = cells[values.index(None)]
+            if not seen_data and not x and not _read_as_number(cell):
                 seen_data = True  # a header row
                 continue
-            cell = cells[values.index(None)]
-            raise bad(f"row {number}: not a number (expected x, v as numbers, got {excerpt(cell, SHORT)})")
+            raise bad(f"row {number}: not a number (expected x, v as {NUMBER_FORM}, got {excerpt(cell, SHORT)})")
         seen_data = True
         for cell, value in zip(cells, values):
             if not math.isfinite(value):
@@ -99,8 +100,10 @@ def read_table_file(source: str, field_name: str, file: str) -> tuple[tuple[floa
     return tuple(x), tuple(v)
 
 
-def _number(cell: str) -> float | None:
+def _read_as_number(cell: str) -> bool:
+    """Whether Python's ``float()`` reads ``cell`` (``１.５``, ``1_0``, ``inf``): not a header's name, a bad number."""
     try:
-        return float(cell)
+        float(cell)
     except ValueError:
-        return None
+        return False
+    return True

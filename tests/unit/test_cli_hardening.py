@@ -160,3 +160,26 @@ def test_an_unknown_plot_suffix_is_refused_before_anything_is_written(tmp_path):
         plot_sdps(trace, str(tmp_path / "out.jpg"))
     assert list(tmp_path.iterdir()) == []
     assert issubclass(UsageError, ValueError)
+
+
+# Issue 22 item 8: option values are numbers in ASCII digits (float() read "１" as 1).
+@pytest.mark.parametrize(
+    ("arguments", "fragment"),
+    [
+        (("linearize", "ventilation_fan.toml", "--at", "y=\uff11"), "--at: not a number (expected a decimal number in ASCII digits"),
+        (("linearize", "ventilation_fan.toml", "--at", "y=1_0"), "--at: not a number"),
+        (("scan", "paper_example.toml", "--grid", "y=\uff10:1:2,u=0:1:2"), "--grid: y: START and STOP must be numbers"),
+        (("scan", "paper_example.toml", "--grid", "y=0:1:\u0663,u=0:1:2"), "--grid: y: COUNT must be an integer"),
+        (("montecarlo", "paper_example.toml", "--runs", "2", "--param-spread", "\uff11\uff10%"), "--param-spread: not a number"),
+    ],
+)
+def test_option_numbers_in_other_digits_are_refused(arguments, fragment):
+    command, model, *rest = arguments
+    result = run_sdpgen(command, str(EXAMPLES / model), *rest)
+    assert_one_line_error(result, 2, fragment)
+
+
+def test_a_long_option_value_is_quoted_short():
+    result = run_sdpgen("linearize", str(EXAMPLES / "ventilation_fan.toml"), "--at", "y=" + "9" * 100_000 + "x")
+    assert_one_line_error(result, 2, "--at: not a number")
+    assert len(result.stderr) < 400

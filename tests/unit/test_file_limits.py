@@ -155,3 +155,28 @@ def test_a_nul_in_a_model_or_data_path_is_a_spec_error(tmp_path):
 
     with pytest.raises(SpecError, match=r"cannot read the data file: not a valid file name"):
         read_log(str(tmp_path / "a\0.csv"))
+
+
+# Issue 22 item 8: float() read other scripts' digits and underscores in table files (fullwidth
+# "１.５" was 1.5, and a first row of them was skipped as a header); only ASCII digits are digits.
+
+
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [
+        ("x,v\n0,1\n1,\uff11.\uff15\n", r"row 3: not a number \(expected x, v as a decimal number in ASCII digits, such as 1.5 or -2e-3, got '\uff11.\uff15'\)"),
+        ("x,v\n0,1\n\u0662,3\n", r"row 3: not a number .*got '\u0662'"),
+        ("\uff10,\uff11\n1,2\n2,3\n", r"row 1: not a number .*got '\uff10'"),  # not taken for a header
+        ("x,v\n0,1\n1_0,2\n", r"row 3: not a number .*got '1_0'"),
+        ("x,v\n0,1\n1,\u00a02\n", r"row 3: not a number"),  # only ASCII spaces around a cell
+        ("x,v\n0,1\n1,-Infinity\n", r"row 3: not finite .*got '-Infinity'"),
+    ],
+)
+def test_table_numbers_are_ascii_decimals(tmp_path, text, reason):
+    (tmp_path / "a.csv").write_text(text, encoding="utf-8")
+    refused(model_with_table(tmp_path, "a.csv"), rf"table file 'a.csv': {reason}")
+
+
+def test_table_numbers_in_every_ascii_form_are_read(tmp_path):
+    (tmp_path / "a.csv").write_text('x,v\n-1.5e0, .5\n0,"3."\n+2E+1,\t-4\n')
+    assert load_model(model_with_table(tmp_path, "a.csv")).model.a[0].x == (-1.5, 0.0, 20.0)

@@ -661,3 +661,36 @@ HARDENING_CORPUS = [
 def test_hardening_corpus(model_file, overrides, field, reason):
     error = expect_error(model_file(overrides), field, reason)
     assert len(str(error)) < 400, str(error)
+
+
+# ---------------------------------------------------------------- issue 22 item 8: ASCII digits and names only
+
+# Python reads these as ASCII: float()/complex() take other scripts' digits, ast takes
+# NFKC-equivalent letters for the ASCII name (fullwidth y is y).
+FULLWIDTH_HALF = "\uff10.\uff15"  # 0.5 in fullwidth digits
+ARABIC_INDIC_HALF = "\u0660.\u0665"  # 0.5 in Arabic-Indic digits
+
+
+@pytest.mark.parametrize("pole", [FULLWIDTH_HALF, ARABIC_INDIC_HALF, f"{FULLWIDTH_HALF}+0.4j"])
+def test_a_pole_in_other_digits_is_refused(model_file, pole):
+    poles = f'[0.2, 0.2, "0.5+0.4j", "0.5-0.4j", 0.7, {json.dumps(pole)}]'
+    expect_error(model_file({"design.poles": poles}), "design.poles[5]", r"not a pole \(expected a number or a complex literal like \"0.5\+0.4j\" in ASCII digits")
+
+
+@pytest.mark.parametrize(
+    "text, character",
+    [
+        ("0.2*\uff59[k-3] - 0.7", "\uff59"),  # fullwidth y
+        ("0.2*y[k-3] - 0.7 + \uff53\uff49\uff4e(1)", "\uff53"),  # fullwidth sin
+        ("0.2*y[k-3] - \u2170", "\u2170"),  # roman numeral one: NFKC 'i'
+    ],
+)
+def test_a_name_in_other_letters_is_refused(model_file, text, character):
+    error = expect_error(model_file({"model.a": a_with(0, s(text))}), "model.a[0]", "is not ASCII")
+    assert f"character {character!r} (U+{ord(character):04X}) is not ASCII" in str(error)
+
+
+def test_a_table_file_name_may_hold_other_characters(model_file, tmp_path):
+    (tmp_path / "\u00e9t\u00e9.csv").write_text("0,1\n1,2\n")
+    path = model_file({"model.a": a_with(0, s('0.2*table(y[k-3], file="\u00e9t\u00e9.csv") - 0.7'))})
+    assert load_model(path).name == "paper_example"
