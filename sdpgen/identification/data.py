@@ -358,10 +358,16 @@ def _checked_log(source: str, names: tuple[str, ...], columns: list[np.ndarray],
         raise SpecError(located(source, "samples", f"too few samples (expected at least {MIN_SAMPLES} {unit}s with {', '.join(names)}, got {len(rows)})"))
     u = columns[0]
     low, high = float(np.min(u)), float(np.max(u))  # two distinct values, without sorting a copy
-    if not low < high or not np.std(u) > 0.0:
+    if not low < high:
         raise SpecError(located(
             source, "column u",
             f"the input does not excite the plant (expected u to take at least 2 distinct values, got {short(repr(low))} in all {len(u)} samples)",
+        ))
+    if not np.std(u) > 0.0:
+        raise SpecError(located(
+            source, "column u",
+            f"the input's variation is below the resolution of doubles (expected a standard deviation of u that is not 0 "
+            f"in double precision, got values from {short(repr(low))} to {short(repr(high))} whose standard deviation underflows to 0)",
         ))
     for array in (*columns, rows):
         array.setflags(write=False)

@@ -330,3 +330,13 @@ def test_a_cell_at_the_limit_is_read(tmp_path):
     rows = [f"{k},note,{k % 3},{k}" for k in range(30)]
     rows[1] = f'1,"{"x" * MAX_CELL}",1,1'
     assert read_log(_write(tmp_path, "k,note,u,y\n" + "\n".join(rows) + "\n")).samples == 30
+
+
+def test_an_input_whose_spread_underflows_is_refused_for_what_it_is(tmp_path):
+    """Issue 22 item 8: u of 1e-200 and 2e-200 was 'got 1e-200 in all 30 samples' (std underflows to 0)."""
+    rows = "\n".join(f"{1e-200 if k % 2 else 2e-200!r},{k}" for k in range(30))
+    with pytest.raises(SpecError, match=r"log.csv: column u: the input's variation is below the resolution of doubles "
+                                        r"\(.*got values from 1e-200 to 2e-200 whose standard deviation underflows to 0\)$"):
+        read_log(_write(tmp_path, "u,y\n" + rows + "\n"))
+    with pytest.raises(SpecError, match=r"the input does not excite the plant .*got 1e-200 in all 30 samples"):
+        read_log(_write(tmp_path, "u,y\n" + "\n".join(f"1e-200,{k}" for k in range(30)) + "\n"))
