@@ -76,10 +76,11 @@ def check_signal_names(source: str, model_name: str, raw: list) -> tuple[str, ..
                 f"is declared or reserved by the C standard library: {rule} "
                 f"(expected a name no standard header declares or reserves, got {signal_name!r})"
             )
-        if signal_name.startswith(f"{model_name}_"):
+        if signal_name.lower().startswith(f"{model_name.lower()}_"):  # NAME_ of the macros too: SG_H, SG_STATUS_U_LIMIT
             raise bad(
-                f"starts with the model's C prefix (expected a name not starting with {model_name + '_'!r}, "
-                f"the prefix of the generated types and functions, got {signal_name!r})"
+                f"starts with the model's C prefix, compared case-insensitively (expected a name not starting with "
+                f"{model_name + '_'!r} in any case, the prefix of the generated types and functions and, in capitals, "
+                f"of the header's macros, got {signal_name!r})"
             )
         if signal_name in seen:
             raise bad(f"declared twice (expected distinct names, got {signal_name!r} again)")
