@@ -7,6 +7,7 @@ them from user data.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field, replace
 
 from ..contract import FIXED_TOLERANCE
@@ -16,7 +17,7 @@ from ..expr import Expr
 __all__ = [
     "REAL_TYPES", "FIXED_WORDS", "ROUNDING_MODES", "MIN_TABLE_SIZE", "MAX_TABLE_SIZE", "FUTURE_OUTPUTS",
     "FORMAT_VERSIONS", "MAX_STEPS", "MAX_MONTECARLO_RUNS", "MAX_MODEL_FILE", "MAX_TABLE_FILE",
-    "MAX_DATA_FILE", "MAX_CELL", "MAX_UNIT",
+    "MAX_DATA_FILE", "MAX_CELL", "MAX_UNIT", "MAX_SAMPLES", "MAX_SAMPLE_TIME",
     "ModelSection", "DesignSection", "FixedSection", "CodegenSection", "SimulationSection", "Spec", "with_real",
     "OperatingPointSection",
 ]
@@ -34,6 +35,11 @@ MAX_TABLE_FILE = 4 << 20  # bytes: a table file is at most 4 MiB
 MAX_DATA_FILE = 64 << 20  # bytes: a data file (a CSV log for identify and validate) is at most 64 MiB
 MAX_CELL = 128 << 10  # characters of one cell of a table file or a data log, in any column (csv's default limit)
 MAX_UNIT = 32  # characters of a [units] entry
+# The most samples anything counts: a verification run's steps, or the rows of a data log (fewer than its bytes).
+MAX_SAMPLES = max(MAX_STEPS, MAX_DATA_FILE)
+# The largest sample_time: the time k * sample_time of every sample k up to MAX_SAMPLES is a finite double
+# (MAX_SAMPLES is a power of two, so this quotient is exact), about 2.68e300 s.
+MAX_SAMPLE_TIME = sys.float_info.max / MAX_SAMPLES
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from ..errors import SpecError, located
 from .names import check_name, check_signal_names
 from .reader import Reader, describe, is_expression, is_finite, is_finite_number, is_int, is_number
 from .schema import (
-    FIXED_WORDS, FORMAT_VERSIONS, FUTURE_OUTPUTS, MAX_MONTECARLO_RUNS, MAX_STEPS, MAX_TABLE_SIZE, MAX_UNIT, MIN_TABLE_SIZE, REAL_TYPES,
+    FIXED_WORDS, FORMAT_VERSIONS, FUTURE_OUTPUTS, MAX_MONTECARLO_RUNS, MAX_SAMPLE_TIME, MAX_SAMPLES, MAX_STEPS, MAX_TABLE_SIZE, MAX_UNIT, MIN_TABLE_SIZE, REAL_TYPES,
     ROUNDING_MODES, CodegenSection, FixedSection, SimulationSection,
 )
 
@@ -129,6 +129,11 @@ def default_reference(y0: float, steps: int) -> tuple[tuple[int, float], ...]:
 def _read_sample_time(top: Reader) -> float | None:
     """Top-level ``sample_time``: seconds per sample, finite and > 0 (optional)."""
     value = top.get("sample_time", "a finite number of seconds > 0", lambda v: is_finite_number(v) and v > 0, None)
+    if value is not None and not value <= MAX_SAMPLE_TIME:  # else a run's duration or a plot's time axis overflows to inf
+        raise top.error("sample_time", (
+            f"too large (expected at most {MAX_SAMPLE_TIME:.6g} s, so that the time of every sample, up to "
+            f"{MAX_SAMPLES} of them, is a finite number of seconds; got {value!r})"
+        ))
     return None if value is None else float(value)
 
 

@@ -6,10 +6,12 @@ import json
 import math
 import tomllib
 
+import numpy as np
 import pytest
 
 import sdpgen
 from sdpgen.analysis import linearize
+from sdpgen.analysis.plots import time_axis
 from sdpgen.pipeline import generate
 from sdpgen.spec import model_file_text, spec_from_mapping, with_real
 
@@ -101,3 +103,15 @@ def test_verify_report_states_the_sample_time():
     assert "sample time" not in report_text(Verification(**figures))
     assert Verification(**figures, sample_time=0.01).as_dict()["sample_time"] == 0.01
     assert json.loads(json.dumps(Verification(**figures).as_dict()))["sample_time"] is None
+
+
+def test_a_sample_time_whose_times_overflow_is_refused():
+    """Issue 22 item 8: sample_time = 1e308 was accepted and verify printed '(200 samples = inf s)'."""
+    with pytest.raises(sdpgen.SpecError, match=r"^m.toml: sample_time: too large \(expected at most 2.67877e\+300 s, so that the time of "
+                                               r"every sample, up to 67108864 of them, is a finite number of seconds; got 1e\+308\)$"):
+        spec_from_mapping(mapping(sample_time=1e308), "m.toml")
+    from sdpgen.spec.schema import MAX_SAMPLE_TIME, MAX_SAMPLES
+
+    largest = spec_from_mapping(mapping(sample_time=MAX_SAMPLE_TIME, simulation={"steps": 10_000_000}), "m.toml")
+    assert math.isfinite(largest.sample_time * MAX_SAMPLES) and math.isfinite(largest.sample_time * largest.simulation.steps)
+    assert np.isfinite(time_axis(largest, np.arange(0, MAX_SAMPLES + 1, 2**20, dtype=float))[0]).all()
