@@ -20,7 +20,7 @@ __all__ = ["DECIMAL", "NUMBER_FORM", "decimal", "decimal_or_word"]
 
 DECIMAL = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 #: What an error message says a number is.
-NUMBER_FORM = "a decimal number in ASCII digits, such as 1.5 or -2e-3"
+NUMBER_FORM = "an ASCII decimal number such as 1.5 or -2e-3"
 
 
 def decimal(text: str) -> float | None:

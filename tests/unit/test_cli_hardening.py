@@ -166,7 +166,7 @@ def test_an_unknown_plot_suffix_is_refused_before_anything_is_written(tmp_path):
 @pytest.mark.parametrize(
     ("arguments", "fragment"),
     [
-        (("linearize", "ventilation_fan.toml", "--at", "y=\uff11"), "--at: not a number (expected a decimal number in ASCII digits"),
+        (("linearize", "ventilation_fan.toml", "--at", "y=\uff11"), "--at: not a number (expected an ASCII decimal number"),
         (("linearize", "ventilation_fan.toml", "--at", "y=1_0"), "--at: not a number"),
         (("scan", "paper_example.toml", "--grid", "y=\uff10:1:2,u=0:1:2"), "--grid: y: START and STOP must be numbers"),
         (("scan", "paper_example.toml", "--grid", "y=0:1:\u0663,u=0:1:2"), "--grid: y: COUNT must be an integer"),

@@ -164,7 +164,7 @@ def test_a_nul_in_a_model_or_data_path_is_a_spec_error(tmp_path):
 @pytest.mark.parametrize(
     ("text", "reason"),
     [
-        ("x,v\n0,1\n1,\uff11.\uff15\n", r"row 3: not a number \(expected x, v as a decimal number in ASCII digits, such as 1.5 or -2e-3, got '\uff11.\uff15'\)"),
+        ("x,v\n0,1\n1,\uff11.\uff15\n", r"row 3: not a number \(expected x, v as an ASCII decimal number such as 1.5 or -2e-3, got '\uff11.\uff15'\)"),
         ("x,v\n0,1\n\u0662,3\n", r"row 3: not a number .*got '\u0662'"),
         ("\uff10,\uff11\n1,2\n2,3\n", r"row 1: not a number .*got '\uff10'"),  # not taken for a header
         ("x,v\n0,1\n1_0,2\n", r"row 3: not a number .*got '1_0'"),

@@ -105,7 +105,7 @@ BAD = [
     ("k,t\n" + "\n".join(f"{k},{k}" for k in range(30)), r"missing columns u, y \(expected"),
     ("0.5,1.5\n" + "\n".join(f"{k},{k}" for k in range(30)), r"missing columns u, y .*the header has '0.5', '1.5'"),
     ("u,y,u\n" + "\n".join(f"{k},{k},{k}" for k in range(30)), r"header \(row 1\): column 'u' named twice \(expected distinct column names, got columns 1 and 3\)"),
-    ("u,y\n" + "\n".join(f"{k},{k}" for k in range(5)) + "\n5,abc\n", r"log.csv: row 7, column y: not a number \(expected a decimal number in ASCII digits, such as 1.5 or -2e-3, got 'abc'\)"),
+    ("u,y\n" + "\n".join(f"{k},{k}" for k in range(5)) + "\n5,abc\n", r"log.csv: row 7, column y: not a number \(expected an ASCII decimal number such as 1.5 or -2e-3, got 'abc'\)"),
     ("u,y\n1,2\n3,4,5\n", r"row 3: wrong number of cells \(expected 2 as in the header, got 3\)"),
     ("u,y\n1,2\n3\n", r"row 3: wrong number of cells \(expected 2 as in the header, got 1\)"),
     ("u,y\n" + "\n".join(f"{k},{k}" for k in range(19)), rf"log.csv: samples: too few samples \(expected at least {MIN_SAMPLES} rows with u, y, got 19\)"),
@@ -119,7 +119,7 @@ BAD = [
     ("u,y\n" + "\n".join(f"{k},{'1_000' if k == 3 else k}" for k in range(30)), r"row 5, column y: not a number .*got '1_000'"),
     ("u,y\n" + "\n".join(f"{k},{'0x10' if k == 3 else k}" for k in range(30)), r"row 5, column y: not a number .*got '0x10'"),
     # issue 22 item 8: only ASCII digits are digits (float() reads fullwidth and Arabic-Indic ones)
-    ("u,y\n" + "\n".join(f"{k},{FULLWIDTH if k == 3 else k}" for k in range(30)), rf"row 5, column y: not a number \(expected a decimal number in ASCII digits.*got '{FULLWIDTH}'"),
+    ("u,y\n" + "\n".join(f"{k},{FULLWIDTH if k == 3 else k}" for k in range(30)), rf"row 5, column y: not a number \(expected an ASCII decimal number.*got '{FULLWIDTH}'"),
     ("u,y\n" + "\n".join(f"{ARABIC_INDIC if k == 3 else k},{k}" for k in range(30)), rf"row 5, column u: not a number .*got '{ARABIC_INDIC}'"),
     ("u,y\n" + "\n".join(f"{k},{NBSP_AROUND if k == 3 else k}" for k in range(30)), r"row 5, column y: not a number"),
     ("u,y\n" + "\n".join(f"{k},{'__import__(1)' if k == 3 else k}" for k in range(30)), r"not a number .*got '__import__\(1\)'"),
@@ -138,9 +138,10 @@ def test_bad_data_is_one_line(tmp_path, text, pattern):
 
 def test_a_long_bad_cell_is_quoted_short(tmp_path):
     text = "u,y\n" + "\n".join(f"{k},{'x' * 5000 if k == 3 else k}" for k in range(30))
+    path = _write(tmp_path, text)
     with pytest.raises(SpecError, match=r"got 'xxxxxxxxxxxxxxxxxxxx'\.\.\.\)$") as caught:
-        read_log(_write(tmp_path, text))
-    assert len(str(caught.value)) < 200
+        read_log(path)
+    assert len(str(caught.value)) - len(str(path)) < 150  # the message past the file name, whatever the temporary folder
 
 
 def test_missing_signal_column_is_named(tmp_path):
