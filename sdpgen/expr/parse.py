@@ -221,7 +221,8 @@ class _Builder:
     """
 
     def __init__(self, signals: tuple[str, ...], read_table: TableReader | None = None):
-        self.signals = signals
+        self.signals = signals  # in order, for messages
+        self.known = frozenset(signals)  # for membership: a model may declare many signals
         self.read_table = read_table
 
     def build(self, node: ast.AST) -> Expr:
@@ -235,13 +236,13 @@ class _Builder:
         if isinstance(node, ast.Name):
             if node.id == "pi":
                 return NamedConstant("pi"), math.pi
-            if node.id in self.signals:
+            if node.id in self.known:
                 raise _Refused(f"signal '{node.id}' needs a lag (expected {node.id}[k-L])")
             if node.id in FUNCTION_ARITY:
                 raise _Refused(f"function '{node.id}' used without arguments")
             raise _Refused(
                 f"unknown name '{short(node.id)}' (expected a number, pi, a function call "
-                f"or a signal {'/'.join(self.signals)}[k-L])"
+                f"or a signal {_listed(self.signals, '/')}[k-L])"
             )
         if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY_OPS:
             operand, value = self._node(node.operand)
@@ -374,13 +375,13 @@ class _Builder:
         return Table(arg, x, v)
 
     def _signal(self, node: ast.Subscript) -> Signal:
-        if isinstance(node.value, ast.Name) and node.value.id not in self.signals and node.value.id not in FUNCTION_ARITY:
+        if isinstance(node.value, ast.Name) and node.value.id not in self.known and node.value.id not in FUNCTION_ARITY:
             raise _Refused(
                 f"unknown signal '{short(node.value.id)}': declare measured signals in [model] signals "
-                f"(expected one of {', '.join(self.signals)}, got {short(node.value.id)!r})"
+                f"(expected one of {_listed(self.signals)}, got {short(node.value.id)!r})"
             )
-        if not isinstance(node.value, ast.Name) or node.value.id not in self.signals:
-            raise _Refused(f"only signals {', '.join(self.signals)} may be indexed")
+        if not isinstance(node.value, ast.Name) or node.value.id not in self.known:
+            raise _Refused(f"only signals {_listed(self.signals)} may be indexed")
         name = node.value.id
         index = node.slice
         lag = None
@@ -400,6 +401,11 @@ class _Builder:
         if abs(lag) > MAX_LAG:
             raise _Refused(f"lag too large (expected at most {MAX_LAG}, got {lag})")
         return Signal(name, lag)
+
+
+def _listed(names: tuple[str, ...], separator: str = ", ", limit: int = 12) -> str:
+    """The first ``limit`` names joined, with ``...`` when there are more (a model may declare many signals)."""
+    return separator.join(names[:limit]) + (f"{separator}..." if len(names) > limit else "")
 
 
 def _balanced(items: list[tuple[str, Expr]]) -> Expr:

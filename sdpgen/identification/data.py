@@ -220,11 +220,13 @@ class _LogColumns:
         return True
 
     def _row(self, number: int, line: str) -> None:
-        if '"' in line or len(line) > MAX_CELL:
+        if '"' in line:
             cells = _split(self.source, f"row {number}", line, self.header)
             count = len(cells)
-        else:  # split only as far as the last used column
+        else:  # counted first, then split only as far as the last used column
             count = line.count(",") + 1
+            if count == self.width and len(line) > MAX_CELL:
+                _split(self.source, f"row {number}", line, self.header)  # a cell over the limit, in any column
             cells = line.split(",", self.needed)
         if count != self.width:
             raise SpecError(located(self.source, f"row {number}", f"wrong number of cells (expected {self.width} as in the header, got {count})"))

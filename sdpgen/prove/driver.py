@@ -32,7 +32,7 @@ from ..codegen import Routine, environment
 __all__ = ["Driver", "Property", "driver_source", "state_values"]
 
 # "TYPE name[d1][d2]" of a struct member declaration.
-_MEMBER = re.compile(r"^(?P<type>\w+)\s+(?P<name>\w+)(?P<dims>(?:\[\d+\])*)$")
+_MEMBER = re.compile(r"^(?P<type>\w+)\s+(?P<name>\w+)(?P<dims>(?:\[[\[\]0-9]*)?)$")  # dims: "" or "[3][2]", read by _DIMENSION
 _DIMENSION = re.compile(r"\[(\d+)\]")
 
 

@@ -36,10 +36,9 @@ def split_cells(line: str, limit: int = MAX_CELL) -> list[str]:
         A cell over ``limit`` characters.
     """
     cells = line.split(",") if '"' not in line else _quoted_cells(line)
-    if len(line) > limit:  # only then can a cell be over the limit
-        for column, cell in enumerate(cells):
-            if len(cell) > limit:
-                raise CellTooLong(column, len(cell))
+    if len(line) > limit and max(map(len, cells)) > limit:  # only a line over the limit can hold such a cell
+        column = next(column for column, cell in enumerate(cells) if len(cell) > limit)
+        raise CellTooLong(column, len(cells[column]))
     return cells
 
 

@@ -36,7 +36,7 @@ IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _RESERVED_SIGNALS = frozenset(
     {"y", "u", "r", "k", "pi", "s", "table", "sample", "status", "u_applied", "y0", "u0", "trusted", "flags"} | set(FUNCTION_ARITY)
 )
-_GENERATED_LOCAL = re.compile(r"v\d+\Z")  # the fixed-point build's value locals v0, v1, ...
+_GENERATED_LOCAL = re.compile(r"v[0-9]+\Z")  # the fixed-point build's value locals v0, v1, ...
 
 
 def check_name(source: str, name: str) -> None:
@@ -58,7 +58,7 @@ def check_name(source: str, name: str) -> None:
 
 def check_signal_names(source: str, model_name: str, raw: list) -> tuple[str, ...]:
     """The declared measured signals of ``[model] signals``, each checked (phase 2)."""
-    seen: list[str] = []
+    seen: dict[str, None] = {}  # in order, and a set: many signals stay linear
     for index, signal_name in enumerate(raw):
         def bad(what: str) -> SpecError:
             return SpecError(located(source, f"model.signals[{index}]", what))
@@ -84,5 +84,5 @@ def check_signal_names(source: str, model_name: str, raw: list) -> tuple[str, ..
             )
         if signal_name in seen:
             raise bad(f"declared twice (expected distinct names, got {signal_name!r} again)")
-        seen.append(signal_name)
+        seen[signal_name] = None
     return tuple(seen)

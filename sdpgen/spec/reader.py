@@ -9,9 +9,26 @@ from typing import Any, Callable
 
 from ..errors import SpecError, located
 
-__all__ = ["Reader", "describe", "is_int", "is_number", "is_finite", "is_expression"]
+__all__ = ["Reader", "describe", "describe_key", "is_bare_key", "is_int", "is_number", "is_finite", "is_expression"]
 
-BARE_KEY = re.compile(r"[A-Za-z0-9_-]+(\[\d+\])*\Z")
+_BARE = re.compile(r"[A-Za-z0-9_-]+")
+_INDEX = re.compile(r"[0-9]+\]")
+_SHOWN_KEYS = 12  # allowed keys an "unknown key" message lists, at most
+
+
+def is_bare_key(key: str) -> bool:
+    """A bare TOML key, optionally with indices (``a[0]``, ``ranges[2][1]``): shown unquoted in a field.
+
+    Split at the brackets rather than matched by one pattern that repeats a
+    group of repetitions.
+    """
+    head, *indices = key.split("[")
+    return bool(_BARE.fullmatch(head)) and all(_INDEX.fullmatch(index) for index in indices)
+
+
+def describe_key(key: str) -> str:
+    """``repr`` of a key, cut to its first 20 characters (a key may be as long as the file)."""
+    return repr(key) if len(key) <= 20 else repr(key[:20]) + "..."
 
 
 def describe(value: Any) -> str:
@@ -31,14 +48,16 @@ class Reader:
         self.path = path
         if not isinstance(table, dict):
             raise self.error("", f"wrong type (expected a table, got {describe(table)})")
+        known = frozenset(allowed)  # a table may allow a key per declared signal: a set keeps this linear
         for key in table:
-            if key not in allowed:
-                raise self.error(key, f"unknown key (expected one of {', '.join(allowed)}, got {key!r})")
+            if key not in known:
+                shown = ", ".join(allowed[:_SHOWN_KEYS]) + (", ..." if len(allowed) > _SHOWN_KEYS else "")
+                raise self.error(key, f"unknown key (expected one of {shown}, got {describe_key(key)})")
         self.table = table
 
     def field(self, key: str) -> str:
         # Keys that are not bare TOML keys are shown quoted, so a message stays one line.
-        shown = key if BARE_KEY.match(key) else json.dumps(key)
+        shown = key if is_bare_key(key) else json.dumps(key) if len(key) <= 60 else json.dumps(key[:60]) + "..."
         return f"{self.path}.{shown}" if self.path else shown
 
     def error(self, key: str, what: str) -> SpecError:

@@ -198,7 +198,7 @@ def map_regions(map_text: str, controller_objects: set[str]) -> tuple[tuple[int,
     """(start, end, library) of every non-empty code input section of a GNU ld map file."""
     regions = []
     body = map_text.split("Linker script and memory map", 1)[-1]
-    pattern = re.compile(r"^ (\.text\S*|\.rodata\S*)\s*\n?\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$", re.M)
+    pattern = re.compile(r"^ (\.text\S*|\.rodata\S*)\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$", re.M)
     for match in pattern.finditer(body):
         start, size = int(match.group(2), 16), int(match.group(3), 16)
         if size:
