@@ -103,7 +103,9 @@ def contained_path(folder: Path, name: str) -> Path:
     """``folder / name``, refusing absolute names and any path (symlinks resolved) outside ``folder``."""
     if "\0" in name:
         raise FileRefused(NUL_IN_NAME)
-    if not name or os.path.isabs(name) or Path(name).is_absolute() or Path(name).drive:
+    if not name:
+        raise FileRefused("an empty file name (expected the name of a CSV file in the model file's folder or below, got '')")
+    if os.path.isabs(name) or Path(name).is_absolute() or Path(name).drive:
         raise FileRefused("outside the model file's folder (expected a relative path in the model file's folder or below, got an absolute path)")
     path = folder / name
     try:

@@ -148,6 +148,10 @@ def test_a_nul_in_a_table_file_name_is_a_spec_error(tmp_path):
     assert_one_line_error(sdpgen_cli("generate", "--list-files", str(path)), 2, "sdpgen: error: ", "not a valid file name")
 
 
+def test_an_empty_table_file_name_is_called_so(tmp_path):
+    refused(model_with_table(tmp_path, ""), r"model\.a\[0\]: table file '': an empty file name \(expected the name of a CSV file")
+
+
 def test_a_nul_in_a_model_or_data_path_is_a_spec_error(tmp_path):
     with pytest.raises(SpecError, match=r"cannot read the model file: not a valid file name"):
         load_model(str(tmp_path / "a\0.toml"))
