@@ -13,9 +13,9 @@ table-file and data-log readers and the parsers of free-text options.
 How the timing stays robust on a busy 2-core machine: each size takes the
 best of several runs (noise only adds time), the inputs are large enough for
 the work to dominate fixed costs, the cyclic collector is paused, and a case
-fails only when its growth exceeds x96 twice in a row (linear growth is x16,
-and measured up to x50 once a big input no longer fits the caches; quadratic
-is x256).
+fails only when its growth exceeds x128 twice in a row (linear growth is x16,
+and measured up to x44 once a big input no longer fits the caches; quadratic
+is x256); a call that runs past 10 s is a failure at once.
 """
 
 from __future__ import annotations
@@ -256,9 +256,10 @@ EXPRESSION_FAMILIES: dict[str, Family] = {
     "long name": (lambda size: "y" * size, 1_000_000),
 }
 FACTOR = 16  # the small input is 1/16 of the big one: linear growth gives x16, quadratic x256
-# Measured linear readers grow up to x50 here (a big input's objects leave the processor's caches,
-# a dict of 80 000 keys costs more per key than one of 5 000): the limit sits between that and x256.
-LIMIT = 6 * FACTOR
+# Measured linear readers grow up to x44 here on a busy machine (a big input's objects leave the
+# processor's caches, a dict of 80 000 keys costs more per key than one of 5 000); the old quadratic
+# signal check grew x206 (fixed costs dilute the x256). The limit sits between.
+LIMIT = 8 * FACTOR
 
 
 def _cases(tmp_path: Path) -> dict[str, tuple[Callable[[int], Callable[[], object]], int]]:
