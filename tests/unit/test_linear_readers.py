@@ -13,7 +13,7 @@ table-file and data-log readers and the parsers of free-text options.
 How the timing stays robust on a busy 2-core machine: each size takes the
 best of several runs (noise only adds time), the inputs are large enough for
 the work to dominate fixed costs, the cyclic collector is paused, and a case
-fails only when its growth exceeds x128 twice in a row (linear growth is x16,
+fails only when its growth exceeds x96 twice in a row (linear growth is x16,
 and measured up to x44 once a big input no longer fits the caches; quadratic
 is x256); a call that runs past 10 s is a failure at once.
 """
@@ -211,9 +211,9 @@ MODEL_FAMILIES: dict[str, Family] = {
     "inline table data": (lambda size: _model("table(y[k-1], x=[" + ",".join(map(str, range(size // 12))) + "], v=[" + ",".join(["1.5"] * (size // 12)) + "])"), 32_000),
     "deep nesting in many a": (_deep, 16_000),
     "many reference pairs": (lambda size: _model(tail=f"[simulation]\nsteps = {size // 14 + 10}\nreference = [" + ",".join(f"[{i}, {i % 7}.5]" for i in range(size // 14)) + "]\n"), 64_000),
-    "many signals": (lambda size: _model(more=f"signals = {json.dumps([f'w{i}' for i in range(size // 10)])}\n"), 64_000),
+    "many signals": (lambda size: _model(more=f"signals = {json.dumps([f'w{i}' for i in range(size // 10)])}\n"), 128_000),
     "many signals with units": (lambda size: _model(more=f"signals = {json.dumps([f'w{i}' for i in range(size // 20)])}\n",
-                                                   tail="[units]\n" + "".join(f'w{i} = "V"\n' for i in range(size // 20))), 64_000),
+                                                   tail="[units]\n" + "".join(f'w{i} = "V"\n' for i in range(size // 20))), 128_000),
     "long model name": (lambda size: _model().replace('name = "m"', f'name = "m{"a" * size}"'), 250_000),
     "long signal name": (lambda size: _model(more=f'signals = ["w{"_" * size}x"]\n'), 250_000),
     "repeated quotes": (lambda size: _model("'a'" * (size // 3)), 250_000),
@@ -258,8 +258,9 @@ EXPRESSION_FAMILIES: dict[str, Family] = {
 FACTOR = 16  # the small input is 1/16 of the big one: linear growth gives x16, quadratic x256
 # Measured linear readers grow up to x44 here on a busy machine (a big input's objects leave the
 # processor's caches, a dict of 80 000 keys costs more per key than one of 5 000); the old quadratic
-# signal check grew x206 (fixed costs dilute the x256). The limit sits between.
-LIMIT = 8 * FACTOR
+# checks of the declared signals grew x159 and of the [units] keys x116 (the loader's fixed costs
+# dilute the x256). The limit sits between.
+LIMIT = 6 * FACTOR
 
 
 def _cases(tmp_path: Path) -> dict[str, tuple[Callable[[int], Callable[[], object]], int]]:
