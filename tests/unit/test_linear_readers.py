@@ -10,12 +10,17 @@ adversarial inputs at two sizes 16 times apart and fails when the time grows
 like the square of the size: the model loader, the expression parser, the
 table-file and data-log readers and the parsers of free-text options.
 
-How the timing stays robust on a busy 2-core machine: each size takes the
-best of several runs (noise only adds time), the inputs are large enough for
-the work to dominate fixed costs, the cyclic collector is paused, and a case
-fails only when its growth exceeds x96 twice in a row (linear growth is x16,
-and measured up to x44 once a big input no longer fits the caches; quadratic
-is x256); a call that runs past 10 s is a failure at once.
+How the timing stays robust on a busy 2-core machine: it counts the CPU
+time of the test's thread (``time.thread_time``: the time other processes
+take the core is not counted), each size takes the best of three runs taken
+in turns with the other size's (noise only adds time, and a busy spell slows
+both), the inputs are large enough for the work to dominate fixed costs, the
+cyclic collector is paused, and a case fails only when its growth exceeds
+x96 twice in a row (linear growth is x16, measured up to x31 with another
+process loading the machine, where a big input's objects no longer fit the
+caches; quadratic is x256, diluted to x129..x159 by fixed costs in the old
+checks of this issue); a call that runs past 10 s of wall time is a failure
+at once.
 """
 
 from __future__ import annotations
@@ -256,9 +261,9 @@ EXPRESSION_FAMILIES: dict[str, Family] = {
     "long name": (lambda size: "y" * size, 1_000_000),
 }
 FACTOR = 16  # the small input is 1/16 of the big one: linear growth gives x16, quadratic x256
-# Measured linear readers grow up to x44 here on a busy machine (a big input's objects leave the
+# Measured linear readers grow up to x31 here on a loaded machine (a big input's objects leave the
 # processor's caches, a dict of 80 000 keys costs more per key than one of 5 000); the old quadratic
-# checks of the declared signals grew x159 and of the [units] keys x116 (the loader's fixed costs
+# checks of the declared signals and of the [units] keys grew x129..x159 (the loader's fixed costs
 # dilute the x256). The limit sits between.
 LIMIT = 6 * FACTOR
 
@@ -316,7 +321,7 @@ def _best(call: Callable[[], object], runs: int) -> tuple[float, str]:
     previous = signal.signal(signal.SIGALRM, _on_alarm) if guarded else None
     try:
         for _ in range(runs):
-            start = time.perf_counter()
+            start = time.thread_time()
             if guarded:
                 signal.setitimer(signal.ITIMER_REAL, BUDGET)
             try:
@@ -328,7 +333,7 @@ def _best(call: Callable[[], object], runs: int) -> tuple[float, str]:
             finally:
                 if guarded:
                     signal.setitimer(signal.ITIMER_REAL, 0)
-            best = min(best, time.perf_counter() - start)
+            best = min(best, time.thread_time() - start)
     finally:
         if guarded:
             signal.signal(signal.SIGALRM, previous)
@@ -336,15 +341,21 @@ def _best(call: Callable[[], object], runs: int) -> tuple[float, str]:
 
 
 def _growth(make: Callable[[int], Callable[[], object]], big: int) -> tuple[float, float, float, str]:
-    """t(big) / t(big / FACTOR), with the cyclic collector paused: its passes grow with every live
-    object of the process (the test's own too), not with the reader's work."""
+    """t(big) / t(big / FACTOR), each the best of 3 runs taken in turns (small, big, small, ...) so that
+    a busy spell of the machine slows both alike, with the cyclic collector paused: its passes grow
+    with every live object of the process (the test's own too), not with the reader's work."""
     small_call, big_call = make(big // FACTOR), make(big)
+    small, large, refusal = math.inf, math.inf, ""
     gc.disable()
     try:
-        small, refusal = _best(small_call, 3)
-        if math.isinf(small):
-            return math.inf, small, math.inf, refusal
-        large, refusal = _best(big_call, 2)
+        for _ in range(3):
+            small = min(small, _best(small_call, 1)[0])
+            if math.isinf(small):
+                return math.inf, small, math.inf, f"no answer within {BUDGET:.0f} s"
+            took, refusal = _best(big_call, 1)
+            large = min(large, took)
+            if math.isinf(large):
+                return math.inf, small, large, refusal
     finally:
         gc.enable()
     return large / max(small, 1e-6), small, large, refusal
