@@ -9,13 +9,16 @@ constants and huge integer exponents are refused before SymPy sees them.
 from __future__ import annotations
 
 import ast
+import io
 import math
 import re
 import sys
+import tokenize
 from typing import Callable
 
 from ..errors import SpecError, located
 from .functions import FUNCTIONS, FUNCTION_ARITY, STRICT_BINARY
+from .numbers import DECIMAL
 from .tree import (
     MAX_DEPTH, MAX_EXPONENT, MAX_LAG, MAX_TEXT, Binary, Call, Expr, NamedConstant, Number, Signal, Table, TableReader, Unary, table_problem,
 )
@@ -33,9 +36,12 @@ _LEFT_DEEP = 32
 # How much of a bad text or value a message quotes.
 EXCERPT = 60
 SHORT = 20
-_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-# Inline table data, x=[...] or v=[...] of plain numbers: not counted in MAX_TEXT.
-_TABLE_DATA = re.compile(rf"(?<![A-Za-z0-9_])[xv]\s*=\s*\[(\s*(?:{_NUMBER}\s*,\s*)*(?:{_NUMBER}\s*,?\s*)?)\]")
+# Inline table data, x=[...] or v=[...] of plain numbers, is not counted in MAX_TEXT. It is found
+# in linear time, without a pattern that repeats a group of repetitions (one such backtracked
+# exponentially over a list without its closing bracket): the key, the run of characters a list
+# of numbers can hold after it, a closing bracket, and then the run split at its commas.
+_TABLE_KEY = re.compile(r"(?<![A-Za-z0-9_])[xv][ \t\n\r\f\v]*=[ \t\n\r\f\v]*\[")
+_NUMBER_LIST_RUN = re.compile(r"[-+0-9.eE, \t\n\r\f\v]*")
 
 
 def excerpt(text: str, limit: int = EXCERPT) -> str:
@@ -50,8 +56,23 @@ def short(text: object) -> str:
 
 
 def counted_length(text: str) -> int:
-    """The length MAX_TEXT limits: the text without the numbers of inline table data."""
-    return len(text) - sum(len(match.group(1)) for match in _TABLE_DATA.finditer(text))
+    """The length MAX_TEXT limits: the text without the numbers of inline table data (linear time)."""
+    data = 0
+    for key in _TABLE_KEY.finditer(text):
+        run = _NUMBER_LIST_RUN.match(text, key.end())
+        if text.startswith("]", run.end()) and _is_number_list(run.group()):
+            data += len(run.group())
+    return len(text) - data
+
+
+def _is_number_list(inside: str) -> bool:
+    """Whether ``inside`` of ``[...]`` is empty or numbers separated by commas (one trailing comma allowed)."""
+    if not inside.strip():
+        return True
+    items = inside.split(",")
+    if len(items) > 1 and not items[-1].strip():
+        items.pop()
+    return all(DECIMAL.fullmatch(item.strip()) for item in items)
 
 
 class _Refused(Exception):
@@ -121,6 +142,12 @@ def parse_expression(
         raise refuse(f"{too_deep}, got more)") from None
     except ValueError as exc:
         raise refuse(f"malformed ({str(exc)[:EXCERPT]})") from None
+    foreign = _foreign_character(text)
+    if foreign is not None:
+        raise refuse(
+            f"character {foreign!r} (U+{ord(foreign):04X}) is not ASCII "
+            f"(expected names, digits 0-9 and operators in ASCII; only a table's file name may hold other characters)"
+        )
     depth = _depth(tree.body)
     if depth > MAX_DEPTH:
         raise refuse(f"{too_deep}, got {depth})")
@@ -143,6 +170,24 @@ def _parse(text: str) -> ast.Expression:
         return ast.parse(text, mode="eval")
     finally:
         sys.setrecursionlimit(old)
+
+
+def _foreign_character(text: str) -> str | None:
+    """The first non-ASCII character outside a string literal of parsed ``text``, or None.
+
+    ``ast`` normalises identifiers (NFKC), so a fullwidth ``ｙ[k-1]`` would
+    read as ``y[k-1]``; only a file name in ``table(..., file="...")`` may
+    hold other characters.
+    """
+    if text.isascii():
+        return None
+    try:
+        for token in tokenize.generate_tokens(io.StringIO(text).readline):
+            if token.type != tokenize.STRING and not token.string.isascii():
+                return next(character for character in token.string if not character.isascii())
+    except (tokenize.TokenError, SyntaxError):
+        pass  # ast.parse read the text: tokenize gives up only past its end
+    return None
 
 
 def _depth(root: ast.AST) -> int:
@@ -176,7 +221,8 @@ class _Builder:
     """
 
     def __init__(self, signals: tuple[str, ...], read_table: TableReader | None = None):
-        self.signals = signals
+        self.signals = signals  # in order, for messages
+        self.known = frozenset(signals)  # for membership: a model may declare many signals
         self.read_table = read_table
 
     def build(self, node: ast.AST) -> Expr:
@@ -190,13 +236,13 @@ class _Builder:
         if isinstance(node, ast.Name):
             if node.id == "pi":
                 return NamedConstant("pi"), math.pi
-            if node.id in self.signals:
+            if node.id in self.known:
                 raise _Refused(f"signal '{node.id}' needs a lag (expected {node.id}[k-L])")
             if node.id in FUNCTION_ARITY:
                 raise _Refused(f"function '{node.id}' used without arguments")
             raise _Refused(
                 f"unknown name '{short(node.id)}' (expected a number, pi, a function call "
-                f"or a signal {'/'.join(self.signals)}[k-L])"
+                f"or a signal {_listed(self.signals, '/')}[k-L])"
             )
         if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY_OPS:
             operand, value = self._node(node.operand)
@@ -329,13 +375,13 @@ class _Builder:
         return Table(arg, x, v)
 
     def _signal(self, node: ast.Subscript) -> Signal:
-        if isinstance(node.value, ast.Name) and node.value.id not in self.signals and node.value.id not in FUNCTION_ARITY:
+        if isinstance(node.value, ast.Name) and node.value.id not in self.known and node.value.id not in FUNCTION_ARITY:
             raise _Refused(
                 f"unknown signal '{short(node.value.id)}': declare measured signals in [model] signals "
-                f"(expected one of {', '.join(self.signals)}, got {short(node.value.id)!r})"
+                f"(expected one of {_listed(self.signals)}, got {short(node.value.id)!r})"
             )
-        if not isinstance(node.value, ast.Name) or node.value.id not in self.signals:
-            raise _Refused(f"only signals {', '.join(self.signals)} may be indexed")
+        if not isinstance(node.value, ast.Name) or node.value.id not in self.known:
+            raise _Refused(f"only signals {_listed(self.signals)} may be indexed")
         name = node.value.id
         index = node.slice
         lag = None
@@ -355,6 +401,11 @@ class _Builder:
         if abs(lag) > MAX_LAG:
             raise _Refused(f"lag too large (expected at most {MAX_LAG}, got {lag})")
         return Signal(name, lag)
+
+
+def _listed(names: tuple[str, ...], separator: str = ", ", limit: int = 12) -> str:
+    """The first ``limit`` names joined, with ``...`` when there are more (a model may declare many signals)."""
+    return separator.join(names[:limit]) + (f"{separator}..." if len(names) > limit else "")
 
 
 def _balanced(items: list[tuple[str, Expr]]) -> Expr:

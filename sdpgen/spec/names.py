@@ -36,7 +36,7 @@ IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _RESERVED_SIGNALS = frozenset(
     {"y", "u", "r", "k", "pi", "s", "table", "sample", "status", "u_applied", "y0", "u0", "trusted", "flags"} | set(FUNCTION_ARITY)
 )
-_GENERATED_LOCAL = re.compile(r"v\d+\Z")  # the fixed-point build's value locals v0, v1, ...
+_GENERATED_LOCAL = re.compile(r"v[0-9]+\Z")  # the fixed-point build's value locals v0, v1, ...
 
 
 def check_name(source: str, name: str) -> None:
@@ -58,7 +58,7 @@ def check_name(source: str, name: str) -> None:
 
 def check_signal_names(source: str, model_name: str, raw: list) -> tuple[str, ...]:
     """The declared measured signals of ``[model] signals``, each checked (phase 2)."""
-    seen: list[str] = []
+    seen: dict[str, None] = {}  # in order, and a set: many signals stay linear
     for index, signal_name in enumerate(raw):
         def bad(what: str) -> SpecError:
             return SpecError(located(source, f"model.signals[{index}]", what))
@@ -76,12 +76,13 @@ def check_signal_names(source: str, model_name: str, raw: list) -> tuple[str, ..
                 f"is declared or reserved by the C standard library: {rule} "
                 f"(expected a name no standard header declares or reserves, got {signal_name!r})"
             )
-        if signal_name.startswith(f"{model_name}_"):
+        if signal_name.lower().startswith(f"{model_name.lower()}_"):  # NAME_ of the macros too: SG_H, SG_STATUS_U_LIMIT
             raise bad(
-                f"starts with the model's C prefix (expected a name not starting with {model_name + '_'!r}, "
-                f"the prefix of the generated types and functions, got {signal_name!r})"
+                f"starts with the model's C prefix, compared case-insensitively (expected a name not starting with "
+                f"{model_name + '_'!r} in any case, the prefix of the generated types and functions and, in capitals, "
+                f"of the header's macros, got {signal_name!r})"
             )
         if signal_name in seen:
             raise bad(f"declared twice (expected distinct names, got {signal_name!r} again)")
-        seen.append(signal_name)
+        seen[signal_name] = None
     return tuple(seen)
