@@ -29,12 +29,16 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Sequence
 
+import math
+
 import numpy as np
 
 __all__ = [
     "STEP_ORDER", "StatusFlag", "ControllerBase", "STATUS_FLAGS", "FIXED_STATUS_FLAGS", "FLAG_VALUES",
     "U_LIMIT", "RATE_LIMIT", "GAINS_HELD", "INPUT_FAULT", "NUMERIC_FAULT", "SATURATED",
-    "DOUBLE_TOLERANCE", "FLOAT_TOLERANCE", "FIXED_TOLERANCE", "DIVERGENCE_FACTOR", "SETTLING_FRACTION", "tolerance",
+    "DOUBLE_TOLERANCE", "FLOAT_TOLERANCE", "FIXED_TOLERANCE", "SETTLING_FRACTION", "tolerance",
+    "DIVERGENCE_FACTOR", "DIVERGENCE_GROWTH", "DIVERGENCE_WINDOWS", "DIVERGENCE_MIN_WINDOW", "RESOLUTION_ULPS",
+    "Divergence", "divergence", "run_scale", "numeric_resolution",
 ]
 
 #: The stages of one step, in the order every implementation runs them.
@@ -80,8 +84,6 @@ DOUBLE_TOLERANCE = 1e-9
 FLOAT_TOLERANCE = 1e-4
 #: The default of ``[codegen.fixed] tolerance`` for the fixed-point build.
 FIXED_TOLERANCE = 1e-3
-#: A run diverged when |y - y_d| exceeds this many max(1, max|r|) (or is not finite).
-DIVERGENCE_FACTOR = 10.0
 #: verify warns when the run ends before the design response to the last reference step
 #: stays within this fraction of the step (2 %).
 SETTLING_FRACTION = 0.02
@@ -90,6 +92,142 @@ SETTLING_FRACTION = 0.02
 def tolerance(real: str) -> float:
     """Relative bound of verification: 1e-9 for double, 1e-4 for float (fixed point: ``[codegen.fixed] tolerance``)."""
     return DOUBLE_TOLERANCE if real == "double" else FLOAT_TOLERANCE
+
+
+# ---------------------------------------------------------------- divergence: one rule, judged relative to the run
+
+#: The absolute test: |y - y_d| > DIVERGENCE_FACTOR * max(1, max|r|) is divergence. The relative test
+#: uses the same factor on the run's own scale S (:func:`run_scale`).
+DIVERGENCE_FACTOR = 10.0
+#: The relative test's growth per window: the largest |y - y_d| of each window of the run's last half
+#: is more than this many times the previous window's (so more than 2^3 = 8 times over the last half).
+DIVERGENCE_GROWTH = 1.5
+#: The number of windows the run's last half is split into for the growth test.
+DIVERGENCE_WINDOWS = 4
+#: The shortest window, in samples: a run shorter than 2 * DIVERGENCE_WINDOWS times this
+#: (32 samples) is judged by the absolute test alone.
+DIVERGENCE_MIN_WINDOW = 4
+#: A reference whose excursion is within this many units in the last place of the run's magnitude
+#: (or below the smallest normal number of the real type) gives the loop no usable excitation.
+RESOLUTION_ULPS = 8
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """Where a run, or each run of a batch, diverged by :func:`divergence`, and why."""
+
+    samples: np.ndarray  # bool, the shape of y: the samples counted as diverged
+    measure: np.ndarray  # |y - y_d| per sample, +inf where y or u is not finite
+    absolute_limit: float  # DIVERGENCE_FACTOR * max(1, max|r|)
+    relative_limit: float  # DIVERGENCE_FACTOR * S, with S the run's scale (run_scale)
+    growing: np.ndarray  # bool per run (the shape of y without its last axis): the growth test held
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """Per run (a numpy bool for a single run): whether any sample diverged."""
+        return np.any(self.samples, axis=-1)
+
+    def first(self) -> int | None:
+        """A single run's first diverged sample; None when it did not diverge."""
+        hits = np.flatnonzero(self.samples)
+        return int(hits[0]) if len(hits) else None
+
+
+def _largest(values: np.ndarray) -> float:
+    """max |values| over the finite ones (0 for none)."""
+    finite = np.abs(values[np.isfinite(values)])
+    return float(np.max(finite)) if finite.size else 0.0
+
+
+def run_scale(r: np.ndarray, y_design: np.ndarray, start: float = 0.0, relative_tolerance: float = DOUBLE_TOLERANCE) -> float:
+    """S, what the relative divergence test measures |y - y_d| against::
+
+        S = max(X, relative_tolerance * M)
+        X = max_k max(|r_k - y0|, |y_d,k - y0|)      (the run's commanded excursion)
+        M = max(|y0|, max_k |r_k|, max_k |y_d,k|)    (its magnitude)
+
+    with y0 the operating point's y (0 without one). X is how far the run asks y to move, the design
+    response's overshoot included; the floor is the error the verification accepts as following the
+    design at this magnitude (its relative tolerance), so round-off about a large y0 never counts."""
+    r = np.asarray(r, dtype=float)
+    y_design = np.asarray(y_design, dtype=float)
+    with np.errstate(all="ignore"):
+        excursion = max(_largest(r - start), _largest(y_design - start))
+    magnitude = max(abs(start) if math.isfinite(start) else 0.0, _largest(r), _largest(y_design))
+    return max(excursion, relative_tolerance * magnitude)
+
+
+def numeric_resolution(real: str, magnitude: float) -> float:
+    """The smallest change of y a run of this magnitude resolves: RESOLUTION_ULPS units in the last
+    place of ``magnitude`` in the real type (double for fixed point: its plant is double), and at
+    least the type's smallest normal number."""
+    info = np.finfo(np.float32 if real == "float" else np.float64)
+    return max(RESOLUTION_ULPS * float(info.eps) * abs(magnitude), float(info.tiny))
+
+
+def _growing(measure: np.ndarray, relative_limit: float) -> np.ndarray:
+    """The growth test of :func:`divergence` per run (the last axis is the samples)."""
+    steps = measure.shape[-1]
+    window = steps // (2 * DIVERGENCE_WINDOWS)
+    if window < DIVERGENCE_MIN_WINDOW:
+        return np.zeros(measure.shape[:-1], dtype=bool)
+    last_half = steps - DIVERGENCE_WINDOWS * window
+    peaks = [np.max(measure[..., last_half + j * window: last_half + (j + 1) * window], axis=-1) for j in range(DIVERGENCE_WINDOWS)]
+    growing = (peaks[-1] > relative_limit) & (peaks[-1] > DIVERGENCE_GROWTH * np.max(measure[..., :last_half], axis=-1))
+    for before, after in zip(peaks, peaks[1:]):
+        growing &= after > DIVERGENCE_GROWTH * before
+    return growing
+
+
+def divergence(y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray, r: np.ndarray, start: float = 0.0,
+               relative_tolerance: float = DOUBLE_TOLERANCE) -> Divergence:
+    """The one divergence rule: verify, ``verify --target``, Monte Carlo and :mod:`sdpgen.testing` apply it.
+
+    With e_k = |y_k - y_d,k| (+inf where y_k or u_k is not finite) over a run of N samples, sample k
+    counts as diverged when
+
+    1. y_k or u_k is not finite; or
+    2. e_k > DIVERGENCE_FACTOR * max(1, max|r|) (the absolute test: far gone at the reference's scale); or
+    3. e_k > DIVERGENCE_FACTOR * S and the run's error grows geometrically to its end (the relative
+       test, whatever the reference's size; S is :func:`run_scale`). The last half of the run is
+       split into DIVERGENCE_WINDOWS windows of w = floor(N / (2 DIVERGENCE_WINDOWS)) samples (the test
+       is off when w < DIVERGENCE_MIN_WINDOW); with m_1 .. m_4 the largest e_k of each and m_0 the
+       largest before them, the error grows when m_{j+1} > DIVERGENCE_GROWTH * m_j (j = 1, 2, 3),
+       m_4 > DIVERGENCE_GROWTH * m_0 and m_4 > DIVERGENCE_FACTOR * S.
+
+    Scaling r, y0 and y by any c leaves the relative test's verdict unchanged: a loop whose
+    |y - y_d| grows without bound fails with a reference of 1e-300 as with one of 1. Only an error
+    that is both large against what the run commands and still growing by a factor 8 over the last
+    half, past everything before it, counts: a large transient that settles (a mismatched plant's,
+    a perturbed plant that does not start at rest at the operating point, a clamped input or output,
+    held gains, quantisation, a slow design) does not.
+
+    Parameters
+    ----------
+    y, u : numpy.ndarray
+        One run (steps,) or a batch (runs, steps); ``u`` may be None (then only y is tested finite).
+    y_design, r : numpy.ndarray
+        The design response and the reference, (steps,), shared by every run of a batch.
+    start : float
+        The operating point's y0 (0 without one).
+    relative_tolerance : float
+        The real type's relative verification tolerance (:func:`tolerance`, or ``[codegen.fixed]
+        tolerance``): the floor of S.
+
+    Returns
+    -------
+    Divergence
+    """
+    y = np.asarray(y, dtype=float)
+    with np.errstate(all="ignore"):
+        measure = np.abs(y - np.asarray(y_design, dtype=float))
+        bad = ~np.isfinite(y) if u is None else ~(np.isfinite(y) & np.isfinite(np.asarray(u, dtype=float)))
+    measure = np.where(bad | np.isnan(measure), math.inf, measure)
+    absolute = DIVERGENCE_FACTOR * max(1.0, _largest(np.asarray(r, dtype=float)))
+    relative = DIVERGENCE_FACTOR * run_scale(r, y_design, start, relative_tolerance)
+    growing = _growing(measure, relative)
+    samples = (measure > absolute) | (growing[..., None] & (measure > relative))
+    return Divergence(samples, measure, absolute, relative, growing)
 
 
 class ControllerBase(ABC):

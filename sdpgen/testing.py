@@ -4,9 +4,28 @@ from __future__ import annotations
 
 import numpy as np
 
-from .sim import Trace
+from .contract import DIVERGENCE_FACTOR
+from .sim import Trace, run_divergence
 
 __all__ = ["assert_follows_design"]
+
+
+def _diverged(trace: Trace) -> str:
+    """Why the trace diverged by the one divergence rule (verify's, :func:`sdpgen.contract.divergence`); "" if not."""
+    divergence = run_divergence(trace.spec, trace.y, trace.u, trace.y_design, trace.r)
+    first = divergence.first()
+    if first is None:
+        return ""
+    finite = np.isfinite(trace.y) & np.isfinite(trace.u)
+    if not finite[first]:
+        return f"y or u is not finite, first at sample {first} (y = {trace.y[first]:.6g}, u = {trace.u[first]:.6g})"
+    worst = int(np.argmax(divergence.measure))
+    if divergence.growing and not divergence.measure[first] > divergence.absolute_limit:
+        limit = f"{divergence.relative_limit:.3g} ({DIVERGENCE_FACTOR:g} x the run's scale), and still growing at the end"
+    else:
+        limit = f"{divergence.absolute_limit:.3g} ({DIVERGENCE_FACTOR:g} x max(1, max|r|))"
+    return (f"first at sample {first}, |y - y_d| = {divergence.measure[first]:.3g} > {limit}; "
+            f"worst at sample {worst}, |y - y_d| = {divergence.measure[worst]:.3g}")
 
 
 def assert_follows_design(trace: Trace, atol: float = 1e-9) -> None:
@@ -23,8 +42,14 @@ def assert_follows_design(trace: Trace, atol: float = 1e-9) -> None:
     ------
     AssertionError
         Naming the first and the worst sample where the trace left the
-        design response, and by how much. A non-finite output always fails.
+        design response, and by how much. A trace that diverged by the rule
+        ``sdpgen verify`` applies (:func:`sdpgen.contract.divergence`: y or u
+        not finite, or |y - y_d| far beyond the reference or growing without
+        bound) always fails, whatever ``atol`` (``math.inf`` included).
     """
+    why = _diverged(trace)
+    if why:
+        raise AssertionError(f"{trace.spec.name}: the loop diverged (whatever atol = {atol:.3g}): {why}")
     error = np.abs(trace.y - trace.y_design)
     bad = ~(error <= atol)  # NaN compares false, so it counts as bad
     if not np.any(bad):

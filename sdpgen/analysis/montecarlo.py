@@ -107,11 +107,11 @@ def monte_carlo(
     steps = spec.simulation.steps
     r = reference_signal(spec.simulation.reference, steps)
     controllers = [controller_factory() for _ in range(runs)]
-    y, _ = perturbed_closed_loops(spec, controllers, spread, noise, seed, progress)
+    y, u = perturbed_closed_loops(spec, controllers, spread, noise, seed, progress)
     y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r, spec.start[0])
     with np.errstate(all="ignore"):
         error = r[None, :] - y
-        diverged = diverged_runs(spec, y)
+        diverged = diverged_runs(spec, y, u)  # the one divergence rule, verify's (sdpgen.contract.divergence)
         rms = np.sqrt(np.mean(error**2, axis=1))
         worst = np.max(np.abs(error), axis=1)
         deviation = np.sqrt(np.mean((y - y_design[None, :]) ** 2, axis=1))

@@ -13,8 +13,8 @@ from ..contract import ControllerBase
 from .loop import Trace, closed_loop
 from .plants import FunctionPlant, ModelPlant, PastValues, Plant, PlantProtocol
 from .profiles import (
-    as_reference, design_response, diverged_samples, divergence_limit, divergence_measure, profile_value, reference_signal,
-    sdp_series, settling_samples, signal_profiles,
+    as_reference, design_response, diverged_samples, profile_value, reference_signal, run_divergence, sdp_series,
+    settling_samples, signal_profiles, spec_tolerance,
 )
 from .reference import ReferenceController, reference_controller
 
@@ -22,5 +22,5 @@ __all__ = [
     "ControllerBase", "Trace", "closed_loop", "PlantProtocol", "Plant", "ModelPlant", "FunctionPlant", "PastValues",
     "reference_signal", "as_reference", "profile_value", "signal_profiles", "design_response", "sdp_series",
     "ReferenceController", "reference_controller", "perturbed_closed_loops", "diverged_runs",
-    "divergence_limit", "divergence_measure", "diverged_samples", "settling_samples",
+    "spec_tolerance", "run_divergence", "diverged_samples", "settling_samples",
 ]

@@ -12,7 +12,7 @@ from ..design.assignment import characteristic_polynomial
 from ..expr.functions import FUNCTIONS
 from ..spec import Spec
 from ..contract import ControllerBase
-from .profiles import design_response, diverged_samples, reference_signal
+from .profiles import design_response, reference_signal, run_divergence
 
 __all__ = ["perturbed_closed_loops", "diverged_runs", "perturbed_numeric"]
 
@@ -134,9 +134,9 @@ def perturbed_closed_loops(
 
 
 def diverged_runs(spec: Spec, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
-    """Which runs (rows of ``y``) diverged by the rule of :func:`diverged_samples` (verify's):
-    y (or u, when given) not finite, or more than DIVERGENCE_FACTOR max(1, max|r|) from the design response."""
+    """Which runs (rows of ``y``, with ``u`` when given) diverged by the one divergence rule
+    (:func:`sdpgen.contract.divergence`, verify's), against the design response to the model file's reference."""
     steps = y.shape[1]
     r = reference_signal(spec.simulation.reference, steps)
     y_design = design_response(characteristic_polynomial(spec.design.poles), spec.model.delay, r, spec.start[0])
-    return np.any(diverged_samples(y, u, y_design[None, :], r), axis=1)
+    return run_divergence(spec, y, u, y_design, r).diverged

@@ -7,13 +7,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..contract import DIVERGENCE_FACTOR
+from ..contract import DOUBLE_TOLERANCE, Divergence, divergence, tolerance
 from ..expr import compile_numeric
 from ..spec import Spec
 
 __all__ = [
     "reference_signal", "as_reference", "profile_value", "signal_profiles", "design_response", "sdp_series",
-    "divergence_limit", "divergence_measure", "diverged_samples", "settling_samples",
+    "spec_tolerance", "run_divergence", "diverged_samples", "settling_samples",
 ]
 
 
@@ -73,28 +73,23 @@ def design_response(d: Sequence[float], delay: int, r: np.ndarray, start: float 
     return y + start if start != 0.0 else y
 
 
-def divergence_limit(r: np.ndarray) -> float:
-    """How far y may stray from the design response before a run counts as diverged:
-    ``DIVERGENCE_FACTOR`` times max(1, max|r|)."""
-    with np.errstate(all="ignore"):
-        largest = float(np.nanmax(np.abs(r))) if np.size(r) and not np.all(np.isnan(r)) else 0.0
-    return DIVERGENCE_FACTOR * max(1.0, largest)
+def spec_tolerance(spec: Spec) -> float:
+    """The verification's relative tolerance for the spec's real type: ``[codegen.fixed] tolerance`` in
+    fixed point, else :func:`sdpgen.contract.tolerance` (1e-9 double, 1e-4 float)."""
+    return spec.codegen.fixed.tolerance if spec.codegen.real == "fixed" else tolerance(spec.codegen.real)
 
 
-def divergence_measure(y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray) -> np.ndarray:
-    """|y - y_d| per sample (per run and sample for 2-D ``y``), infinite where y (or u) is not finite."""
-    with np.errstate(all="ignore"):
-        measure = np.abs(np.asarray(y, dtype=float) - y_design)
-        bad = ~np.isfinite(y) if u is None else ~(np.isfinite(y) & np.isfinite(u))
-    return np.where(bad | np.isnan(measure), math.inf, measure)
+def run_divergence(spec: Spec, y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray, r: np.ndarray) -> Divergence:
+    """:func:`sdpgen.contract.divergence` of a run (or a batch of runs) of ``spec``'s controller: about
+    its operating point's y0, with its real type's tolerance."""
+    return divergence(y, u, y_design, r, spec.start[0], spec_tolerance(spec))
 
 
-def diverged_samples(y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """The one divergence rule: where y or u is not finite, or |y - y_d| > DIVERGENCE_FACTOR max(1, max|r|).
-
-    ``y`` (and ``u``) may be one run or (runs, steps); ``y_design`` broadcasts
-    against them. Returns a boolean array of the shape of ``y``."""
-    return divergence_measure(y, u, y_design) > divergence_limit(r)
+def diverged_samples(y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray, r: np.ndarray, start: float = 0.0,
+                     relative_tolerance: float = DOUBLE_TOLERANCE) -> np.ndarray:
+    """Where the one divergence rule (:func:`sdpgen.contract.divergence`) counts a run as diverged:
+    a boolean array of the shape of ``y`` (one run, or (runs, steps) with ``y_design`` and ``r`` shared)."""
+    return divergence(y, u, y_design, r, start, relative_tolerance).samples
 
 
 def settling_samples(d: Sequence[float], delay: int, fraction: float, horizon: int) -> int | None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from sdpgen.spec import spec_from_mapping
 from sdpgen.verify import report_text, verify
@@ -92,3 +93,47 @@ def test_a_saturating_fixed_point_run_says_saturated(workdir):
     (failure,) = [f for f in data["failures"] if f["bound"] == "saturation"]
     assert failure["first_sample"] == first and "SATURATED" in failure["flags_at_first"]
     assert data["flag_counts"]["SATURATED"] == int(np.sum((trace.status & 32) != 0)) > 0
+
+
+# ---------------------------------------------------------------- issue 22, item 4: divergence judged relative to the run
+
+FLIPPED = """name = "flip"
+[model]
+n = 1
+delay = 1
+a = [-0.5]
+b = 1
+[design]
+poles = [0.5, 0.5]
+[plant]
+n = 1
+delay = 1
+a = [-0.5]
+b = -0.1
+[simulation]
+steps = 200
+reference = [[0, 0.0], [10, STEP]]
+"""
+
+
+@pytest.mark.parametrize("step", ["1e-300", "0.001", "1.0", "1e6"])
+def test_cli_a_sign_reversed_plant_fails_at_any_reference_size(tmp_path, step):
+    path = tmp_path / "flip.toml"
+    path.write_text(FLIPPED.replace("STEP", step))
+    result = sdpgen("verify", str(path))
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert result.stdout.splitlines()[0] == "flip (double, 200 samples): FAIL (diverged at sample 59)"
+    report = json.loads(sdpgen("verify", str(path), "--json").stdout)
+    assert report["diverged"] is True and report["diverged_at"] == 59 and report["passed"] is False
+
+
+@pytest.mark.parametrize("step", [1e-3, 1e-5])
+def test_a_16_bit_fixed_point_loop_with_a_small_reference_is_not_divergence(workdir, step):
+    # Q formats for a range of 2: quantisation is large against a step of 1e-3 (and hides one of 1e-5
+    # entirely, the loop never moves): bounded, so never divergence, and the small step is warned about
+    data = _spec({"range_y": [-2.0, 2.0], "range_u": [-4.0, 4.0], "word": 16})
+    data["simulation"] = {"steps": 120, "reference": [[0, 0.0], [10, step], [60, -step / 2]]}
+    verification, trace = verify(spec_from_mapping(data, "m.toml"), workdir)
+    assert np.all(np.isfinite(trace.y)) and np.max(np.abs(trace.y - trace.y_design)) > 0.1 * step
+    assert not verification.diverged and verification.passed, verification.failures
+    assert any("within the y bound" in warning for warning in verification.warnings), verification.warnings

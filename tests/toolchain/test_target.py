@@ -220,6 +220,19 @@ def test_a_target_that_differs_from_the_host_fails(tmp_path):
     assert [failure.first_sample for failure in judged.failures if failure.bound == "host"] == [30]
 
 
+@pytest.mark.parametrize("step", [1e-300, 1e-3])
+def test_a_diverging_loop_fails_on_the_target_whatever_the_reference_size(tmp_path, step):
+    # issue 22, item 4: model b = 1, the plant's b = -0.1; a small step used to PASS on the target too
+    model = spec_from_mapping({
+        "name": "flip", "model": {"n": 1, "delay": 1, "a": [-0.5], "b": 1}, "design": {"poles": [0.5, 0.5]},
+        "plant": {"n": 1, "delay": 1, "a": [-0.5], "b": -0.1},
+        "simulation": {"steps": 200, "reference": [[0, 0.0], [10, step]]},
+    })
+    verification, trace = verify_on_target(model, "cortex-m4f", "-Os", tmp_path)
+    assert abs(trace.y[-1]) > 1e3 * step
+    assert verification.verdict == "FAIL (diverged at sample 59)" and verification.as_dict()["diverged"] is True
+
+
 def test_cli_verify_target_json_has_the_verify_keys_and_the_counts(tmp_path, capsys):
     model_file = EXAMPLES / "paper_example_float.toml"
     assert main(["verify", str(model_file), "--json"]) == 0
