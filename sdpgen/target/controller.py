@@ -9,6 +9,7 @@ emulated one keeps the instruction count of every step.
 from __future__ import annotations
 
 import shutil
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -177,10 +178,13 @@ def target_controllers(spec: Spec, target: str, optimization: str = "-Os", workd
     sources = generate_fixed_sources(program) if fixed else generate(spec)
     directory = build_directory(workdir) / f"{spec.name}-{spec.codegen.real}-{target}{optimization}"
     signals = len(spec.model.signals)
-    firmware = build_firmware(sources.header, sources.source, sources.name, spec.codegen.real, signals, core, optimization,
-                              directory / "target")
-    host = build_host(sources.header, sources.source, sources.name, spec.codegen.real, signals, directory / "host",
-                      program.word if fixed else 32)
+    # the cross build and the host build are independent compilers in directories of their own: run them at once
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        cross = pool.submit(build_firmware, sources.header, sources.source, sources.name, spec.codegen.real, signals, core,
+                            optimization, directory / "target")
+        native = pool.submit(build_host, sources.header, sources.source, sources.name, spec.codegen.real, signals,
+                             directory / "host", program.word if fixed else 32)
+        firmware, host = cross.result(), native.result()
     return (
         TargetController(spec, Emulator(firmware, per_instruction), program, f"{target} {optimization}"),
         TargetController(spec, host, program, "host"),

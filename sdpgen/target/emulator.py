@@ -21,7 +21,7 @@ from __future__ import annotations
 import bisect
 import struct
 from collections import Counter
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Sequence
 
 from ..errors import BuildError
@@ -84,6 +84,11 @@ def count_instructions(firmware: Firmware, executed: Counter) -> StepCount:
             continue
         libraries[library] += times
         functions[firmware.function_of(address)] += times
+    return _step_count(libraries, functions, skipped)
+
+
+def _step_count(libraries: Counter, functions: Counter, skipped: int | None) -> StepCount:
+    """A :class:`StepCount` from the instructions counted per library and per function."""
     order = [name for name in LIBRARIES if libraries.get(name)] + sorted(set(libraries) - set(LIBRARIES))
     return StepCount(
         total=sum(libraries.values()),
@@ -91,6 +96,16 @@ def count_instructions(firmware: Firmware, executed: Counter) -> StepCount:
         it_skipped=skipped,
         by_function=tuple(sorted(functions.items(), key=lambda item: (-item[1], item[0]))),
     )
+
+
+@dataclass(frozen=True)
+class _Block:
+    """A translated block's instructions, attributed once: every step that runs it adds these, times its runs."""
+
+    addresses: tuple[int, ...]
+    libraries: tuple[tuple[str, int], ...]  # (library, instructions), the driver's left out
+    functions: tuple[tuple[str, int], ...]
+    it_addresses: tuple[int, ...]  # its ITs and the instructions they condition (the IT-skip correction reads them)
 
 
 def non_v6m(firmware: Firmware, addresses) -> list[tuple[int, str]]:
@@ -139,13 +154,15 @@ class Emulator:
         self._executed: Counter = Counter()
         self.per_instruction = per_instruction
         self._blocks: Counter = Counter()
-        self._block_instructions: dict[tuple[int, int], tuple[int, ...]] = {}
+        self._block_parts: dict[tuple[int, int], _Block] = {}
         self._addresses = sorted(firmware.disassembly.instructions)
+        self._it_of = {inner: it for it, block in firmware.disassembly.it_blocks.items() for inner in block}
         if per_instruction:
             self._uc.hook_add(unicorn.UC_HOOK_CODE, self._hook)
         else:
             self._uc.hook_add(unicorn.UC_HOOK_BLOCK, self._block_hook)
-        self.total_executed: Counter = Counter()  # every address executed in any step so far
+        self._executed_total: Counter = Counter()  # per instruction: every address executed in any step so far
+        self._blocks_total: Counter = Counter()  # per block: every block run in any step so far
         value = {"double": "<d", "float": "<f"}.get(firmware.real)
         width = firmware.symbols["pil_out"][1]
         self._format = value or {2: "<h", 4: "<i", 8: "<q"}[width]
@@ -164,23 +181,65 @@ class Emulator:
     def _block_hook(self, uc, address, size, data) -> None:
         self._blocks[(address, size)] += 1
 
-    def _expand_blocks(self) -> Counter:
-        """The executed instructions of the blocks run since the last call (every instruction of a block)."""
-        executed: Counter = Counter()
-        for key, times in self._blocks.items():
-            inside = self._block_instructions.get(key)
-            if inside is None:
-                start, size = key
-                first = bisect.bisect_left(self._addresses, start)
-                last = bisect.bisect_left(self._addresses, start + size)
-                inside = self._block_instructions[key] = tuple(self._addresses[first:last]) or (start,)
+    @property
+    def total_executed(self) -> Counter:
+        """Every address executed in any step so far (address -> times)."""
+        return self._executed_total + self._expand(self._blocks_total)
+
+    def _part(self, key: tuple[int, int]) -> _Block:
+        """The instructions of the block ``key`` (start, size), by the disassembly, attributed once."""
+        part = self._block_parts.get(key)
+        if part is None:
+            start, size = key
+            first = bisect.bisect_left(self._addresses, start)
+            last = bisect.bisect_left(self._addresses, start + size)
+            inside = tuple(self._addresses[first:last]) or (start,)
+            its = self.firmware.disassembly.it_blocks
+            it_addresses = tuple(address for address in inside if address in its or address in self._it_of)
+            libraries: Counter = Counter()
+            functions: Counter = Counter()
             for address in inside:
+                library = self.firmware.library_of(address)
+                if library != "driver":
+                    libraries[library] += 1
+                    functions[self.firmware.function_of(address)] += 1
+            part = self._block_parts[key] = _Block(inside, tuple(libraries.items()), tuple(functions.items()), it_addresses)
+        return part
+
+    def _expand(self, blocks: Counter) -> Counter:
+        """The executed instructions of ``blocks`` (block -> runs): every instruction of a block."""
+        executed: Counter = Counter()
+        for key, times in blocks.items():
+            for address in self._part(key).addresses:
                 executed[address] += times
-        self._blocks = Counter()
         return executed
 
-    def call(self, function: str) -> Counter:
-        """Run the driver function ``function`` to its return; the addresses it executed, counted."""
+    def _count_blocks(self, blocks: Counter) -> StepCount:
+        """The step's count straight from its blocks (block -> runs): what :func:`count_instructions`
+        gives on their expansion, the instructions an IT skipped included, without expanding them."""
+        libraries: Counter = Counter()
+        functions: Counter = Counter()
+        conditioned: Counter = Counter()  # the runs of each IT and of each instruction it conditions
+        for key, times in blocks.items():
+            part = self._part(key)
+            for name, count in part.libraries:
+                libraries[name] += count * times
+            for name, count in part.functions:
+                functions[name] += count * times
+            for address in part.it_addresses:
+                conditioned[address] += times
+        its = self.firmware.disassembly.it_blocks
+        for address, times in list(conditioned.items()):
+            for inner in its.get(address, ()):
+                missing = times - conditioned.get(inner, 0)  # an IT block split over two blocks
+                library = self.firmware.library_of(inner)
+                if missing > 0 and library != "driver":
+                    libraries[library] += missing
+                    functions[self.firmware.function_of(inner)] += missing
+        return _step_count(libraries, functions, None)
+
+    def _run(self, function: str) -> None:
+        """Run the driver function ``function`` to its return (the hooks count what it executed)."""
         arm = self._arm
         self._executed = Counter()
         self._blocks = Counter()
@@ -193,8 +252,12 @@ class Emulator:
             raise BuildError(f"{self.firmware.elf}: {function}: the emulated {self.firmware.core.name} stopped at {pc:#x} ({exc})") from None
         if self._uc.reg_read(arm.UC_ARM_REG_PC) & ~1 != _RETURN:
             raise BuildError(f"{self.firmware.elf}: {function} did not return within {_INSTRUCTION_LIMIT} instructions")
+
+    def call(self, function: str) -> Counter:
+        """Run the driver function ``function`` to its return; the addresses it executed, counted."""
+        self._run(function)
         if not self.per_instruction:
-            self._executed = self._expand_blocks()
+            self._executed = self._expand(self._blocks)
         return self._executed
 
     def write_inputs(self, values) -> None:
@@ -219,11 +282,13 @@ class Emulator:
     def step(self, values) -> tuple[object, StepCount]:
         """One ``NAME_step`` on ``values`` (y, r, signals): u and the step's instruction count."""
         self.write_inputs(values)
-        executed = self.call("pil_step")
-        self.total_executed.update(executed)
-        count = count_instructions(self.firmware, executed)
-        if not self.per_instruction:
-            count = replace(count, it_skipped=None)
+        self._run("pil_step")
+        if self.per_instruction:
+            self._executed_total.update(self._executed)
+            count = count_instructions(self.firmware, self._executed)
+        else:  # by blocks: attributed block by block, each block once per emulator (the same figures, far faster)
+            self._blocks_total.update(self._blocks)
+            count = self._count_blocks(self._blocks)
         return self.read_output(), count
 
     def overwrite_input(self, value) -> None:
