@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .. import contract
 from ..design import explain, symbolic_model
+from ..errors import UsageError
 from ..pipeline import generate
 from ..spec import Spec, with_real
 from ..spec.tables import table_files
@@ -82,18 +83,21 @@ def add_verify(commands: argparse._SubParsersAction) -> None:
         help=f"processor in the loop: run the controller on an emulated {' | '.join(TARGET_NAMES)} "
         "(needs the extra sdpgen[target] and arm-none-eabi-gcc) and count the instructions of each step",
     )
-    parser.add_argument("--target-opt", choices=("Os", "O2"), default="Os", help="the cross compiler's optimisation (default: Os)")
+    parser.add_argument("--target-opt", choices=("Os", "O2"), help="with --target: the cross compiler's optimisation (default: Os)")
 
 
 def run_verify(arguments: argparse.Namespace, spec: Spec) -> int:
-    if arguments.target:
-        verification, _ = verify_on_target(with_real(spec, arguments.real), arguments.target, f"-{arguments.target_opt}")
-    else:
-        progress = Progress(sys.stderr)  # silent unless stderr is a terminal and the run takes over 2 s
-        try:
+    if arguments.target_opt and not arguments.target:  # an option that would change nothing is a mistake, not a default
+        raise UsageError(
+            f"--target-opt {arguments.target_opt}: only with --target (the cross compiler's optimisation of the "
+            f"processor-in-the-loop run; expected --target {'|'.join(TARGET_NAMES)} as well, got no --target)"
+        )
+    with Progress(sys.stderr) as progress:  # silent unless stderr is a terminal and the run takes over 2 s
+        if arguments.target:
+            verification, _ = verify_on_target(with_real(spec, arguments.real), arguments.target,
+                                               f"-{arguments.target_opt or 'Os'}", progress=progress)
+        else:
             verification, _ = verify(with_real(spec, arguments.real), progress=progress)
-        finally:
-            progress.close()
     for warning in verification.warnings:  # the run may test little; the exit code stays the verdict's
         print(f"sdpgen: warning: {warning}", file=sys.stderr)
     return report_verdict(verification, report_text, arguments.json, verification.passed)

@@ -91,7 +91,8 @@ def closed_loop(
         ``[simulation] signals``. (A plant made by :meth:`Plant.from_model`
         follows its own profiles, the same by default.)
     progress : callable, optional
-        ``progress(done, total)``, called every 1024 samples and at the end.
+        ``progress(done, total)``, called every 64 samples and at the end (often enough for a
+        line on a terminal when a step is slow, as on an emulated core; the caller throttles).
 
     Returns
     -------
@@ -115,7 +116,7 @@ def closed_loop(
         u[k] = controller.step(y[k], r[k], *(column[k] for column in columns))
         status[k] = int(getattr(controller, "status", 0))
         plant.apply(k, u[k])
-        if progress is not None and (k % 1024 == 1023 or k == count - 1):
+        if progress is not None and (k % 64 == 63 or k == count - 1):
             progress(k + 1, count)
     d = characteristic_polynomial(spec.design.poles)
     return Trace(

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -21,9 +22,12 @@ __all__ = ["verify_on_target", "verify_target_controllers", "target_verification
 HOST_TOLERANCE = 1e-5
 
 
+def _silent(stage: str, done: int = 0, total: int = 0) -> None:
+    """The progress callback when none is given."""
 
-def verify_on_target(spec: Spec, target: str, optimization: str = "-Os",
-                     workdir: str | Path | None = None) -> tuple[Verification, Trace]:
+
+def verify_on_target(spec: Spec, target: str, optimization: str = "-Os", workdir: str | Path | None = None,
+                     progress: Callable[..., None] | None = None) -> tuple[Verification, Trace]:
     """Processor in the loop: the controller on an emulated Cortex-M core in closed loop with the
     model as plant, judged as :func:`verify` judges a host run, and against the host build.
 
@@ -38,6 +42,9 @@ def verify_on_target(spec: Spec, target: str, optimization: str = "-Os",
     ----------
     spec, target, optimization, workdir
         As for :func:`sdpgen.target.target_controllers`, which builds the two controllers.
+    progress : callable, optional
+        ``progress(stage, done=0, total=0)`` hears of each stage (the builds, the two closed
+        loops with their samples, the replay), as for :func:`sdpgen.verify.verify`.
 
     Returns
     -------
@@ -51,18 +58,22 @@ def verify_on_target(spec: Spec, target: str, optimization: str = "-Os",
     BuildError
         If a compiler fails.
     """
+    report = progress or _silent
+    report(f"cross-compiling for {target} ({optimization}) and building the host driver")
     emulated, host = target_controllers(spec, target, optimization, workdir)
-    return verify_target_controllers(spec, emulated, host, target, optimization)
+    return verify_target_controllers(spec, emulated, host, target, optimization, report)
 
 
 def verify_target_controllers(spec: Spec, emulated: TargetController, host: TargetController, target: str,
-                              optimization: str) -> tuple[Verification, Trace]:
+                              optimization: str, progress: Callable[..., None] | None = None) -> tuple[Verification, Trace]:
     """:func:`verify_on_target` on controllers already built by :func:`sdpgen.target.target_controllers`
     (afterwards ``emulated.counts`` holds the run's step counts, e.g. for a function-by-function split)."""
-    trace = closed_loop(emulated, Plant.from_model(spec))
+    report = progress or _silent
+    stage = f"closed loop on the emulated {target}"
+    trace = closed_loop(emulated, Plant.from_model(spec), progress=lambda done, total: report(stage, done, total))
     counts = list(emulated.counts)
-    host_trace = closed_loop(host, Plant.from_model(spec))
-    verification = judge_run(spec, emulated, trace, lambda stage, done=0, total=0: None)
+    host_trace = closed_loop(host, Plant.from_model(spec), progress=lambda done, total: report("closed loop of the host build", done, total))
+    verification = judge_run(spec, emulated, trace, report)
     problems = ()
     if emulated.firmware.core.v6m:
         wrong = non_v6m(emulated.firmware, emulated.backend.total_executed)

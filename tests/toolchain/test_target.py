@@ -233,6 +233,29 @@ def test_a_diverging_loop_fails_on_the_target_whatever_the_reference_size(tmp_pa
     assert verification.verdict == "FAIL (diverged at sample 59)" and verification.as_dict()["diverged"] is True
 
 
+def test_cli_verify_target_shows_progress_on_a_terminal_only(tmp_path, monkeypatch, capsys):
+    # issue 22: --target ran for minutes without a word; every stage now shows on a terminal (a fake one here,
+    # the delay 0), the builds too, and nothing reaches a stderr that is not one
+    from sdpgen.cli import progress
+
+    model = tmp_path / "m.toml"
+    text = (EXAMPLES / "paper_example.toml").read_text()
+    assert "\nsteps = 200\n" in text
+    model.write_text(text.replace("\nsteps = 200\n", "\nsteps = 130\n"))
+    assert main(["verify", str(model), "--target", "cortex-m0plus"]) == 0
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(progress, "_is_terminal", lambda stream: True)
+    monkeypatch.setattr(progress, "PROGRESS_DELAY", 0.0)
+    assert main(["verify", str(model), "--target", "cortex-m0plus", "--json"]) == 0
+    captured = capsys.readouterr()
+    for line in ("sdpgen: verify: cross-compiling for cortex-m0plus (-Os) and building the host driver",
+                 "sdpgen: verify: closed loop on the emulated cortex-m0plus 130/130 samples (100 %)",
+                 "sdpgen: verify: closed loop of the host build 130/130 samples (100 %)",
+                 "sdpgen: verify: replaying the run on the reference controller"):
+        assert line in captured.err, captured.err
+    assert captured.err.endswith("\n") and json.loads(captured.out)["steps"] == 130  # the steps the file asks for
+
+
 def test_cli_verify_target_json_has_the_verify_keys_and_the_counts(tmp_path, capsys):
     model_file = EXAMPLES / "paper_example_float.toml"
     assert main(["verify", str(model_file), "--json"]) == 0

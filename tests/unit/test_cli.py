@@ -136,6 +136,15 @@ def test_usage_error_exits_2():
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.parametrize("option", ["O2", "Os"])
+def test_verify_target_opt_without_target_is_refused(option):
+    # issue 22, item 8: it used to be ignored silently (the host run went ahead, exit 0)
+    result = sdpgen("verify", str(EXAMPLES / "paper_example.toml"), "--target-opt", option)
+    assert result.returncode == 2 and result.stdout == ""
+    assert_one_line_error(result, 2, f"sdpgen: error: --target-opt {option}: only with --target")
+    assert "expected --target cortex-m0plus|cortex-m4f|cortex-m7 as well" in result.stderr
+
+
 def test_writer_rolls_back_when_the_second_rename_fails(tmp_path, monkeypatch):
     # Old files in place; the rename of the new source fails: the old header comes back.
     from sdpgen import OutputError, load_model, writer
