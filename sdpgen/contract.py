@@ -5,7 +5,9 @@ Every implementation of a controller reads this module: the generated C
 run, the verification's tolerances, and :class:`ControllerBase`, the Python
 face of the same contract that every controller offers (the compiled C, the
 reference controller, the twin). The reference controller stays independent
-code (it is the check) but takes its flag values from here.
+code (it is the check) but takes its flag values from here. The verification's
+tolerances and its one divergence rule (:func:`divergence`, judged relative to
+the run) are here too, so that verify, Monte Carlo and the tests judge alike.
 
 One step (``NAME_step``), in order:
 
