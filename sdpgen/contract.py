@@ -134,6 +134,16 @@ class Divergence:
         hits = np.flatnonzero(self.samples)
         return int(hits[0]) if len(hits) else None
 
+    def by_growth(self) -> bool:
+        """A single diverged run: whether the relative test caught it first (its first sample is not
+        one of the absolute test's: non-finite, or beyond ``absolute_limit``)."""
+        first = self.first()
+        return first is not None and not self.measure[first] > self.absolute_limit
+
+    def limit(self) -> float:
+        """A single diverged run: the limit its first diverged sample crossed."""
+        return self.relative_limit if self.by_growth() else self.absolute_limit
+
 
 def _largest(values: np.ndarray) -> float:
     """max |values| over the finite ones (0 for none)."""

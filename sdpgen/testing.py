@@ -20,10 +20,10 @@ def _diverged(trace: Trace) -> str:
     if not finite[first]:
         return f"y or u is not finite, first at sample {first} (y = {trace.y[first]:.6g}, u = {trace.u[first]:.6g})"
     worst = int(np.argmax(divergence.measure))
-    if divergence.growing and not divergence.measure[first] > divergence.absolute_limit:
-        limit = f"{divergence.relative_limit:.3g} ({DIVERGENCE_FACTOR:g} x the run's scale), and still growing at the end"
+    if divergence.by_growth():
+        limit = f"{divergence.limit():.3g} ({DIVERGENCE_FACTOR:g} x the run's scale), and still growing at the end"
     else:
-        limit = f"{divergence.absolute_limit:.3g} ({DIVERGENCE_FACTOR:g} x max(1, max|r|))"
+        limit = f"{divergence.limit():.3g} ({DIVERGENCE_FACTOR:g} x max(1, max|r|))"
     return (f"first at sample {first}, |y - y_d| = {divergence.measure[first]:.3g} > {limit}; "
             f"worst at sample {worst}, |y - y_d| = {divergence.measure[worst]:.3g}")
 

@@ -156,13 +156,9 @@ def _judge(trace: Trace, u_error: np.ndarray, fixed: dict | None = None, saturat
     status = trace.status if len(trace.status) == len(trace.y) else np.zeros(len(trace.y), dtype=np.int64)
     divergence = run_divergence(spec, trace.y, trace.u, trace.y_design, trace.r)
     failures = []
-    if np.any(divergence.samples):
-        # the test that caught it first: the absolute one (or y, u not finite), else the run's own scale
-        absolute = divergence.measure > divergence.absolute_limit
-        growing = not (np.any(absolute) and int(np.argmax(absolute)) == divergence.first())
-        limit = divergence.relative_limit if growing else divergence.absolute_limit
-        failures.append(failure_at("divergence", divergence.samples, divergence.measure, limit, status,
-                                   detail="growing" if growing else ""))
+    if np.any(divergence.samples):  # the limit its first sample crossed: the absolute one, else the run's own scale
+        failures.append(failure_at("divergence", divergence.samples, divergence.measure, divergence.limit(), status,
+                                   detail="growing" if divergence.by_growth() else ""))
     extra = dict(fixed or {})
     if saturation is not None and np.any(saturation):
         sample = extra.get("saturated_sample")

@@ -244,3 +244,51 @@ def test_stable_loops_never_diverge_and_unstable_ones_always_do(loop, size):
             assert verification.passed
     elif radius > 1.1:  # unstable: |y - y_d| grows without bound, at any reference size
         assert verification.diverged and not verification.passed, (radius, np.abs(trace.y - trace.y_design)[::20])
+
+
+# ---------------------------------------------------------------- the rule itself, on hand-made runs
+
+
+def _run(error, steps=200, step=1.0, start=0.0):
+    """A reference stepping to start + step at sample 10, a design response equal to it, y = y_d + error."""
+    r = np.full(steps, start)
+    r[10:] = start + step
+    return r + error, np.zeros(steps), r.copy(), r
+
+
+def test_a_geometric_error_diverges_at_every_scale_and_a_bounded_one_never():
+    k = np.arange(200)
+    for scale in SIZES:
+        growing = scale * 0.01 * 1.05 ** np.maximum(k - 10, 0)  # x 3.4 per 25 samples, 10 x the step at 152
+        y, u, y_design, r = _run(growing, step=scale)
+        found = divergence(y, u, y_design, r)
+        assert found.first() == 152 and bool(found.growing) and found.by_growth() is (scale < 1.0)
+        ringing = scale * 1e4 * np.exp(-k / 40.0) * np.sin(k / 3.0)  # up to 10 000 x the step, decaying
+        if scale <= 1e-3:  # (beyond that it passes 10 max(1, max|r|): the absolute test's far gone)
+            assert not np.any(divergence(*_run(ringing, step=scale)).samples)
+        steady = scale * 50 * np.sin(k / 2.0)  # 50 x the step to the end: large, but not growing
+        # not divergence by the relative test; past 10 max(1, max|r|) it is, by the absolute one (steps of 1 and more)
+        assert bool(divergence(*_run(steady, step=scale)).diverged) is (scale >= 1.0)
+
+
+def test_the_scale_is_the_excursion_about_the_operating_point_with_a_tolerance_floor():
+    from sdpgen.contract import run_scale
+
+    r = np.array([2.0, 2.0, 2.1, 2.1])
+    y_design = np.array([2.0, 2.0, 2.0, 2.13])  # overshoot to 0.13
+    assert run_scale(r, y_design, start=2.0) == pytest.approx(0.13)
+    assert run_scale(np.full(4, 1e6), np.full(4, 1e6), start=1e6, relative_tolerance=1e-9) == pytest.approx(1e-3)
+
+
+def test_runs_too_short_for_the_growth_windows_get_the_absolute_test_alone():
+    for steps, expected in ((31, False), (32, True)):  # windows of floor(N/8) >= 4 samples: N >= 32
+        error = 1e-5 * 2.0 ** (np.arange(steps) / 2)  # x 4 per 4 samples, to 0.46: past 10 x the step of 1e-3, below 10
+        y, u, y_design, r = _run(error, steps=steps, step=1e-3)
+        assert bool(divergence(y, u, y_design, r).diverged) is expected, steps
+
+
+def test_a_non_finite_value_diverges_there():
+    y, u, y_design, r = _run(np.zeros(200), step=1e-3)
+    u[150] = math.nan
+    found = divergence(y, u, y_design, r)
+    assert found.first() == 150 and not found.by_growth() and found.limit() == found.absolute_limit
