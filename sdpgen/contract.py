@@ -102,7 +102,10 @@ def tolerance(real: str) -> float:
 #: uses the same factor on the run's own scale S (:func:`run_scale`).
 DIVERGENCE_FACTOR = 10.0
 #: The relative test's growth per window: the largest |y - y_d| of each window of the run's last half
-#: is more than this many times the previous window's (so more than 2^3 = 8 times over the last half).
+#: is more than this many times the previous window's (so more than 1.5^3 = 3.4 times over the last half).
+#: A stable loop's error, settling or stationary (round-off, quantisation, noise, a limit cycle), never
+#: grows so in three windows running; an unstable mode does once its growth per N/8 samples exceeds it
+#: (a pole of modulus 1.017 over 200 samples).
 DIVERGENCE_GROWTH = 1.5
 #: The number of windows the run's last half is split into for the growth test.
 DIVERGENCE_WINDOWS = 4
@@ -209,7 +212,7 @@ def divergence(y: np.ndarray, u: np.ndarray | None, y_design: np.ndarray, r: np.
 
     Scaling r, y0 and y by any c leaves the relative test's verdict unchanged: a loop whose
     |y - y_d| grows without bound fails with a reference of 1e-300 as with one of 1. Only an error
-    that is both large against what the run commands and still growing by a factor 8 over the last
+    that is both large against what the run commands and still growing by more than 3.4 over the last
     half, past everything before it, counts: a large transient that settles (a mismatched plant's,
     a perturbed plant that does not start at rest at the operating point, a clamped input or output,
     held gains, quantisation, a slow design) does not.
