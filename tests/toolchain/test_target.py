@@ -220,6 +220,42 @@ def test_a_target_that_differs_from_the_host_fails(tmp_path):
     assert [failure.first_sample for failure in judged.failures if failure.bound == "host"] == [30]
 
 
+@pytest.mark.parametrize("step", [1e-300, 1e-3])
+def test_a_diverging_loop_fails_on_the_target_whatever_the_reference_size(tmp_path, step):
+    # issue 22, item 4: model b = 1, the plant's b = -0.1; a small step used to PASS on the target too
+    model = spec_from_mapping({
+        "name": "flip", "model": {"n": 1, "delay": 1, "a": [-0.5], "b": 1}, "design": {"poles": [0.5, 0.5]},
+        "plant": {"n": 1, "delay": 1, "a": [-0.5], "b": -0.1},
+        "simulation": {"steps": 200, "reference": [[0, 0.0], [10, step]]},
+    })
+    verification, trace = verify_on_target(model, "cortex-m4f", "-Os", tmp_path)
+    assert abs(trace.y[-1]) > 1e3 * step
+    assert verification.verdict == "FAIL (diverged at sample 59)" and verification.as_dict()["diverged"] is True
+
+
+def test_cli_verify_target_shows_progress_on_a_terminal_only(tmp_path, monkeypatch, capsys):
+    # issue 22: --target ran for minutes without a word; every stage now shows on a terminal (a fake one here,
+    # the delay 0), the builds too, and nothing reaches a stderr that is not one
+    from sdpgen.cli import progress
+
+    model = tmp_path / "m.toml"
+    text = (EXAMPLES / "paper_example.toml").read_text()
+    assert "\nsteps = 200\n" in text
+    model.write_text(text.replace("\nsteps = 200\n", "\nsteps = 130\n"))
+    assert main(["verify", str(model), "--target", "cortex-m0plus"]) == 0
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(progress, "_is_terminal", lambda stream: True)
+    monkeypatch.setattr(progress, "PROGRESS_DELAY", 0.0)
+    assert main(["verify", str(model), "--target", "cortex-m0plus", "--json"]) == 0
+    captured = capsys.readouterr()
+    for line in ("sdpgen: verify: cross-compiling for cortex-m0plus (-Os) and building the host driver",
+                 "sdpgen: verify: closed loop on the emulated cortex-m0plus 130/130 samples (100 %)",
+                 "sdpgen: verify: closed loop of the host build 130/130 samples (100 %)",
+                 "sdpgen: verify: replaying the run on the reference controller"):
+        assert line in captured.err, captured.err
+    assert captured.err.endswith("\n") and json.loads(captured.out)["steps"] == 130  # the steps the file asks for
+
+
 def test_cli_verify_target_json_has_the_verify_keys_and_the_counts(tmp_path, capsys):
     model_file = EXAMPLES / "paper_example_float.toml"
     assert main(["verify", str(model_file), "--json"]) == 0
