@@ -4,7 +4,8 @@ Exit codes (:mod:`sdpgen.cli.codes`): 0 success, 1 verification out of
 tolerance, 2 bad input (SpecError, DesignError, usage, unwritable output),
 3 BuildError, 4 an internal error (a bug in sdpgen). Errors print one line
 on stderr, never a traceback; ``--debug`` adds the traceback of an internal
-error.
+error. Python warnings of the libraries (numpy's floating-point warnings, scipy's)
+never reach stderr, except with ``--debug``: sdpgen's own warnings are lines of their own.
 
 Each subcommand is an ``add_NAME(commands)`` that declares its options and
 sets ``run``, a function of the parsed arguments and the loaded spec (a
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 import traceback
+import warnings
 from typing import Callable, Sequence
 
 from .. import __version__
@@ -61,8 +63,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sdpgen`` console script; returns the exit code."""
     arguments = _parser().parse_args(argv)
     try:
-        spec = load_spec(arguments.spec) if getattr(arguments, "needs_spec", True) else None
-        return arguments.run(arguments, spec)
+        with warnings.catch_warnings():
+            if not arguments.debug:  # a library's warning (numpy, scipy) is no message for a user: sdpgen says its own
+                warnings.simplefilter("ignore")
+            spec = load_spec(arguments.spec) if getattr(arguments, "needs_spec", True) else None
+            return arguments.run(arguments, spec)
     except BuildError as exc:
         print(f"sdpgen: error: {exc}", file=sys.stderr)
         return EXIT_BUILD_FAILED

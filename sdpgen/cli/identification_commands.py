@@ -9,7 +9,7 @@ import sys
 from ..errors import UsageError
 from ..identification.data import read_log
 from ..identification.estimators import DEFAULT_ESTIMATOR, ESTIMATORS, estimators_help
-from ..identification.identify import identify_log, parse_poles, parse_sdp
+from ..identification.identify import fixed_states, identify_log, parse_poles
 from ..identification.plots import plot_validation
 from ..identification.validate import report_text, validate
 from ..spec import Spec
@@ -53,7 +53,8 @@ def run_identify(arguments: argparse.Namespace, spec: object = None) -> int:
     for name in signal_names:
         if name in ("u", "y"):
             raise UsageError(f"--signals: {name} is the input or the output, not a measured signal")
-    sdp = dict(parse_sdp(text, signal_names) for text in arguments.sdp)
+    fixed_states(arguments.sdp, signal_names)  # a bad or repeated --sdp is refused before the data are read
+    sdp = list(arguments.sdp)
     poles = parse_poles(arguments.poles) if arguments.poles else None
     if arguments.plot:
         figure_format(arguments.plot)  # refused before any work

@@ -18,10 +18,11 @@ from typing import Protocol
 
 import numpy as np
 
+from ..errors import SpecError
 from .data import Log
-from .structure import Structure, Var
+from .structure import Structure, Var, regression
 
-__all__ = ["FitOptions", "SdpCurve", "SdpEstimate", "Estimator"]
+__all__ = ["FitOptions", "SdpCurve", "SdpEstimate", "Estimator", "Guarded", "guarded"]
 
 
 @dataclass(frozen=True)
@@ -70,3 +71,47 @@ class Estimator(Protocol):
 
     def __call__(self, log: Log, structure: Structure, options: FitOptions) -> SdpEstimate:
         """The estimate of ``structure``'s SDPs on ``log`` from sample ``options.start`` on."""
+
+
+@dataclass(frozen=True)
+class Guarded:
+    """An estimator whose numerical failure on a record is a ``SpecError`` saying what in the record causes it.
+
+    identify's checks before the maths (:mod:`.record`, :mod:`.information`, the search's length rule)
+    keep the numerical libraries away from records they cannot fit; this is the seam's last line:
+    a ``LinAlgError`` or a non-finite estimate becomes one line naming the structure, the rank of its
+    regressors on the record and the library's words, and floating-point warnings stay inside.
+    """
+
+    estimate: Estimator  # the estimator guarded
+
+    def __call__(self, log: Log, structure: Structure, options: FitOptions) -> SdpEstimate:
+        """The guarded estimator's estimate, or a ``SpecError``."""
+        try:
+            with np.errstate(all="ignore"):
+                result = self.estimate(log, structure, options)
+        except np.linalg.LinAlgError as exc:
+            raise SpecError(_failure(log, structure, options, f"the estimator's linear algebra failed ({exc})")) from None
+        finite = np.all(np.isfinite(result.values)) and all(np.all(np.isfinite(c.value)) for c in result.curves)
+        if not finite:
+            raise SpecError(_failure(log, structure, options, "the estimate is not finite"))
+        return result
+
+
+def guarded(estimate: Estimator) -> Guarded:
+    """``estimate`` behind the seam's guard (:class:`Guarded`)."""
+    return estimate if isinstance(estimate, Guarded) else Guarded(estimate)
+
+
+def _failure(log: Log, structure: Structure, options: FitOptions, what: str) -> str:
+    """The message of a numerical failure: the structure, the rank of its regressors, what failed."""
+    layout = regression(log, structure, options.start)
+    with np.errstate(all="ignore"):
+        rank = int(np.linalg.matrix_rank(layout.phi)) if np.all(np.isfinite(layout.phi)) else 0
+    names = [f"-y[k-{m + 1}]" for m in range(structure.n)] + [f"u[k-{structure.delay}]"]
+    columns = len(names)
+    cause = (f"its regressors {', '.join(names)} are linearly dependent on this record (rank {rank} of {columns}: "
+             "y is a combination of its own lags and the delayed input, e.g. a copy of a column)") if rank < columns else (
+             "the record is too nearly collinear or badly scaled for it")
+    return (f"{log.source}: identification of {structure.label()}: {what}: {cause} "
+            f"(expected a record on which y, its lags and u are not linearly dependent)")

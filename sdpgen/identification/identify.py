@@ -37,22 +37,24 @@ from ..expr import Signal, parse_expression
 from ..spec import spec_from_mapping
 from .data import Log
 from .estimators import estimator
-from .fit import FitOptions, SdpCurve, SdpEstimate
+from .fit import FitOptions, SdpCurve, SdpEstimate, guarded
 from .model_file import default_poles, model_file
 from .options import IdentifyKeywords, IdentifyOptions, SdpChoice
-from .search import N_RANGE, Candidate, Fitting, search, simulation_error, split_point
+from .information import require_information
+from .record import MIN_IDENTIFICATION_SAMPLES, checked_record, scaling
+from .search import N_RANGE, Candidate, Fitting, check_length, ranges, search, simulation_error, split_point
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var
 from .tables import RefinedTables, TableSdp, free_run, refine
 
 __all__ = [
-    "Identification", "IdentifyOptions", "identify", "identify_log", "parse_sdp", "parse_poles", "output_limits",
+    "Identification", "IdentifyOptions", "identify", "identify_log", "parse_sdp", "parse_poles", "fixed_states", "output_limits",
     "FINAL_CANDIDATES", "MIN_IDENTIFICATION_SAMPLES",
 ]
 
 FINAL_CANDIDATES = 4
+_RMSES = ("heldout_rmse_stage_a", "heldout_rmse", "prediction_rmse", "simulation_rmse", "simulation_rmse_stage_a")  # in y's units
 PARSIMONY = 0.1
 NOISE_FLOOR = 0.01
-MIN_IDENTIFICATION_SAMPLES = 30  # identify's floor, above a log's (data.MIN_SAMPLES): the search needs more (search.search)
 SATURATION_FRACTION = 0.01
 SATURATION_SAMPLES = 3
 SATURATION_RATIO = 3.0
@@ -151,28 +153,6 @@ def _limits(y: np.ndarray, options: IdentifyOptions) -> tuple[OutputLimits, Outp
     return (low, high), detected
 
 
-def _checked_log(u: ArrayLike, y: ArrayLike, signals: Mapping[str, ArrayLike] | None, source: str) -> Log:
-    """The record as a :class:`Log`, after identify's rules: equal lengths, enough samples, finite, an exciting input."""
-    u = np.asarray(u, dtype=float).ravel()
-    y = np.asarray(y, dtype=float).ravel()
-    if len(u) != len(y):
-        raise SpecError(f"u and y differ in length (expected equal, got {len(u)} and {len(y)})")
-    if len(y) < MIN_IDENTIFICATION_SAMPLES:
-        raise SpecError(f"too few samples (expected at least {MIN_IDENTIFICATION_SAMPLES}, got {len(y)})")
-    out = {}
-    for name, values in (signals or {}).items():
-        values = np.asarray(values, dtype=float).ravel()
-        if len(values) != len(y):
-            raise SpecError(f"signal {name} differs in length from y (expected {len(y)}, got {len(values)})")
-        out[name] = values
-    for name, values in (("u", u), ("y", y), *out.items()):
-        if not np.all(np.isfinite(values)):
-            raise SpecError(f"{name}: non-finite samples (expected finite numbers, got NaN or inf at sample {int(np.argmin(np.isfinite(values)))})")
-    if np.ptp(u) <= 1e-12 * max(1.0, float(np.max(np.abs(u)))):
-        raise SpecError("u does not excite the plant (expected a varying input, got a constant)")
-    return Log(source=source, u=u, y=y, signals=out, rows=np.arange(len(y)))
-
-
 @dataclass(frozen=True)
 class _StructureChoice:
     """What the search may try: the given n and delay, the scheduling variables fixed by ``sdp``."""
@@ -189,12 +169,14 @@ def _structure_choice(options: IdentifyOptions, signal_names: tuple[str, ...]) -
     for label, value in (("n", n), ("delay", delay)):
         if value is not None and (not isinstance(value, (int, np.integer)) or value < 1):
             raise UsageError(f"--{label}: expected an integer >= 1, got {value!r:.20}")
-    fixed = _fixed_states(options.sdp, signal_names)
+    fixed = fixed_states(options.sdp, signal_names)
     orders = _allowed(fixed, n, delay)
     return _StructureChoice(n, delay, fixed, None if n is not None or not orders else max(orders))
 
 
-def _fixed_states(sdp: SdpChoice | None, signal_names: tuple[str, ...]) -> dict[str, Var | None]:
+def fixed_states(sdp: SdpChoice | None, signal_names: Sequence[str] = ()) -> dict[str, Var | None]:
+    """The scheduling variables ``sdp`` fixes, by SDP name; a ``UsageError`` for a bad or a repeated one."""
+    signal_names = tuple(signal_names)
     fixed: dict[str, Var | None] = {}
     items = sdp.items() if isinstance(sdp, Mapping) else (parse_sdp(t, signal_names) for t in (sdp or ()))
     for name, state in items:
@@ -202,8 +184,15 @@ def _fixed_states(sdp: SdpChoice | None, signal_names: tuple[str, ...]) -> dict[
             name, state = parse_sdp(f"{name}={state}", signal_names)
         if state is not None and state[0] not in ("y", "u", *signal_names):
             raise UsageError(f"--sdp: {name}: unknown signal {state[0][:20]!r} (expected y, u or a declared signal)")
+        if name in fixed:
+            raise UsageError(f"--sdp: {name} given twice (expected each SDP at most once, got {_state_text(fixed[name])} "
+                             f"and {_state_text(state)})")
         fixed[name] = state
     return fixed
+
+
+def _state_text(state: Var | None) -> str:
+    return "a constant" if state is None else f"{state[0]}[k-{state[1]}]"
 
 
 def _allowed(fixed: dict[str, Var | None], n: int | None, delay: int | None) -> list[int]:
@@ -245,7 +234,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | N
     """
     started = time.perf_counter()
     chosen = replace(options or IdentifyOptions(), **keywords)
-    return _identify(_checked_log(u, y, signals, source), chosen, started)
+    return _identify(checked_record(u, y, signals, source), chosen, started)
 
 
 def identify_log(log: Log, options: IdentifyOptions | None = None, **keywords: Unpack[IdentifyKeywords]) -> Identification:
@@ -253,29 +242,38 @@ def identify_log(log: Log, options: IdentifyOptions | None = None, **keywords: U
     return identify(log.u, log.y, signals=log.signals, source=log.source, options=options, **keywords)
 
 
-def _identify(log: Log, options: IdentifyOptions, started: float) -> Identification:
-    """The identification of the module docstring, on a checked record."""
-    limits, detected = _limits(log.y, options)
-    fitting = Fitting(estimator(options.kind), limits)
-    choice = _structure_choice(options, tuple(log.signals))
+def _identify(record: Log, options: IdentifyOptions, started: float) -> Identification:
+    """The identification of the module docstring, on a checked record: fitted on it scaled (:mod:`.record`),
+    written in its own units."""
+    limits, detected = _limits(record.y, options)
+    choice = _structure_choice(options, tuple(record.signals))
+    scale = scaling(record)
+    log = scale.record(record)
+    ns, delays = ranges(choice.n, choice.delay)
+    require_information(log, max(ns), delays, check_length(log, ns, delays, choice.fixed))
+    fitting = Fitting(guarded(estimator(options.kind)), scale.limits(limits))
     ranking = _ranking(log, choice, fitting)
     searched = time.perf_counter()
     chosen, score, finals = _final_choice(log, ranking, fitting)
     structure = chosen.structure
     estimate = fitting.estimator(log, structure, FitOptions())
-    tables = refine(estimate, log, limits=limits)
-    medians = {name: float(np.median(log.series(name))) for name in ("y", "u", *log.signals)}
+    fitted = refine(estimate, log, limits=fitting.limits)
+    tables = replace(fitted, sdps=scale.tables(fitted.sdps))
+    medians = {name: float(np.median(record.series(name))) for name in ("y", "u", *record.signals)}
     poles = parse_poles(options.poles) if isinstance(options.poles, str) else options.poles
     chosen_poles = [complex(p) for p in poles] if poles is not None else default_poles(structure, tables.sdps, medians)
-    figures = _figures(log, estimate, tables, chosen, score, limits)
+    figures = _figures(log, estimate, fitted, chosen, score, fitting.limits)
+    figures.update({key: figures[key] * scale.y for key in _RMSES})
     figures.update(seconds_search=searched - started, seconds=time.perf_counter() - started,
-                   final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value} for value, c in finals],
+                   final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value * scale.y} for value, c in finals],
                    y_min=limits[0], y_max=limits[1], y_min_detected=detected[0], y_max_detected=detected[1],
-                   samples_at_y_min=_at(log.y, limits[0]), samples_at_y_max=_at(log.y, limits[1]))
-    header = _header(log, structure, figures, poles is None, chosen_poles)
-    text = model_file(log, tables, chosen_poles, limits, options, header)
-    spec_from_mapping(tomllib.loads(text), source=f"model identified from {log.source}")  # it must read back
-    return Identification(text, structure, ranking, estimate.curves, tables.sdps, chosen_poles, figures, limits)
+                   samples_at_y_min=_at(record.y, limits[0]), samples_at_y_max=_at(record.y, limits[1]))
+    header = _header(record, structure, figures, poles is None, chosen_poles)
+    text = model_file(record, tables, chosen_poles, limits, options, header)
+    spec_from_mapping(tomllib.loads(text), source=f"model identified from {record.source}")  # it must read back
+    ranking = [replace(c, criterion=c.criterion * scale.y, prediction_rmse=c.prediction_rmse * scale.y,
+                       simulation_rmse=c.simulation_rmse * scale.y) for c in ranking]
+    return Identification(text, structure, ranking, scale.curves(estimate.curves), tables.sdps, chosen_poles, figures, limits)
 
 
 def _at(y: np.ndarray, limit: float | None) -> int:
@@ -362,5 +360,13 @@ def _header(log: Log, structure: Structure, figures: dict[str, Any], default: bo
         f"structure: {structure.label()} (held-out simulation RMSE {figures['heldout_rmse']:.4g}; one-step RMSE {figures['prediction_rmse']:.4g})",
         f"free-run simulation RMSE {figures['simulation_rmse']:.4g} (stage (a) tables {figures['simulation_rmse_stage_a']:.4g}), "
         f"R_T^2 {figures['rt2']:.4f}",
-        f"{rule}: {poles[0].real:g}" if default else rule,
+        f"{rule}: {_default_pole_text(poles)}" if default else rule,
     ]
+
+
+def _default_pole_text(poles: list[complex]) -> str:
+    """``0.8463``, or ``0.5021 (3 poles; the other 149 at the origin, for conditioning)``."""
+    at_origin = sum(1 for p in poles if p == 0)
+    if not at_origin:
+        return f"{poles[0].real:g}"
+    return f"{poles[0].real:g} ({len(poles) - at_origin} poles; the other {at_origin} at the origin, for the conditioning of the design polynomial)"

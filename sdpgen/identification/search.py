@@ -38,13 +38,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SpecError
+from ..errors import SpecError, located
 from .data import Log
 from .fit import Estimator, FitOptions
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var, regression
 from .tables import TableSdp, choose_knots, free_run
 
-__all__ = ["Candidate", "Fitting", "candidates", "screen", "search", "bic", "split_point", "simulation_error", "N_RANGE", "DELAY_RANGE"]
+__all__ = [
+    "Candidate", "Fitting", "candidates", "screen", "search", "bic", "split_point", "simulation_error", "ranges", "common_start",
+    "check_length", "N_RANGE", "DELAY_RANGE",
+]
 
 N_RANGE = (1, 2, 3, 4)
 DELAY_RANGE = (1, 2, 3, 4, 5, 6)
@@ -105,6 +108,39 @@ def _common_start(ns: tuple[int, ...], delays: tuple[int, ...]) -> int:
     return max(max(ns), max(delays) + 2, max(delays) + 1)
 
 
+def ranges(n: int | None, delay: int | None) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The orders and delays the search tries: the given one, or N_RANGE and DELAY_RANGE."""
+    return ((n,) if n else N_RANGE), ((delay,) if delay else DELAY_RANGE)
+
+
+def common_start(ns: tuple[int, ...], delays: tuple[int, ...], fixed: dict[str, Var | None] | None = None) -> int:
+    """L0: the first sample every structure of the search is fitted and simulated from (the largest lag any may use)."""
+    lags = [state[1] for state in (fixed or {}).values() if state is not None]
+    return max([_common_start(ns, delays)] + lags)
+
+
+def check_length(log: Log, ns: tuple[int, ...], delays: tuple[int, ...], fixed: dict[str, Var | None] | None = None) -> int:
+    """L0, after checking that the record is long enough for the search's lags (module docstring); else a SpecError.
+
+    The whole record must hold L0 and 4 (n + 2) samples more, and its first part (FIT_FRACTION, on which
+    every structure is fitted) L0 and n + 2 more, so that the largest ARX has more samples than coefficients.
+    """
+    L0 = common_start(ns, delays, fixed)
+    samples = log.samples
+    n = max(ns)
+    needed = L0 + 4 * (n + 2)
+    while split_point(needed) - L0 < n + 2:
+        needed += 1
+    if samples < needed:
+        delay = f"delay {delays[0]}" if len(delays) == 1 else f"delays up to {max(delays)}"
+        raise SpecError(located(log.source, "samples", (
+            f"too few samples for the structure search with {delay} and n up to {n} (expected at least {needed}: "
+            f"the first L0 = {L0} samples start every fit (the largest lag), and the first {100 * FIT_FRACTION:.0f} % "
+            f"of the record, where the structures are fitted, must hold {n + 2} more; got {samples})"
+        )))
+    return L0
+
+
 def screen(log: Log, ns: tuple[int, ...] = N_RANGE, delays: tuple[int, ...] = DELAY_RANGE, start: int | None = None,
            limits: OutputLimits = NO_OUTPUT_LIMITS) -> list[Candidate]:
     """Linear ARX (constant SDPs) by least squares for every (n, delay), by BIC."""
@@ -149,12 +185,8 @@ def search(log: Log, fitting: Fitting, *, n: int | None = None, delay: int | Non
            fixed: dict[str, Var | None] | None = None) -> list[Candidate]:
     """Every structure tried, best first (see the module docstring); every free run clamped to ``fitting.limits``."""
     fixed = fixed or {}
-    ns = (n,) if n else N_RANGE
-    delays = (delay,) if delay else DELAY_RANGE
-    lags = [state[1] for state in fixed.values() if state is not None]
-    L0 = max([_common_start(ns, delays)] + lags)
-    if len(log.y) - L0 < 4 * (max(ns) + 2):
-        raise SpecError(f"too few samples for the structure search (expected at least {L0 + 4 * (max(ns) + 2)}, got {len(log.y)})")
+    ns, delays = ranges(n, delay)
+    L0 = check_length(log, ns, delays, fixed)
     kept = _keep(screen(log, ns, delays, L0, fitting.limits))
     cache: dict[Structure, Candidate] = {}
     names_all = tuple(log.signals)
