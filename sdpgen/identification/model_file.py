@@ -14,11 +14,34 @@ plant itself once there are three or more). Real poles, no overshoot in the
 design response, and no faster than that, so that the input moves moderately
 and the controller tolerates the model's error.
 
-[simulation]: four 150-sample steps between the 25 %, 75 % and 50 % quantiles
-of the measured y, so that ``sdpgen verify`` runs the model where it was
-identified; with output limits each level is kept at least LIMIT_MARGIN = 5 %
-of the measured span inside them (a design response into the limit would fail
-verify's Theorem-2 check). [codegen]: no input limits.
+Conditioning: the controller and verify's design response compute the
+closed loop through the coefficients of D(z^-1) = (1 - p z^-1)^m, whose
+direct-form recursion amplifies rounding errors by up to ((1 + p) / (1 - p))^m
+(:func:`amplification`; measured: the error of a unit step response is about a
+tenth of that bound times the double's epsilon, until the computed poles leave
+the unit circle). n + delay coincident poles at p break down for long delays
+(151 poles at 0.5: a bound of 1e71) and for slow poles (5 at 0.98: 1e10, a
+Theorem-2 error of 2e-7 against verify's 1e-9). So when the bound exceeds
+AMPLIFICATION_MAX = 1e6 (an error about 100 times below verify's double
+tolerance), only m < n + delay poles are put at p, the others at the origin
+(dead-beat modes: the delay's own samples and no more): the largest m whose
+bound stays below it and whose slowest pole settling in time does settle in
+time (else the largest m within the bound, at its fastest pole POLE_MIN).
+Designs within the bound, such as the cascaded tanks' (4 poles at 0.8463, 2e4),
+keep all n + delay poles at p.
+
+[simulation]: four steps between the 25 %, 75 % and 50 % quantiles of the
+measured y, so that ``sdpgen verify`` runs the model where it was identified;
+each step is STEP_SAMPLES = 150 samples long, or, for a design whose response
+(the delay included) settles slower, 1.25 times its settling time rounded up to
+a multiple of 50 (at most MAX_STEP_SAMPLES = 5000), so that every step's response
+settles inside the run. With output limits each level is kept at least
+LIMIT_MARGIN = 5 % of the measured span inside them (a design response into the
+limit would fail verify's Theorem-2 check). [codegen]: no input limits; ``b_min``
+(where the controller holds its gains, default 1e-6 in b's units) is written
+as B_MIN_SHARE = 1e-3 of the smallest |b| of the model when the default is not
+that far below it (a b of 5e-7, from a y logged in other units, would hold the
+gains everywhere).
 
 The file is laid out as a model file's mapping, read by the model file's own
 loader (:func:`sdpgen.spec.spec_from_mapping`, every rule of a model file
@@ -34,20 +57,30 @@ import numpy as np
 
 from ..design.assignment import characteristic_polynomial
 from ..sim.profiles import settling_samples
+from ..errors import SpecError
 from ..spec import model_file_text, spec_from_mapping
+from ..spec.schema import CodegenSection
 from .data import Log
 from .options import IdentifyOptions
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure
 from .tables import RefinedTables, TableSdp
 
-__all__ = ["default_poles", "model_file", "operating_point_model", "reference_profile", "SPEED_UP", "POLE_MIN", "POLE_MAX"]
+__all__ = [
+    "default_poles", "model_file", "operating_point_model", "reference_profile", "step_samples", "amplification", "b_min",
+    "SPEED_UP", "POLE_MIN", "POLE_MAX", "AMPLIFICATION_MAX",
+]
 
 SPEED_UP = 2.0
 POLE_MIN = 0.5
 POLE_MAX = 0.98
 SETTLING = 0.02
+AMPLIFICATION_MAX = 1e6
 STEP_SAMPLES = 150
+MAX_STEP_SAMPLES = 5000
+STEP_MARGIN = 1.25
+STEP_ROUNDING = 50
 LIMIT_MARGIN = 0.05
+B_MIN_SHARE = 1e-3
 
 
 def _value_at(sdp: TableSdp, state_value: float) -> float:
@@ -62,6 +95,27 @@ def operating_point_model(structure: Structure, sdps: list[TableSdp], medians: d
     return np.array(values[:structure.n]), values[structure.n]
 
 
+def amplification(pole: float, count: int) -> float:
+    """The bound ((1 + p) / (1 - p))^m on how much the direct-form recursion of (1 - p z^-1)^m amplifies rounding."""
+    return float(((1.0 + pole) / (1.0 - pole)) ** count)
+
+
+def _slowest_in_time(count: int, delay: int, target: int) -> tuple[float, bool]:
+    """The slowest pole p on the 4-decimal grid of [POLE_MIN, POLE_MAX] whose m = count poles settle (the delay
+    included) within ``target`` samples, and True; (POLE_MIN, False) when none does."""
+    def settles(pole: float) -> bool:
+        samples = settling_samples(characteristic_polynomial([pole] * count), delay, SETTLING, 4 * target + 16)
+        return samples is not None and samples <= target
+
+    low, high = int(POLE_MIN * 10_000), int(POLE_MAX * 10_000)  # on the 4-decimal grid; settling grows with p
+    if not settles(low / 10_000):
+        return POLE_MIN, False
+    while low < high:
+        middle = (low + high + 1) // 2
+        low, high = (middle, high) if settles(middle / 10_000) else (low, middle - 1)
+    return low / 10_000, True
+
+
 def default_poles(structure: Structure, sdps: list[TableSdp], medians: dict[str, float]) -> list[complex]:
     """The default design rule of the module docstring."""
     a, _ = operating_point_model(structure, sdps, medians)
@@ -70,18 +124,37 @@ def default_poles(structure: Structure, sdps: list[TableSdp], medians: dict[str,
     dominant = min(max(dominant, 1e-3), 0.999)
     order, delay = structure.n + structure.delay, structure.delay
     target = delay + max(1, int(np.ceil(np.log(SETTLING) / np.log(dominant) / SPEED_UP)))
+    fallback: tuple[float, int] | None = None
+    for count in range(order, 0, -1):  # m poles at p, the rest at the origin (module docstring)
+        if count > 1 and amplification(POLE_MIN, count) > AMPLIFICATION_MAX:
+            continue  # no pole of the range keeps this many well conditioned
+        pole, in_time = _slowest_in_time(count, delay, target)
+        if count > 1 and amplification(pole, count) > AMPLIFICATION_MAX:
+            continue
+        if count == order or in_time:
+            return [complex(pole)] * count + [0j] * (order - count)
+        fallback = fallback or (pole, count)
+    pole, count = fallback or (POLE_MIN, 1)
+    return [complex(pole)] * count + [0j] * (order - count)
 
-    def settles(pole: float) -> bool:
-        samples = settling_samples(characteristic_polynomial([pole] * order), delay, SETTLING, 4 * target + 16)
-        return samples is not None and samples <= target
 
-    low, high = int(POLE_MIN * 10_000), int(POLE_MAX * 10_000)  # on the 4-decimal grid; settling grows with p
-    if not settles(low / 10_000):
-        return [complex(POLE_MIN)] * order
-    while low < high:
-        middle = (low + high + 1) // 2
-        low, high = (middle, high) if settles(middle / 10_000) else (low, middle - 1)
-    return [complex(low / 10_000)] * order
+def step_samples(poles: Sequence[complex], delay: int) -> int:
+    """The length of each [simulation] step: STEP_SAMPLES, or longer for a design that settles slower."""
+    settled = settling_samples(characteristic_polynomial(list(poles)), delay, SETTLING, MAX_STEP_SAMPLES)
+    if settled is None:  # slower than the longest step: verify says that the run tests the loop only in part
+        return MAX_STEP_SAMPLES
+    return max(STEP_SAMPLES, min(MAX_STEP_SAMPLES, STEP_ROUNDING * int(np.ceil(STEP_MARGIN * settled / STEP_ROUNDING))))
+
+
+def b_min(sdps: list[TableSdp], structure: Structure) -> float | None:
+    """[codegen] b_min to write: None (the default) unless the default is not far enough below the smallest |b|."""
+    smallest = float(np.min(np.abs(sdps[structure.n].v)))
+    if not smallest > 0.0:
+        raise SpecError("b: the identified b is zero (expected a b that keeps its sign over the record: "
+                        "y carries no information about u at this delay)")
+    if B_MIN_SHARE * smallest >= CodegenSection.b_min:
+        return None
+    return float(f"{B_MIN_SHARE * smallest:.1e}")
 
 
 def _entry(sdp: TableSdp) -> float | str:
@@ -97,7 +170,7 @@ def _pole(pole: complex) -> float | str:
     return float(pole.real) if pole.imag == 0 else str(complex(pole))
 
 
-def reference_profile(y: np.ndarray, limits: OutputLimits = NO_OUTPUT_LIMITS) -> list[tuple[int, float]]:
+def reference_profile(y: np.ndarray, limits: OutputLimits = NO_OUTPUT_LIMITS, step: int = STEP_SAMPLES) -> list[tuple[int, float]]:
     """[simulation] reference: the steps between the quantiles of the measured ``y`` (module docstring)."""
     margin = LIMIT_MARGIN * (float(np.ptp(y)) or 1.0)
     low = -np.inf if limits[0] is None else limits[0] + margin
@@ -105,7 +178,7 @@ def reference_profile(y: np.ndarray, limits: OutputLimits = NO_OUTPUT_LIMITS) ->
     levels = np.clip(np.quantile(y, [0.25, 0.5, 0.75]), low, high) if low < high else np.quantile(y, [0.25, 0.5, 0.75])
     # 3 significant digits, unless rounding would take a level out of [low, high]
     q25, q50, q75 = (float(f"{q:.3g}") if low <= float(f"{q:.3g}") <= high else float(q) for q in levels)
-    return [(0, q25), (STEP_SAMPLES, q75), (2 * STEP_SAMPLES, q50), (3 * STEP_SAMPLES, q25)]
+    return [(0, q25), (step, q75), (2 * step, q50), (3 * step, q25)]
 
 
 def model_file(log: Log, tables: RefinedTables, poles: Sequence[complex], limits: OutputLimits,
@@ -121,7 +194,8 @@ def model_file(log: Log, tables: RefinedTables, poles: Sequence[complex], limits
     structure, sdps = tables.structure, tables.sdps
     model: dict[str, Any] = {"n": structure.n, "delay": structure.delay,
                              "a": [_entry(sdp) for sdp in sdps[:structure.n]], "b": _entry(sdps[structure.n])}
-    simulation: dict[str, Any] = {"steps": 4 * STEP_SAMPLES, "reference": [list(step) for step in reference_profile(log.y, limits)]}
+    step = step_samples(poles, structure.delay)
+    simulation: dict[str, Any] = {"steps": 4 * step, "reference": [list(level) for level in reference_profile(log.y, limits, step)]}
     if log.signals:
         model["signals"] = list(log.signals)
         simulation["signals"] = {name: [[0, float(np.median(values))]] for name, values in log.signals.items()}
@@ -129,8 +203,12 @@ def model_file(log: Log, tables: RefinedTables, poles: Sequence[complex], limits
     design: dict[str, Any] = {"poles": [_pole(pole) for pole in poles]}
     if any(state is not None and state[0] == "y" and state[1] < structure.delay for state in structure.states):
         design["future_outputs"] = "model"
+    codegen: dict[str, Any] = {"real": "double"}
+    smallest_gain = b_min(sdps, structure)
+    if smallest_gain is not None:
+        codegen["b_min"] = smallest_gain
     mapping: dict[str, Any] = {"format": 1, "name": options.name, "model": model, "design": design,
-                               "codegen": {"real": "double"}, "simulation": simulation}
+                               "codegen": codegen, "simulation": simulation}
     if options.sample_time is not None:
         mapping["sample_time"] = options.sample_time
     if options.units is not None:

@@ -209,23 +209,33 @@ def test_a_measured_signal_schedules_b_and_is_declared():
     assert result.figures["simulation_rmse"] < 0.02 * np.std(y)
 
 
-@pytest.mark.parametrize("a, n, delay", [((-1.92, 0.9267), 2, 2), ((-0.8,), 1, 1), ((-1.2, 0.35), 2, 3), ((-0.99,), 1, 4)])
-def test_default_poles_settle_twice_as_fast_as_the_dominant_mode(a, n, delay):
+@pytest.mark.parametrize("a, n, delay, at_origin", [
+    ((-1.92, 0.9267), 2, 2, 0), ((-0.8,), 1, 1, 0), ((-1.2, 0.35), 2, 3, 0),
+    ((-0.99,), 1, 4, 2),  # 5 poles at 0.9479 bound the rounding by 7e7 (verify passed at 1.9e-9 against 2e-9)
+    ((-0.8,), 1, 150, 148),  # 151 poles at 0.5: a bound of 1e71 (the closed loop diverged)
+])
+def test_default_poles_settle_twice_as_fast_as_the_dominant_mode(a, n, delay, at_origin):
     from sdpgen.design.assignment import characteristic_polynomial
-    from sdpgen.identification.model_file import POLE_MAX, POLE_MIN, default_poles
+    from sdpgen.identification.model_file import AMPLIFICATION_MAX, POLE_MAX, POLE_MIN, amplification, default_poles
     from sdpgen.sim.profiles import settling_samples
 
     sdps = [TableSdp(f"a{m + 1}", None, None, np.array([value])) for m, value in enumerate(a)] + [TableSdp("b", None, None, np.array([0.1]))]
     poles = default_poles(Structure(n, delay, (None,) * (n + 1)), sdps, {})
-    assert len(poles) == n + delay and len(set(poles)) == 1 and poles[0].imag == 0
-    pole = poles[0].real
+    placed = [p for p in poles if p != 0]
+    assert len(poles) == n + delay and len(set(placed)) == 1 and placed[0].imag == 0
+    assert len(poles) - len(placed) == at_origin  # the rest at the origin only when the bound demands it
+    pole, count = placed[0].real, len(placed)
     dominant = float(np.max(np.abs(np.roots([1.0, *a]))))
     target = delay + np.ceil(np.log(0.02) / np.log(dominant) / 2)
 
-    def settle(p):
-        return settling_samples(characteristic_polynomial([p] * (n + delay)), delay, 0.02, 10_000)
+    def settle(p, m=count):
+        return settling_samples(characteristic_polynomial([p] * m), delay, 0.02, 10_000)
 
     assert POLE_MIN <= pole <= POLE_MAX
+    assert amplification(pole, count) <= AMPLIFICATION_MAX
     if pole > POLE_MIN:
         assert settle(pole) <= target < settle(round(pole + 1e-4, 4))  # the slowest that settles in time
     assert settle(pole) <= settle(dominant)  # never slower than the plant's own dominant mode
+    if at_origin:  # one more pole at p: none settles in time, or the slowest that does breaks the bound
+        in_time = [p / 1000 for p in range(500, 981) if (settle(p / 1000, count + 1) or 10**9) <= target]
+        assert not in_time or amplification(max(in_time), count + 1) > AMPLIFICATION_MAX
