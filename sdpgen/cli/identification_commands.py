@@ -15,6 +15,7 @@ from ..identification.validate import report_text, validate
 from ..spec import Spec
 from ..writer import figure_format, write_text
 from .codes import EXIT_OK
+from .progress import Progress
 
 __all__ = ["add_identify", "run_identify", "add_validate", "run_validate"]
 
@@ -59,9 +60,13 @@ def run_identify(arguments: argparse.Namespace, spec: object = None) -> int:
     if arguments.plot:
         figure_format(arguments.plot)  # refused before any work
     log = read_log(arguments.data, signal_names)
-    result = identify_log(log, n=arguments.n, delay=arguments.delay, sdp=sdp, name=arguments.name, poles=poles,
-                          kind=arguments.kind, detect_limits=not arguments.no_output_limits,
-                          y_min=arguments.y_min, y_max=arguments.y_max)
+    progress = Progress(command="identify", unit="")  # on a terminal, after about two seconds
+    try:
+        result = identify_log(log, n=arguments.n, delay=arguments.delay, sdp=sdp, name=arguments.name, poles=poles,
+                              kind=arguments.kind, detect_limits=not arguments.no_output_limits,
+                              y_min=arguments.y_min, y_max=arguments.y_max, progress=progress)
+    finally:
+        progress.close()
     written = write_text(arguments.output, result.text)
     if arguments.plot:
         from ..identification.plots_sdp import plot_identified_sdps
@@ -102,7 +107,11 @@ def add_validate(commands: argparse._SubParsersAction) -> None:
 def run_validate(arguments: argparse.Namespace, spec: Spec) -> int:
     if arguments.plot:
         figure_format(arguments.plot)  # an unknown suffix is refused before any work
-    result = validate(spec, read_log(arguments.data, spec.model.signals))
+    progress = Progress(command="validate")  # on a terminal, after about two seconds
+    try:
+        result = validate(spec, read_log(arguments.data, spec.model.signals), progress=progress)
+    finally:
+        progress.close()
     if result.diverged:  # reported, not an error: the figures say how badly the model simulates
         print(
             f"sdpgen: warning: {result.data}: the free run of {result.model} is not finite at {result.nonfinite} "

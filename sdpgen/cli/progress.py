@@ -31,10 +31,16 @@ class Progress:
         Seconds, monotonic (default: ``time.monotonic``).
     delay : float, optional
         Nothing is written before this many seconds have passed (default: PROGRESS_DELAY).
+    command : str, optional
+        The command the line names (default ``verify``).
+    unit : str, optional
+        What ``done`` and ``total`` count (default ``samples``; empty: a bare count).
     """
 
     def __init__(self, stream: TextIO | None = None, is_terminal: Callable[[TextIO], bool] | None = None,
-                 clock: Callable[[], float] | None = None, delay: float | None = None):
+                 clock: Callable[[], float] | None = None, delay: float | None = None, *, command: str = "verify",
+                 unit: str = "samples"):
+        self.command, self.unit = command, unit
         self.stream = sys.stderr if stream is None else stream
         self.enabled = (is_terminal or _is_terminal)(self.stream)
         self.clock = clock or time.monotonic
@@ -52,8 +58,9 @@ class Progress:
         if elapsed < self.delay or (now - self.last < _INTERVAL and done < total):
             return
         self.last = now
-        count = f" {done}/{total} samples ({100 * done / total:.0f} %)" if total > 0 else ""
-        self.stream.write(f"\r\033[Ksdpgen: verify: {stage}{count}, {elapsed:.0f} s")
+        unit = f" {self.unit}" if self.unit else ""
+        count = f" {done}/{total}{unit} ({100 * done / total:.0f} %)" if total > 0 else ""
+        self.stream.write(f"\r\033[Ksdpgen: {self.command}: {stage}{count}, {elapsed:.0f} s")
         self.stream.flush()
         self.shown = True
 

@@ -14,7 +14,7 @@ error, and the model file is written. The estimators offered by name are in
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -22,7 +22,15 @@ from ..errors import SpecError
 from .data import Log
 from .structure import Structure, Var, regression
 
-__all__ = ["FitOptions", "SdpCurve", "SdpEstimate", "Estimator", "Guarded", "guarded"]
+__all__ = ["FitOptions", "SdpCurve", "SdpEstimate", "Estimator", "Guarded", "guarded", "Report", "silent"]
+
+#: How a long identification reports its progress: ``report(stage, done, total)`` (total 0: no count);
+#: the command line shows it on a terminal (:mod:`sdpgen.cli.progress`).
+Report = Callable[[str, int, int], None]
+
+
+def silent(stage: str, done: int = 0, total: int = 0) -> None:
+    """The :data:`Report` that reports nothing (the default of the Python API)."""
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from ..expr import Signal, parse_expression
 from ..spec import spec_from_mapping
 from .data import Log
 from .estimators import estimator
-from .fit import FitOptions, SdpCurve, SdpEstimate, guarded
+from .fit import FitOptions, Report, SdpCurve, SdpEstimate, guarded, silent
 from .model_file import default_poles, model_file
 from .options import IdentifyKeywords, IdentifyOptions, SdpChoice
 from .information import require_information
@@ -212,7 +212,8 @@ def _allowed(fixed: dict[str, Var | None], n: int | None, delay: int | None) -> 
 
 
 def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | None = None, source: str = "<memory>",
-             options: IdentifyOptions | None = None, **keywords: Unpack[IdentifyKeywords]) -> Identification:
+             options: IdentifyOptions | None = None, progress: Report = silent,
+             **keywords: Unpack[IdentifyKeywords]) -> Identification:
     """Identify an SDP model from u, y (and measured signals) and write its model file text.
 
     The options are :class:`~sdpgen.identification.options.IdentifyOptions`,
@@ -223,6 +224,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | N
     ``y_min``/``y_max`` (force a limit on that side; they must not cut the record),
     ``sample_time`` and ``units`` (written into the file). The limits found
     or given are written into ``[model]`` and clamp every free run.
+    ``progress(stage, done, total)`` is called as the work goes on (the command
+    line shows it on a terminal); the default reports nothing.
 
     Raises
     ------
@@ -234,15 +237,16 @@ def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | N
     """
     started = time.perf_counter()
     chosen = replace(options or IdentifyOptions(), **keywords)
-    return _identify(checked_record(u, y, signals, source), chosen, started)
+    return _identify(checked_record(u, y, signals, source), chosen, started, progress)
 
 
-def identify_log(log: Log, options: IdentifyOptions | None = None, **keywords: Unpack[IdentifyKeywords]) -> Identification:
+def identify_log(log: Log, options: IdentifyOptions | None = None, progress: Report = silent,
+                 **keywords: Unpack[IdentifyKeywords]) -> Identification:
     """:func:`identify` on a :class:`~sdpgen.identification.data.Log` (fields source, u, y, signals)."""
-    return identify(log.u, log.y, signals=log.signals, source=log.source, options=options, **keywords)
+    return identify(log.u, log.y, signals=log.signals, source=log.source, options=options, progress=progress, **keywords)
 
 
-def _identify(record: Log, options: IdentifyOptions, started: float) -> Identification:
+def _identify(record: Log, options: IdentifyOptions, started: float, progress: Report) -> Identification:
     """The identification of the module docstring, on a checked record: fitted on it scaled (:mod:`.record`),
     written in its own units."""
     limits, detected = _limits(record.y, options)
@@ -250,14 +254,16 @@ def _identify(record: Log, options: IdentifyOptions, started: float) -> Identifi
     scale = scaling(record)
     log = scale.record(record)
     ns, delays = ranges(choice.n, choice.delay)
+    progress("checking the record's information about u", 0, 0)
     require_information(log, max(ns), delays, check_length(log, ns, delays, choice.fixed))
-    fitting = Fitting(guarded(estimator(options.kind)), scale.limits(limits))
+    fitting = Fitting(guarded(estimator(options.kind)), scale.limits(limits), progress)
     ranking = _ranking(log, choice, fitting)
     searched = time.perf_counter()
     chosen, score, finals = _final_choice(log, ranking, fitting)
     structure = chosen.structure
+    progress("fitting the chosen structure on the whole record", 0, 0)
     estimate = fitting.estimator(log, structure, FitOptions())
-    fitted = refine(estimate, log, limits=fitting.limits)
+    fitted = refine(estimate, log, limits=fitting.limits, report=progress)
     tables = replace(fitted, sdps=scale.tables(fitted.sdps))
     medians = {name: float(np.median(record.series(name))) for name in ("y", "u", *record.signals)}
     poles = parse_poles(options.poles) if isinstance(options.poles, str) else options.poles
@@ -297,6 +303,7 @@ def _final_choice(log: Log, ranking: list[Candidate], fitting: Fitting) -> tuple
     start = max(c.structure.start for c in finals)
     scores = []
     for candidate in finals:
+        fitting.report("comparing the best structure of each n on held-out data", len(scores), len(finals))
         tables = refine(fitting.estimator(head, candidate.structure, FitOptions()), head, limits=fitting.limits)
         error = simulation_error(log, candidate.structure, tables.sdps, start, fitting.limits)[cut - start:]
         scores.append((float(np.sqrt(np.mean(error ** 2))), candidate))

@@ -40,7 +40,7 @@ import numpy as np
 
 from ..errors import SpecError, located
 from .data import Log
-from .fit import Estimator, FitOptions
+from .fit import Estimator, FitOptions, Report, silent
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var, regression
 from .tables import TableSdp, choose_knots, free_run
 
@@ -61,6 +61,7 @@ class Fitting:
 
     estimator: Estimator  # the SDPs of a structure from a log (:mod:`.estimators`)
     limits: OutputLimits = NO_OUTPUT_LIMITS  # (y_min, y_max): every free run is clamped to them
+    report: Report = silent  # progress: report(stage, done, total)
 
 
 @dataclass
@@ -142,12 +143,13 @@ def check_length(log: Log, ns: tuple[int, ...], delays: tuple[int, ...], fixed: 
 
 
 def screen(log: Log, ns: tuple[int, ...] = N_RANGE, delays: tuple[int, ...] = DELAY_RANGE, start: int | None = None,
-           limits: OutputLimits = NO_OUTPUT_LIMITS) -> list[Candidate]:
+           limits: OutputLimits = NO_OUTPUT_LIMITS, report: Report = silent) -> list[Candidate]:
     """Linear ARX (constant SDPs) by least squares for every (n, delay), by BIC."""
     L0 = _common_start(ns, delays) if start is None else start
     found = []
     for n in ns:
         for delay in delays:
+            report("screening the delay (linear models)", len(found), len(ns) * len(delays))
             structure = Structure(n, delay, (None,) * (n + 1))
             layout = regression(log, structure, L0)
             theta, *_ = np.linalg.lstsq(layout.phi, layout.z, rcond=None)
@@ -187,21 +189,29 @@ def search(log: Log, fitting: Fitting, *, n: int | None = None, delay: int | Non
     fixed = fixed or {}
     ns, delays = ranges(n, delay)
     L0 = check_length(log, ns, delays, fixed)
-    kept = _keep(screen(log, ns, delays, L0, fitting.limits))
+    kept = _keep(screen(log, ns, delays, L0, fitting.limits, fitting.report))
     cache: dict[Structure, Candidate] = {}
     names_all = tuple(log.signals)
+    offered = len(candidates(1, names_all))
+    total = sum(1 + offered * sum(name not in fixed for name in c.structure.names) for c in kept)
+    tried = 0
     for screened in kept:
         order, lag = screened.structure.n, screened.structure.delay
-        names = tuple(f"a{m + 1}" for m in range(order)) + ("b",)
+        names = screened.structure.names
         states: list[Var | None] = [fixed.get(name) for name in names]
+        fitting.report("structure search (scheduling variables)", tried, total)
         best = _evaluate(log, Structure(order, lag, tuple(states)), L0, fitting, cache)
+        tried += 1
         for i, name in enumerate(names):
             if name in fixed:
                 continue
             for option in candidates(lag, names_all):
+                fitting.report("structure search (scheduling variables)", tried, total)
                 trial = list(states)
                 trial[i] = option
                 result = _evaluate(log, Structure(order, lag, tuple(trial)), L0, fitting, cache)
+                tried += 1
                 if result.criterion < best.criterion:
                     best, states = result, trial
+    fitting.report("structure search (scheduling variables)", total, total)
     return sorted(cache.values(), key=lambda c: c.criterion)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .data import Log
-from .fit import SdpCurve, SdpEstimate
+from .fit import Report, SdpCurve, SdpEstimate, silent
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var
 
 __all__ = ["TableSdp", "RefinedTables", "choose_knots", "hat_basis", "flat_range", "free_run", "refine", "MAX_KNOTS", "COVERAGE"]
@@ -168,6 +168,9 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
             shifted[:, lag:] = series[:, :M - lag]
             j, f = _hat(shifted, sdp.x)
             fixed[i] = _lookup(values[i], j, f)
+    if B == 1 and C == 1:  # one parameter set, one segment: the search's and the figures' free runs
+        Y[0, 0] = _single_run(structure, ym[0], um[0], L, _Terms(fixed, dynamic), (low, high, bounded))
+        return Y
     # SDPs on the same lagged output with the same breakpoints share one index/fraction per sample;
     # each batch row's table is laid end to end (ndarray.take on flat indices is cheaper than 2-D indexing)
     grids: list[tuple[int, np.ndarray]] = []
@@ -199,6 +202,65 @@ def free_run(structure: Structure, sdps: list[TableSdp], values: list[np.ndarray
     return Y
 
 
+@dataclass(frozen=True)
+class _Terms:
+    """The SDPs of a free run: those known before it (constants, tables of inputs and signals), by column,
+    and the tables of the simulated output (lag, breakpoints, values)."""
+
+    fixed: dict[int, np.ndarray]  # column -> (B, C, M) values
+    dynamic: dict[int, tuple[int, np.ndarray, np.ndarray]]  # column -> (lag of y, breakpoints, (B, K) values)
+
+
+def _single_run(structure: Structure, y: np.ndarray, u: np.ndarray, L: int, terms: _Terms,
+                bounds: tuple[float, float, bool]) -> np.ndarray:
+    """One free run of one parameter set on Python floats: the batched loop's arithmetic, operation for
+    operation (the same doubles), without numpy's per-call overhead on arrays of one element."""
+    n, delay = structure.n, structure.delay
+    low, high, bounded = bounds
+    Y = y.tolist()
+    us = u.tolist()
+    known: list[list[float] | None] = []
+    tables: list[tuple[int, float, float, float, int, list[float]] | None] = []
+    for i in range(n + 1):
+        if i in terms.fixed:
+            known.append(terms.fixed[i][0, 0].tolist())
+            tables.append(None)
+        else:
+            lag, knots, V = terms.dynamic[i]
+            K = len(knots)
+            step = float((knots[-1] - knots[0]) / (K - 1))
+            known.append(None)
+            tables.append((lag, float(knots[0]), step, float(K - 1), K - 2, V[0].tolist()))
+    a = [0.0] * (n + 1)
+    for k in range(L, len(Y)):
+        for i in range(n + 1):
+            series = known[i]
+            if series is not None:
+                a[i] = series[k]
+                continue
+            lag, first, step, top, last, table = tables[i]
+            t = (Y[k - lag] - first) / step
+            if t < 0.0:
+                t = 0.0
+            if t > top:
+                t = top
+            j = int(t)
+            if j > last:
+                j = last
+            f = t - j
+            a[i] = table[j] * (1.0 - f) + table[j + 1] * f
+        acc = a[n] * us[k - delay]
+        for m in range(n):
+            acc = acc - a[m] * Y[k - m - 1]
+        if bounded:
+            if acc < low:
+                acc = low
+            if acc > high:
+                acc = high
+        Y[k] = acc
+    return np.array(Y)
+
+
 def _split(theta: np.ndarray, sizes: list[int], batch: np.ndarray | None = None) -> list[np.ndarray]:
     """Parameter vector(s) -> per-SDP (B, K_i) arrays."""
     rows = theta[None, :] if batch is None else batch
@@ -225,8 +287,9 @@ def _b_bounds(sdps: list[TableSdp], sizes: list[int]) -> tuple[np.ndarray, np.nd
 
 
 def refine(estimate: SdpEstimate, log: Log, *, limits: OutputLimits = NO_OUTPUT_LIMITS, max_nfev: int = 40,
-           max_knots: int = MAX_KNOTS, knots: int | None = None) -> RefinedTables:
-    """Tables from the estimate's curves, then least-squares on the simulation error (free runs clamped to ``limits``)."""
+           max_knots: int = MAX_KNOTS, knots: int | None = None, report: Report = silent) -> RefinedTables:
+    """Tables from the estimate's curves, then least-squares on the simulation error (free runs clamped to ``limits``);
+    ``report(stage, done, total)`` counts the optimiser's evaluations."""
     from scipy.optimize import least_squares  # scipy loads when identifying, not with sdpgen
     y = log.y
     structure = estimate.structure
@@ -244,7 +307,11 @@ def refine(estimate: SdpEstimate, log: Log, *, limits: OutputLimits = NO_OUTPUT_
         Y = free_run(structure, sdps, _split(theta0, sizes, batch), log, segments=segments, limits=limits)
         return (Y[:, :, L:] - target[None]).reshape(batch.shape[0], -1)
 
+    evaluations = [0]
+
     def fun(theta: np.ndarray) -> np.ndarray:
+        report("refining the tables by the simulation error", evaluations[0], max_nfev)
+        evaluations[0] += 1
         return residuals_batch(theta[None, :])[0]
 
     def jac(theta: np.ndarray) -> np.ndarray:

@@ -32,8 +32,11 @@ from ..expr import compile_numeric, signals_in
 from ..spec import Spec, load_spec
 from ..spec.schema import ModelSection
 from .data import Log, float_vector, read_log
+from .fit import Report, silent
 
 __all__ = ["Validation", "validate", "simulate_open_loop", "predict_one_step", "initial_samples", "report_text"]
+
+_REPORT_EVERY = 4096  # samples between progress reports
 
 
 def initial_samples(spec: Spec) -> int:
@@ -100,7 +103,7 @@ def _arguments(spec: Spec, u: Any, y_init: Any, signals: Mapping[str, Any] | Non
 
 
 def _recursion(section: ModelSection, u: np.ndarray, y: np.ndarray, signals: dict[str, np.ndarray], start: int,
-               *, free: bool) -> np.ndarray:
+               *, free: bool, report: Report = silent) -> np.ndarray:
     """y_k = -sum a_m{chi_k} y_{k-m} + b{chi_k} u_{k-delay} for k = start ... N-1.
 
     ``free``: each y_k is written into ``y`` and feeds the next samples (the
@@ -120,7 +123,10 @@ def _recursion(section: ModelSection, u: np.ndarray, y: np.ndarray, signals: dic
     def lookup(name: str, lag: int) -> float:
         return values[name][now[0] - lag]
 
+    stage = "free run" if free else "one-step prediction"
     for k in range(start, len(us)):
+        if not k % _REPORT_EVERY:
+            report(stage, k, len(us))
         now[0] = k
         total = -sum(f(lookup) * ys[k - m] for m, f in enumerate(a, start=1))
         total += b(lookup) * us[k - delay]
@@ -174,11 +180,13 @@ class Validation:
         }
 
 
-def validate(spec: Spec | str | Path, log: Log | str | Path) -> Validation:
+def validate(spec: Spec | str | Path, log: Log | str | Path, progress: Report = silent) -> Validation:
     """Judge the model file's ``[model]`` against a record by free-run simulation and one-step prediction.
 
     ``spec`` is a loaded model or a model-file path, ``log`` a :class:`Log`
-    or a CSV path (read with the model's measured signals). The free run
+    or a CSV path (read with the model's measured signals); ``progress(stage,
+    done, total)`` is called every few thousand samples (the command line shows
+    it on a terminal). The free run
     starts from the first L measured outputs (:func:`initial_samples`);
     the figures are over samples L ... N-1, at least 2 of them.
 
@@ -200,25 +208,37 @@ def validate(spec: Spec | str | Path, log: Log | str | Path) -> Validation:
             f"start the free run and at least 2 are compared; got {record.samples})"
         )))
     signals = {name: record.signals[name] for name in model.model.signals}
-    simulated = simulate_open_loop(model, record.u, record.y[:start], signals)
-    predicted = predict_one_step(model, record.u, record.y, signals, start)
+    inputs, initial, measured = _arguments(model, record.u, record.y[:start], signals)
+    simulated = np.empty(len(inputs))
+    simulated[:start] = initial
+    simulated = _recursion(model.model, inputs, simulated, measured, start, free=True, report=progress)
+    predicted = _recursion(model.model, inputs, np.array(record.y, dtype=float), measured, start, free=False, report=progress)
     y = record.y[start:]
+    scale = _scale(y)  # squares of a y beyond 1e100 or below 1e-100 would overflow or lose their digits
     with np.errstate(all="ignore"):
-        simulation_error = y - simulated[start:]
-        prediction_error = y - predicted[start:]
-        variance = float(np.var(y))
+        simulation_error = (y - simulated[start:]) / scale
+        prediction_error = (y - predicted[start:]) / scale
+        variance = float(np.var(y / scale))
         figures = {
-            "simulation_rmse": float(np.sqrt(np.mean(simulation_error ** 2))),
-            "prediction_rmse": float(np.sqrt(np.mean(prediction_error ** 2))),
+            "simulation_rmse": float(np.sqrt(np.mean(simulation_error ** 2))) * scale,
+            "prediction_rmse": float(np.sqrt(np.mean(prediction_error ** 2))) * scale,
             "rt2": _determination(simulation_error, variance),
             "prediction_rt2": _determination(prediction_error, variance),
         }
     bad = np.flatnonzero(~np.isfinite(simulated[start:]))
     return Validation(
         model=model.name, model_file=model.source, data=record.source, initial=start, samples=len(y),
-        y_std=math.sqrt(variance), nonfinite=len(bad), first_nonfinite=int(bad[0]) + start if len(bad) else None,
+        y_std=math.sqrt(variance) * scale, nonfinite=len(bad), first_nonfinite=int(bad[0]) + start if len(bad) else None,
         measured=record.y, simulated=simulated, predicted=predicted, u=record.u, **figures,
     )
+
+
+def _scale(y: np.ndarray) -> float:
+    """1, or for a y whose largest magnitude is beyond [1e-100, 1e100] the power of two near it (exact to divide by)."""
+    largest = float(np.max(np.abs(y))) if len(y) else 0.0
+    if largest == 0.0 or 1e-100 <= largest <= 1e100:
+        return 1.0
+    return math.ldexp(1.0, math.frexp(largest)[1])
 
 
 def _determination(error: np.ndarray, variance: float) -> float:
