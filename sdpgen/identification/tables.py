@@ -92,7 +92,10 @@ def choose_knots(curve: SdpCurve, max_knots: int = MAX_KNOTS, coverage: float = 
         coverage, max_knots = 2.0, knots
     x, value = curve.x, curve.value
     se = np.maximum(curve.se, 1e-12 * (np.max(np.abs(value)) + 1e-300))
-    weight = 1.0 / se
+    with np.errstate(over="ignore"):
+        weight = 1.0 / se
+        if not np.isfinite(np.sum(weight ** 2)):  # an SDP of exactly zero with no residual (a noise-free y = u[k-d])
+            weight = np.min(se) / se  # the same fit, with weights whose squares stay finite
     lo, hi = float(x[0]), float(x[-1])
     best = None
     for K in range(1 if knots is None or curve.state is None else knots, max_knots + 1):

@@ -73,6 +73,15 @@ def test_a_record_just_long_enough_for_the_delay_identifies():
     assert result.structure.delay == 200
 
 
+def test_a_noise_free_copy_of_the_input_identifies():
+    # before: exit 4, "SVD did not converge": a2{u[k-7]} fitted exactly 0 with a standard error of 0,
+    # whose weights 1/se overflowed in the choice of breakpoints
+    u, _ = plant_record(161)
+    result = identify(u, np.roll(u, 6))
+    assert result.structure.delay == 6
+    assert result.figures["simulation_rmse"] < 1e-12
+
+
 def test_a_linear_algebra_failure_at_the_seam_names_the_structure_and_its_rank():
     u, y = plant_record()
     log = log_from_arrays(u, np.roll(u, 1))  # y is u one sample late: y[k-1] and u[k-2] are one column for delay 2
@@ -213,3 +222,18 @@ def test_a_repeated_sdp_is_refused_naming_it(tmp_path):
     assert not (tmp_path / "model.toml").exists()
     with pytest.raises(UsageError, match="--sdp: b given twice"):
         identify(u, y, sdp=["b=u[k-2]", "b=y[k-1]"])
+
+
+def test_validate_figures_stay_finite_on_a_record_near_the_largest_doubles():
+    # before: the squares of errors of 1e200 overflowed, and the RMSEs and R_T^2 were 'not finite'
+    from sdpgen.identification.validate import validate
+    from sdpgen.spec import spec_from_mapping
+
+    spec = spec_from_mapping({"name": "m", "model": {"n": 1, "delay": 1, "a": [-0.7], "b": 0.5}, "design": {"poles": [0.5, 0.5]}})
+    u, y = plant_record()
+    plain = validate(spec, log_from_arrays(u, y))
+    for scale in (1e200, 1e-140):
+        scaled = validate(spec, log_from_arrays(u * scale, y * scale))
+        assert scaled.simulation_rmse == pytest.approx(plain.simulation_rmse * scale, rel=1e-12)
+        assert scaled.prediction_rmse == pytest.approx(plain.prediction_rmse * scale, rel=1e-12)
+        assert scaled.rt2 == pytest.approx(plain.rt2, abs=1e-12) and scaled.y_std == pytest.approx(plain.y_std * scale, rel=1e-12)
