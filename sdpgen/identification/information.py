@@ -27,6 +27,22 @@ refused, naming the p-value and the share of y's unexplained variance the
 input explains. A y that its own past predicts to rounding (a sinusoid, a
 settled output) has nothing left for u to explain and is refused too; a y
 that the terms with u predict to rounding (a noise-free record) is informative.
+
+Before the test: y must change (y_k != y_{k-1}) at as many samples as the
+regression with u has coefficients (13 without signals): a y that changes at
+fewer samples (a single impulse changes at 2, a single step at 1) is fitted by
+those coefficients whatever u is, and the F-test's distribution, which assumes
+the residual spread over the record, does not hold for it. The record must have
+more samples after L0 than that regression has coefficients.
+
+Measured (seeded records; the tests in tests/unit/test_identification_hardening.py):
+the plant y_k = (0.5 + 0.3 tanh y_{k-1}) y_{k-1} + (0.5 + 0.2 sin u_{k-2}) u_{k-1}
+gives p = 3e-5 at 30 samples and 40 dB, 2e-12 at 300 samples and 0 dB, 1e-5 at
+300 and 1e-15 at 1000 samples and -10 dB (at 30 samples and 0 dB it is refused,
+p = 0.5); the cascaded tanks' estimation record 3e-24, its first two thirds 5e-18;
+1 to 5 impulses on zero were all refused; the output of the same plant driven by
+another input passed in 3 of 300 records (1 %: above the nominal level, since y's
+own nonlinear dynamics are not all in the regression without u).
 """
 
 from __future__ import annotations
@@ -133,6 +149,11 @@ def require_information(log: Log, order: int, delays: tuple[int, ...], start: in
     """:func:`information`, raising a ``SpecError`` when y carries no information about u."""
     changes = _changes(log.y)
     needed = terms(order, len(log.signals))
+    if log.samples - start <= needed:
+        raise SpecError(located(log.source, "samples", (
+            f"too few samples to judge whether y carries information about u (expected more than {start + needed}: "
+            f"the first {start} start the regressions, which have {needed} coefficients; got {log.samples})"
+        )))
     if changes < needed:
         raise SpecError(located(log.source, "y", (
             f"changes at only {changes} samples: too few to carry information about u (expected y_k != y_k-1 at "

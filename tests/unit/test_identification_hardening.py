@@ -122,6 +122,22 @@ def test_a_single_impulse_is_refused(tmp_path):
     assert not (tmp_path / "model.toml").exists()
 
 
+def test_a_few_impulses_are_refused_too():
+    u, _ = plant_record()
+    y = np.zeros(N)
+    y[[40, 133, 250]] = (1.0, -2.0, 0.5)
+    with pytest.raises(SpecError, match="y: changes at only 6 samples"):
+        identify(u, y)
+
+
+def test_a_record_too_short_to_judge_its_information_says_so():
+    u, y = plant_record(32)
+    signals = {name: np.random.default_rng(k).standard_normal(32) for k, name in enumerate("vwx")}
+    with pytest.raises(SpecError, match=r"samples: too few samples to judge whether y carries information about u "
+                                        r"\(expected more than 33: .* 25 coefficients; got 32\)"):
+        identify(u, y, signals=signals)
+
+
 def test_a_constant_output_is_refused_whatever_its_level():
     # before: b = -4e-17 and R_T^2 = -1.4e279
     u, _ = plant_record()
