@@ -10,7 +10,11 @@ on the whole record (control design needs a model that simulates well, and
 stage (a) ranks with unrefined tables). Nothing the user wrote is evaluated as code:
 ``--sdp`` values go through the model file's expression parser. The options are
 one frozen dataclass (:class:`~.options.IdentifyOptions`); the file is written by
-the model file's one writer (:mod:`.model_file`).
+the model file's one writer (:mod:`.model_file`). Before any of it the record is
+checked (:mod:`.record`: magnitudes, resolution, excitation; the search's length
+rule; :mod:`.information`: y carries information about u) and scaled by powers of
+two into a moderate range (:class:`~.record.Scaling`); the estimator runs behind
+the seam's guard (:class:`~.fit.Guarded`).
 
 Output saturation (:func:`output_limits`): when the record's largest (smallest)
 y recurs exactly on at least SATURATION_FRACTION = 1 % of the samples and at
