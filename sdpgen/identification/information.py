@@ -53,6 +53,7 @@ import numpy as np
 
 from ..errors import SpecError, located
 from .data import Log
+from .search import delays_text
 
 __all__ = ["Information", "information", "require_information", "terms", "INFORMATION_LEVEL"]
 
@@ -162,10 +163,9 @@ def require_information(log: Log, order: int, delays: tuple[int, ...], start: in
         )))
     found = information(log, order, delays, start)
     if not found.informative:
-        span = f"delay {delays[0]}" if len(delays) == 1 else f"delays {min(delays)}..{max(delays)}"
         raise SpecError(located(log.source, "y", (
             f"carries no information about u (expected the input's terms to explain y beyond its own past at "
-            f"{span}: p-value below {INFORMATION_LEVEL:g} in Granger's F-test; got p = {found.p_value:.3g}, "
+            f"{delays_text(delays)}: p-value below {INFORMATION_LEVEL:g} in Granger's F-test; got p = {found.p_value:.3g}, "
             f"best at delay {found.delay}, where u explains {100 * found.explained:.2g} % of what y's own past leaves)"
         )))
     return found

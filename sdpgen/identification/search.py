@@ -46,7 +46,7 @@ from .tables import TableSdp, choose_knots, free_run
 
 __all__ = [
     "Candidate", "Fitting", "candidates", "screen", "search", "bic", "split_point", "simulation_error", "ranges", "common_start",
-    "check_length", "N_RANGE", "DELAY_RANGE",
+    "check_length", "delays_text", "N_RANGE", "DELAY_RANGE",
 ]
 
 N_RANGE = (1, 2, 3, 4)
@@ -120,6 +120,11 @@ def common_start(ns: tuple[int, ...], delays: tuple[int, ...], fixed: dict[str, 
     return max([_common_start(ns, delays)] + lags)
 
 
+def delays_text(delays: tuple[int, ...]) -> str:
+    """``delay 200`` or ``delays 1..6``: the delays of a search, as messages name them."""
+    return f"delay {delays[0]}" if len(delays) == 1 else f"delays {min(delays)}..{max(delays)}"
+
+
 def check_length(log: Log, ns: tuple[int, ...], delays: tuple[int, ...], fixed: dict[str, Var | None] | None = None) -> int:
     """L0, after checking that the record is long enough for the search's lags (module docstring); else a SpecError.
 
@@ -133,9 +138,8 @@ def check_length(log: Log, ns: tuple[int, ...], delays: tuple[int, ...], fixed: 
     while split_point(needed) - L0 < n + 2:
         needed += 1
     if samples < needed:
-        delay = f"delay {delays[0]}" if len(delays) == 1 else f"delays up to {max(delays)}"
         raise SpecError(located(log.source, "samples", (
-            f"too few samples for the structure search with {delay} and n up to {n} (expected at least {needed}: "
+            f"too few samples for the structure search with {delays_text(delays)} and n up to {n} (expected at least {needed}: "
             f"the first L0 = {L0} samples start every fit (the largest lag), and the first {100 * FIT_FRACTION:.0f} % "
             f"of the record, where the structures are fitted, must hold {n + 2} more; got {samples})"
         )))
