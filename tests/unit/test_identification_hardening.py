@@ -240,6 +240,7 @@ def test_a_repeated_sdp_is_refused_naming_it(tmp_path):
         identify(u, y, sdp=["b=u[k-2]", "b=y[k-1]"])
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered in square:RuntimeWarning")  # the log reader's np.std(u) of 1e200
 def test_validate_figures_stay_finite_on_a_record_near_the_largest_doubles():
     # before: the squares of errors of 1e200 overflowed, and the RMSEs and R_T^2 were 'not finite'
     from sdpgen.identification.validate import validate
