@@ -36,7 +36,7 @@ from typing import Any, Mapping, Sequence, Unpack
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import SpecError, UsageError
+from ..errors import UsageError
 from ..expr import Signal, parse_expression
 from ..spec import spec_from_mapping
 from .data import Log
