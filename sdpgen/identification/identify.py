@@ -89,12 +89,17 @@ class Identification:
             **self.figures,
             "structure": self.structure.label(),
             "poles": [str(p.real) if p.imag == 0 else f"{p.real}{p.imag:+}j" for p in self.poles],
-            "ranking": [{"structure": c.structure.label(), "heldout_simulation_rmse": c.criterion,
-                         "prediction_rmse": c.prediction_rmse, "parameters": c.parameters, "edf": c.edf}
+            "ranking": [{"structure": c.structure.label(), "heldout_simulation_rmse": _finite(c.criterion),
+                         "prediction_rmse": _finite(c.prediction_rmse), "parameters": c.parameters, "edf": _finite(c.edf)}
                         for c in self.ranking],
             "sdps": [{"name": c.name, "state": None if c.state is None else f"{c.state[0]}[k-{c.state[1]}]",
                       "nvr": c.nvr, "edf": c.edf} for c in self.curves],
         }
+
+
+def _finite(value: float) -> float | None:
+    """A figure for JSON: None where it is not finite (a structure the record could not fit ranks last)."""
+    return float(value) if np.isfinite(value) else None
 
 
 def parse_sdp(text: str, signal_names: Sequence[str] = (), source: str = "--sdp") -> tuple[str, Var]:
@@ -301,9 +306,9 @@ def _final_choice(log: Log, ranking: list[Candidate], fitting: Fitting) -> tuple
     head = log.head(cut)
     finals: list[Candidate] = []
     for candidate in ranking:  # the best of each n, so that parsimony has a choice
-        if all(c.structure.n != candidate.structure.n for c in finals):
+        if np.isfinite(candidate.criterion) and all(c.structure.n != candidate.structure.n for c in finals):
             finals.append(candidate)
-    finals = finals[:FINAL_CANDIDATES]
+    finals = finals[:FINAL_CANDIDATES] or ranking[:1]  # none finite: the refit says why (the guarded estimator)
     start = max(c.structure.start for c in finals)
     scores = []
     for candidate in finals:

@@ -178,7 +178,11 @@ def _evaluate(log: Log, structure: Structure, L0: int, fitting: Fitting, cache: 
     if structure in cache:
         return cache[structure]
     cut = split_point(len(log.y))
-    fit = fitting.estimator(log.head(cut), structure, FitOptions(start=L0, screening=True))
+    try:
+        fit = fitting.estimator(log.head(cut), structure, FitOptions(start=L0, screening=True))
+    except SpecError:  # a structure the record cannot fit (the guarded estimator's failure) ranks last
+        cache[structure] = Candidate(structure, np.inf, np.inf, np.nan, np.inf, 0)
+        return cache[structure]
     sdps = [choose_knots(curve) for curve in fit.curves]
     error = simulation_error(log, structure, sdps, L0, fitting.limits)[cut - L0:]
     parameters = sum(len(t.v) for t in sdps)

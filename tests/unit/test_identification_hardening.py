@@ -254,3 +254,26 @@ def test_validate_figures_stay_finite_on_a_record_near_the_largest_doubles():
         assert scaled.simulation_rmse == pytest.approx(plain.simulation_rmse * scale, rel=1e-12)
         assert scaled.prediction_rmse == pytest.approx(plain.prediction_rmse * scale, rel=1e-12)
         assert scaled.rt2 == pytest.approx(plain.rt2, abs=1e-12) and scaled.y_std == pytest.approx(plain.y_std * scale, rel=1e-12)
+
+
+def test_a_structure_the_record_cannot_fit_ranks_last_instead_of_ending_the_search(monkeypatch):
+    import importlib
+    import json
+
+    from sdpgen.identification.backfitting import Backfitting
+
+    module = importlib.import_module("sdpgen.identification.identify")  # the module, not the function of that name
+
+    def fails_on_a_varying_b(log, structure, options):
+        if structure.states[-1] is not None:
+            raise np.linalg.LinAlgError("leading minor not positive definite")
+        return Backfitting()(log, structure, options)
+
+    monkeypatch.setattr(module, "estimator", lambda kind: fails_on_a_varying_b)
+    u, y = plant_record()
+    result = identify(u, y)
+    assert result.structure.states[-1] is None
+    failed = [c for c in result.ranking if not np.isfinite(c.criterion)]
+    assert failed and all(c.structure.states[-1] is not None for c in failed)
+    assert all(entry["heldout_simulation_rmse"] is None for entry in result.as_dict()["ranking"][-len(failed):])
+    json.dumps(result.as_dict(), allow_nan=False)
