@@ -9,12 +9,13 @@ import sys
 from ..errors import UsageError
 from ..identification.data import read_log
 from ..identification.estimators import DEFAULT_ESTIMATOR, ESTIMATORS, estimators_help
-from ..identification.identify import identify_log, parse_poles, parse_sdp
+from ..identification.identify import fixed_states, identify_log, parse_poles
 from ..identification.plots import plot_validation
 from ..identification.validate import report_text, validate
 from ..spec import Spec
 from ..writer import figure_format, output_group, write_text
 from .codes import EXIT_OK
+from .progress import Progress
 from .shared import files_read
 
 __all__ = ["add_identify", "run_identify", "add_validate", "run_validate"]
@@ -54,16 +55,21 @@ def run_identify(arguments: argparse.Namespace, spec: object = None) -> int:
     for name in signal_names:
         if name in ("u", "y"):
             raise UsageError(f"--signals: {name} is the input or the output, not a measured signal")
-    sdp = dict(parse_sdp(text, signal_names) for text in arguments.sdp)
+    fixed_states(arguments.sdp, signal_names)  # a bad or repeated --sdp is refused before the data are read
+    sdp = list(arguments.sdp)
     poles = parse_poles(arguments.poles) if arguments.poles else None
     if arguments.plot:
         figure_format(arguments.plot)  # refused before any work
     # the model file and its plot: both or neither, checked before any work, never over the log
     with output_group([arguments.data], {"-o": arguments.output, "--plot": arguments.plot}):
         log = read_log(arguments.data, signal_names)
-        result = identify_log(log, n=arguments.n, delay=arguments.delay, sdp=sdp, name=arguments.name, poles=poles,
-                              kind=arguments.kind, detect_limits=not arguments.no_output_limits,
-                              y_min=arguments.y_min, y_max=arguments.y_max)
+        progress = Progress(command="identify", unit="")  # on a terminal, after about two seconds
+        try:
+            result = identify_log(log, n=arguments.n, delay=arguments.delay, sdp=sdp, name=arguments.name, poles=poles,
+                                  kind=arguments.kind, detect_limits=not arguments.no_output_limits,
+                                  y_min=arguments.y_min, y_max=arguments.y_max, progress=progress)
+        finally:
+            progress.close()
         written = write_text(arguments.output, result.text)
         if arguments.plot:
             from ..identification.plots_sdp import plot_identified_sdps
@@ -105,7 +111,11 @@ def run_validate(arguments: argparse.Namespace, spec: Spec) -> int:
     if arguments.plot:
         figure_format(arguments.plot)  # an unknown suffix is refused before any work
     with output_group([*files_read(spec), arguments.data], {"--plot": arguments.plot}):
-        result = validate(spec, read_log(arguments.data, spec.model.signals))
+        progress = Progress(command="validate")  # on a terminal, after about two seconds
+        try:
+            result = validate(spec, read_log(arguments.data, spec.model.signals), progress=progress)
+        finally:
+            progress.close()
         if arguments.plot:
             plot_validation(result, arguments.plot)
     if result.diverged:  # reported, not an error: the figures say how badly the model simulates

@@ -47,6 +47,8 @@ class Progress:
         Nothing is written before this many seconds have passed (default: PROGRESS_DELAY).
     command : str, optional
         The command the line names: ``sdpgen: COMMAND: stage …`` (default ``"verify"``).
+    unit : str, optional
+        What ``done`` and ``total`` count when a report does not say (default ``samples``; empty: a bare count).
     ticker : bool, optional
         Keep rewriting the line (the elapsed time) from a background thread while a stage
         reports nothing (default: with the real clock only; a fake clock does not advance by itself).
@@ -54,16 +56,16 @@ class Progress:
 
     def __init__(self, stream: TextIO | None = None, is_terminal: Callable[[TextIO], bool] | None = None,
                  clock: Callable[[], float] | None = None, delay: float | None = None, command: str = "verify",
-                 ticker: bool | None = None):
+                 ticker: bool | None = None, unit: str = "samples"):
         self.stream = sys.stderr if stream is None else stream
         self.enabled = (is_terminal or _is_terminal)(self.stream)
         self.clock = clock or time.monotonic
         self.delay = PROGRESS_DELAY if delay is None else delay
-        self.command = command
+        self.command, self.default_unit = command, unit
         self.start = self.clock()
         self.last = -float("inf")
         self.shown = False
-        self.stage, self.done, self.total, self.unit = "starting", 0, 0, "samples"
+        self.stage, self.done, self.total, self.unit = "starting", 0, 0, unit
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -71,13 +73,14 @@ class Progress:
             self._thread = threading.Thread(target=self._tick, name="sdpgen-progress", daemon=True)
             self._thread.start()
 
-    def __call__(self, stage: str, done: int = 0, total: int = 0, unit: str = "samples") -> None:
+    def __call__(self, stage: str, done: int = 0, total: int = 0, unit: str | None = None) -> None:
         """Report ``stage`` (with ``done`` of ``total`` ``unit`` when total > 0), throttled: the line is
         rewritten at most every quarter second, and always for the last of a count."""
         if not self.enabled:
             return
         with self._lock:
-            self.stage, self.done, self.total, self.unit = stage, done, total, unit
+            self.stage, self.done, self.total = stage, done, total
+            self.unit = self.default_unit if unit is None else unit
             now = self.clock()
             if now - self.start < self.delay or (now - self.last < _INTERVAL and done < total):
                 return
@@ -89,7 +92,8 @@ class Progress:
             return
         self.last = now
         total = self.total
-        count = f" {self.done}/{total} {self.unit} ({100 * self.done / total:.0f} %)" if total > 0 else ""
+        unit = f" {self.unit}" if self.unit else ""
+        count = f" {self.done}/{total}{unit} ({100 * self.done / total:.0f} %)" if total > 0 else ""
         self.stream.write(f"\r\033[Ksdpgen: {self.command}: {self.stage}{count}, {now - self.start:.0f} s")
         self.stream.flush()
         self.shown = True

@@ -10,7 +10,11 @@ on the whole record (control design needs a model that simulates well, and
 stage (a) ranks with unrefined tables). Nothing the user wrote is evaluated as code:
 ``--sdp`` values go through the model file's expression parser. The options are
 one frozen dataclass (:class:`~.options.IdentifyOptions`); the file is written by
-the model file's one writer (:mod:`.model_file`).
+the model file's one writer (:mod:`.model_file`). Before any of it the record is
+checked (:mod:`.record`: magnitudes, resolution, excitation; the search's length
+rule; :mod:`.information`: y carries information about u) and scaled by powers of
+two into a moderate range (:class:`~.record.Scaling`); the estimator runs behind
+the seam's guard (:class:`~.fit.Guarded`).
 
 Output saturation (:func:`output_limits`): when the record's largest (smallest)
 y recurs exactly on at least SATURATION_FRACTION = 1 % of the samples and at
@@ -32,27 +36,29 @@ from typing import Any, Mapping, Sequence, Unpack
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import SpecError, UsageError
+from ..errors import UsageError
 from ..expr import Signal, parse_expression
 from ..spec import spec_from_mapping
 from .data import Log
 from .estimators import estimator
-from .fit import FitOptions, SdpCurve, SdpEstimate
+from .fit import FitOptions, Report, SdpCurve, SdpEstimate, guarded, silent
 from .model_file import default_poles, model_file
 from .options import IdentifyKeywords, IdentifyOptions, SdpChoice
-from .search import N_RANGE, Candidate, Fitting, search, simulation_error, split_point
+from .information import require_information
+from .record import MIN_IDENTIFICATION_SAMPLES, checked_record, scaling
+from .search import N_RANGE, Candidate, Fitting, check_length, ranges, search, simulation_error, split_point
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var
 from .tables import RefinedTables, TableSdp, free_run, refine
 
 __all__ = [
-    "Identification", "IdentifyOptions", "identify", "identify_log", "parse_sdp", "parse_poles", "output_limits",
+    "Identification", "IdentifyOptions", "identify", "identify_log", "parse_sdp", "parse_poles", "fixed_states", "output_limits",
     "FINAL_CANDIDATES", "MIN_IDENTIFICATION_SAMPLES",
 ]
 
 FINAL_CANDIDATES = 4
+_RMSES = ("heldout_rmse_stage_a", "heldout_rmse", "prediction_rmse", "simulation_rmse", "simulation_rmse_stage_a")  # in y's units
 PARSIMONY = 0.1
 NOISE_FLOOR = 0.01
-MIN_IDENTIFICATION_SAMPLES = 30  # identify's floor, above a log's (data.MIN_SAMPLES): the search needs more (search.search)
 SATURATION_FRACTION = 0.01
 SATURATION_SAMPLES = 3
 SATURATION_RATIO = 3.0
@@ -83,12 +89,17 @@ class Identification:
             **self.figures,
             "structure": self.structure.label(),
             "poles": [str(p.real) if p.imag == 0 else f"{p.real}{p.imag:+}j" for p in self.poles],
-            "ranking": [{"structure": c.structure.label(), "heldout_simulation_rmse": c.criterion,
-                         "prediction_rmse": c.prediction_rmse, "parameters": c.parameters, "edf": c.edf}
+            "ranking": [{"structure": c.structure.label(), "heldout_simulation_rmse": _finite(c.criterion),
+                         "prediction_rmse": _finite(c.prediction_rmse), "parameters": c.parameters, "edf": _finite(c.edf)}
                         for c in self.ranking],
             "sdps": [{"name": c.name, "state": None if c.state is None else f"{c.state[0]}[k-{c.state[1]}]",
                       "nvr": c.nvr, "edf": c.edf} for c in self.curves],
         }
+
+
+def _finite(value: float) -> float | None:
+    """A figure for JSON: None where it is not finite (a structure the record could not fit ranks last)."""
+    return float(value) if np.isfinite(value) else None
 
 
 def parse_sdp(text: str, signal_names: Sequence[str] = (), source: str = "--sdp") -> tuple[str, Var]:
@@ -151,28 +162,6 @@ def _limits(y: np.ndarray, options: IdentifyOptions) -> tuple[OutputLimits, Outp
     return (low, high), detected
 
 
-def _checked_log(u: ArrayLike, y: ArrayLike, signals: Mapping[str, ArrayLike] | None, source: str) -> Log:
-    """The record as a :class:`Log`, after identify's rules: equal lengths, enough samples, finite, an exciting input."""
-    u = np.asarray(u, dtype=float).ravel()
-    y = np.asarray(y, dtype=float).ravel()
-    if len(u) != len(y):
-        raise SpecError(f"u and y differ in length (expected equal, got {len(u)} and {len(y)})")
-    if len(y) < MIN_IDENTIFICATION_SAMPLES:
-        raise SpecError(f"too few samples (expected at least {MIN_IDENTIFICATION_SAMPLES}, got {len(y)})")
-    out = {}
-    for name, values in (signals or {}).items():
-        values = np.asarray(values, dtype=float).ravel()
-        if len(values) != len(y):
-            raise SpecError(f"signal {name} differs in length from y (expected {len(y)}, got {len(values)})")
-        out[name] = values
-    for name, values in (("u", u), ("y", y), *out.items()):
-        if not np.all(np.isfinite(values)):
-            raise SpecError(f"{name}: non-finite samples (expected finite numbers, got NaN or inf at sample {int(np.argmin(np.isfinite(values)))})")
-    if np.ptp(u) <= 1e-12 * max(1.0, float(np.max(np.abs(u)))):
-        raise SpecError("u does not excite the plant (expected a varying input, got a constant)")
-    return Log(source=source, u=u, y=y, signals=out, rows=np.arange(len(y)))
-
-
 @dataclass(frozen=True)
 class _StructureChoice:
     """What the search may try: the given n and delay, the scheduling variables fixed by ``sdp``."""
@@ -189,12 +178,14 @@ def _structure_choice(options: IdentifyOptions, signal_names: tuple[str, ...]) -
     for label, value in (("n", n), ("delay", delay)):
         if value is not None and (not isinstance(value, (int, np.integer)) or value < 1):
             raise UsageError(f"--{label}: expected an integer >= 1, got {value!r:.20}")
-    fixed = _fixed_states(options.sdp, signal_names)
+    fixed = fixed_states(options.sdp, signal_names)
     orders = _allowed(fixed, n, delay)
     return _StructureChoice(n, delay, fixed, None if n is not None or not orders else max(orders))
 
 
-def _fixed_states(sdp: SdpChoice | None, signal_names: tuple[str, ...]) -> dict[str, Var | None]:
+def fixed_states(sdp: SdpChoice | None, signal_names: Sequence[str] = ()) -> dict[str, Var | None]:
+    """The scheduling variables ``sdp`` fixes, by SDP name; a ``UsageError`` for a bad or a repeated one."""
+    signal_names = tuple(signal_names)
     fixed: dict[str, Var | None] = {}
     items = sdp.items() if isinstance(sdp, Mapping) else (parse_sdp(t, signal_names) for t in (sdp or ()))
     for name, state in items:
@@ -202,8 +193,15 @@ def _fixed_states(sdp: SdpChoice | None, signal_names: tuple[str, ...]) -> dict[
             name, state = parse_sdp(f"{name}={state}", signal_names)
         if state is not None and state[0] not in ("y", "u", *signal_names):
             raise UsageError(f"--sdp: {name}: unknown signal {state[0][:20]!r} (expected y, u or a declared signal)")
+        if name in fixed:
+            raise UsageError(f"--sdp: {name} given twice (expected each SDP at most once, got {_state_text(fixed[name])} "
+                             f"and {_state_text(state)})")
         fixed[name] = state
     return fixed
+
+
+def _state_text(state: Var | None) -> str:
+    return "a constant" if state is None else f"{state[0]}[k-{state[1]}]"
 
 
 def _allowed(fixed: dict[str, Var | None], n: int | None, delay: int | None) -> list[int]:
@@ -223,7 +221,8 @@ def _allowed(fixed: dict[str, Var | None], n: int | None, delay: int | None) -> 
 
 
 def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | None = None, source: str = "<memory>",
-             options: IdentifyOptions | None = None, **keywords: Unpack[IdentifyKeywords]) -> Identification:
+             options: IdentifyOptions | None = None, progress: Report = silent,
+             **keywords: Unpack[IdentifyKeywords]) -> Identification:
     """Identify an SDP model from u, y (and measured signals) and write its model file text.
 
     The options are :class:`~sdpgen.identification.options.IdentifyOptions`,
@@ -234,6 +233,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | N
     ``y_min``/``y_max`` (force a limit on that side; they must not cut the record),
     ``sample_time`` and ``units`` (written into the file). The limits found
     or given are written into ``[model]`` and clamp every free run.
+    ``progress(stage, done, total)`` is called as the work goes on (the command
+    line shows it on a terminal); the default reports nothing.
 
     Raises
     ------
@@ -245,37 +246,49 @@ def identify(u: ArrayLike, y: ArrayLike, *, signals: Mapping[str, ArrayLike] | N
     """
     started = time.perf_counter()
     chosen = replace(options or IdentifyOptions(), **keywords)
-    return _identify(_checked_log(u, y, signals, source), chosen, started)
+    return _identify(checked_record(u, y, signals, source), chosen, started, progress)
 
 
-def identify_log(log: Log, options: IdentifyOptions | None = None, **keywords: Unpack[IdentifyKeywords]) -> Identification:
+def identify_log(log: Log, options: IdentifyOptions | None = None, progress: Report = silent,
+                 **keywords: Unpack[IdentifyKeywords]) -> Identification:
     """:func:`identify` on a :class:`~sdpgen.identification.data.Log` (fields source, u, y, signals)."""
-    return identify(log.u, log.y, signals=log.signals, source=log.source, options=options, **keywords)
+    return identify(log.u, log.y, signals=log.signals, source=log.source, options=options, progress=progress, **keywords)
 
 
-def _identify(log: Log, options: IdentifyOptions, started: float) -> Identification:
-    """The identification of the module docstring, on a checked record."""
-    limits, detected = _limits(log.y, options)
-    fitting = Fitting(estimator(options.kind), limits)
-    choice = _structure_choice(options, tuple(log.signals))
+def _identify(record: Log, options: IdentifyOptions, started: float, progress: Report) -> Identification:
+    """The identification of the module docstring, on a checked record: fitted on it scaled (:mod:`.record`),
+    written in its own units."""
+    limits, detected = _limits(record.y, options)
+    choice = _structure_choice(options, tuple(record.signals))
+    scale = scaling(record)
+    log = scale.record(record)
+    ns, delays = ranges(choice.n, choice.delay)
+    progress("checking the record's information about u", 0, 0)
+    require_information(log, max(ns), delays, check_length(log, ns, delays, choice.fixed))
+    fitting = Fitting(guarded(estimator(options.kind)), scale.limits(limits), progress)
     ranking = _ranking(log, choice, fitting)
     searched = time.perf_counter()
     chosen, score, finals = _final_choice(log, ranking, fitting)
     structure = chosen.structure
+    progress("fitting the chosen structure on the whole record", 0, 0)
     estimate = fitting.estimator(log, structure, FitOptions())
-    tables = refine(estimate, log, limits=limits)
-    medians = {name: float(np.median(log.series(name))) for name in ("y", "u", *log.signals)}
+    fitted = refine(estimate, log, limits=fitting.limits, report=progress)
+    tables = replace(fitted, sdps=scale.tables(fitted.sdps))
+    medians = {name: float(np.median(record.series(name))) for name in ("y", "u", *record.signals)}
     poles = parse_poles(options.poles) if isinstance(options.poles, str) else options.poles
     chosen_poles = [complex(p) for p in poles] if poles is not None else default_poles(structure, tables.sdps, medians)
-    figures = _figures(log, estimate, tables, chosen, score, limits)
+    figures = _figures(log, estimate, fitted, chosen, score, fitting.limits)
+    figures.update({key: figures[key] * scale.y for key in _RMSES})
     figures.update(seconds_search=searched - started, seconds=time.perf_counter() - started,
-                   final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value} for value, c in finals],
+                   final_heldout=[{"structure": c.structure.label(), "heldout_rmse": value * scale.y} for value, c in finals],
                    y_min=limits[0], y_max=limits[1], y_min_detected=detected[0], y_max_detected=detected[1],
-                   samples_at_y_min=_at(log.y, limits[0]), samples_at_y_max=_at(log.y, limits[1]))
-    header = _header(log, structure, figures, poles is None, chosen_poles)
-    text = model_file(log, tables, chosen_poles, limits, options, header)
-    spec_from_mapping(tomllib.loads(text), source=f"model identified from {log.source}")  # it must read back
-    return Identification(text, structure, ranking, estimate.curves, tables.sdps, chosen_poles, figures, limits)
+                   samples_at_y_min=_at(record.y, limits[0]), samples_at_y_max=_at(record.y, limits[1]))
+    header = _header(record, structure, figures, poles is None, chosen_poles)
+    text = model_file(record, tables, chosen_poles, limits, options, header)
+    spec_from_mapping(tomllib.loads(text), source=f"model identified from {record.source}")  # it must read back
+    ranking = [replace(c, criterion=c.criterion * scale.y, prediction_rmse=c.prediction_rmse * scale.y,
+                       simulation_rmse=c.simulation_rmse * scale.y) for c in ranking]
+    return Identification(text, structure, ranking, scale.curves(estimate.curves), tables.sdps, chosen_poles, figures, limits)
 
 
 def _at(y: np.ndarray, limit: float | None) -> int:
@@ -293,12 +306,13 @@ def _final_choice(log: Log, ranking: list[Candidate], fitting: Fitting) -> tuple
     head = log.head(cut)
     finals: list[Candidate] = []
     for candidate in ranking:  # the best of each n, so that parsimony has a choice
-        if all(c.structure.n != candidate.structure.n for c in finals):
+        if np.isfinite(candidate.criterion) and all(c.structure.n != candidate.structure.n for c in finals):
             finals.append(candidate)
-    finals = finals[:FINAL_CANDIDATES]
+    finals = finals[:FINAL_CANDIDATES] or ranking[:1]  # none finite: the refit says why (the guarded estimator)
     start = max(c.structure.start for c in finals)
     scores = []
     for candidate in finals:
+        fitting.report("comparing the best structure of each n on held-out data", len(scores), len(finals))
         tables = refine(fitting.estimator(head, candidate.structure, FitOptions()), head, limits=fitting.limits)
         error = simulation_error(log, candidate.structure, tables.sdps, start, fitting.limits)[cut - start:]
         scores.append((float(np.sqrt(np.mean(error ** 2))), candidate))
@@ -362,5 +376,13 @@ def _header(log: Log, structure: Structure, figures: dict[str, Any], default: bo
         f"structure: {structure.label()} (held-out simulation RMSE {figures['heldout_rmse']:.4g}; one-step RMSE {figures['prediction_rmse']:.4g})",
         f"free-run simulation RMSE {figures['simulation_rmse']:.4g} (stage (a) tables {figures['simulation_rmse_stage_a']:.4g}), "
         f"R_T^2 {figures['rt2']:.4f}",
-        f"{rule}: {poles[0].real:g}" if default else rule,
+        f"{rule}: {_default_pole_text(poles)}" if default else rule,
     ]
+
+
+def _default_pole_text(poles: list[complex]) -> str:
+    """``0.8463``, or ``0.5021 (3 poles; the other 149 at the origin, for conditioning)``."""
+    at_origin = sum(1 for p in poles if p == 0)
+    if not at_origin:
+        return f"{poles[0].real:g}"
+    return f"{poles[0].real:g} ({len(poles) - at_origin} poles; the other {at_origin} at the origin, for the conditioning of the design polynomial)"

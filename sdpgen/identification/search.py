@@ -38,13 +38,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SpecError
+from ..errors import SpecError, located
 from .data import Log
-from .fit import Estimator, FitOptions
+from .fit import Estimator, FitOptions, Report, silent
 from .structure import NO_OUTPUT_LIMITS, OutputLimits, Structure, Var, regression
 from .tables import TableSdp, choose_knots, free_run
 
-__all__ = ["Candidate", "Fitting", "candidates", "screen", "search", "bic", "split_point", "simulation_error", "N_RANGE", "DELAY_RANGE"]
+__all__ = [
+    "Candidate", "Fitting", "candidates", "screen", "search", "bic", "split_point", "simulation_error", "ranges", "common_start",
+    "check_length", "delays_text", "N_RANGE", "DELAY_RANGE",
+]
 
 N_RANGE = (1, 2, 3, 4)
 DELAY_RANGE = (1, 2, 3, 4, 5, 6)
@@ -58,6 +61,7 @@ class Fitting:
 
     estimator: Estimator  # the SDPs of a structure from a log (:mod:`.estimators`)
     limits: OutputLimits = NO_OUTPUT_LIMITS  # (y_min, y_max): every free run is clamped to them
+    report: Report = silent  # progress: report(stage, done, total)
 
 
 @dataclass
@@ -105,13 +109,51 @@ def _common_start(ns: tuple[int, ...], delays: tuple[int, ...]) -> int:
     return max(max(ns), max(delays) + 2, max(delays) + 1)
 
 
+def ranges(n: int | None, delay: int | None) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The orders and delays the search tries: the given one, or N_RANGE and DELAY_RANGE."""
+    return ((n,) if n else N_RANGE), ((delay,) if delay else DELAY_RANGE)
+
+
+def common_start(ns: tuple[int, ...], delays: tuple[int, ...], fixed: dict[str, Var | None] | None = None) -> int:
+    """L0: the first sample every structure of the search is fitted and simulated from (the largest lag any may use)."""
+    lags = [state[1] for state in (fixed or {}).values() if state is not None]
+    return max([_common_start(ns, delays)] + lags)
+
+
+def delays_text(delays: tuple[int, ...]) -> str:
+    """``delay 200`` or ``delays 1..6``: the delays of a search, as messages name them."""
+    return f"delay {delays[0]}" if len(delays) == 1 else f"delays {min(delays)}..{max(delays)}"
+
+
+def check_length(log: Log, ns: tuple[int, ...], delays: tuple[int, ...], fixed: dict[str, Var | None] | None = None) -> int:
+    """L0, after checking that the record is long enough for the search's lags (module docstring); else a SpecError.
+
+    The whole record must hold L0 and 4 (n + 2) samples more, and its first part (FIT_FRACTION, on which
+    every structure is fitted) L0 and n + 2 more, so that the largest ARX has more samples than coefficients.
+    """
+    L0 = common_start(ns, delays, fixed)
+    samples = log.samples
+    n = max(ns)
+    needed = L0 + 4 * (n + 2)
+    while split_point(needed) - L0 < n + 2:
+        needed += 1
+    if samples < needed:
+        raise SpecError(located(log.source, "samples", (
+            f"too few samples for the structure search with {delays_text(delays)} and n up to {n} (expected at least {needed}: "
+            f"the first L0 = {L0} samples start every fit (the largest lag), and the first {100 * FIT_FRACTION:.0f} % "
+            f"of the record, where the structures are fitted, must hold {n + 2} more; got {samples})"
+        )))
+    return L0
+
+
 def screen(log: Log, ns: tuple[int, ...] = N_RANGE, delays: tuple[int, ...] = DELAY_RANGE, start: int | None = None,
-           limits: OutputLimits = NO_OUTPUT_LIMITS) -> list[Candidate]:
+           limits: OutputLimits = NO_OUTPUT_LIMITS, report: Report = silent) -> list[Candidate]:
     """Linear ARX (constant SDPs) by least squares for every (n, delay), by BIC."""
     L0 = _common_start(ns, delays) if start is None else start
     found = []
     for n in ns:
         for delay in delays:
+            report("screening the delay (linear models)", len(found), len(ns) * len(delays))
             structure = Structure(n, delay, (None,) * (n + 1))
             layout = regression(log, structure, L0)
             theta, *_ = np.linalg.lstsq(layout.phi, layout.z, rcond=None)
@@ -136,7 +178,11 @@ def _evaluate(log: Log, structure: Structure, L0: int, fitting: Fitting, cache: 
     if structure in cache:
         return cache[structure]
     cut = split_point(len(log.y))
-    fit = fitting.estimator(log.head(cut), structure, FitOptions(start=L0, screening=True))
+    try:
+        fit = fitting.estimator(log.head(cut), structure, FitOptions(start=L0, screening=True))
+    except SpecError:  # a structure the record cannot fit (the guarded estimator's failure) ranks last
+        cache[structure] = Candidate(structure, np.inf, np.inf, np.nan, np.inf, 0)
+        return cache[structure]
     sdps = [choose_knots(curve) for curve in fit.curves]
     error = simulation_error(log, structure, sdps, L0, fitting.limits)[cut - L0:]
     parameters = sum(len(t.v) for t in sdps)
@@ -149,27 +195,31 @@ def search(log: Log, fitting: Fitting, *, n: int | None = None, delay: int | Non
            fixed: dict[str, Var | None] | None = None) -> list[Candidate]:
     """Every structure tried, best first (see the module docstring); every free run clamped to ``fitting.limits``."""
     fixed = fixed or {}
-    ns = (n,) if n else N_RANGE
-    delays = (delay,) if delay else DELAY_RANGE
-    lags = [state[1] for state in fixed.values() if state is not None]
-    L0 = max([_common_start(ns, delays)] + lags)
-    if len(log.y) - L0 < 4 * (max(ns) + 2):
-        raise SpecError(f"too few samples for the structure search (expected at least {L0 + 4 * (max(ns) + 2)}, got {len(log.y)})")
-    kept = _keep(screen(log, ns, delays, L0, fitting.limits))
+    ns, delays = ranges(n, delay)
+    L0 = check_length(log, ns, delays, fixed)
+    kept = _keep(screen(log, ns, delays, L0, fitting.limits, fitting.report))
     cache: dict[Structure, Candidate] = {}
     names_all = tuple(log.signals)
+    offered = len(candidates(1, names_all))
+    total = sum(1 + offered * sum(name not in fixed for name in c.structure.names) for c in kept)
+    tried = 0
     for screened in kept:
         order, lag = screened.structure.n, screened.structure.delay
-        names = tuple(f"a{m + 1}" for m in range(order)) + ("b",)
+        names = screened.structure.names
         states: list[Var | None] = [fixed.get(name) for name in names]
+        fitting.report("structure search (scheduling variables)", tried, total)
         best = _evaluate(log, Structure(order, lag, tuple(states)), L0, fitting, cache)
+        tried += 1
         for i, name in enumerate(names):
             if name in fixed:
                 continue
             for option in candidates(lag, names_all):
+                fitting.report("structure search (scheduling variables)", tried, total)
                 trial = list(states)
                 trial[i] = option
                 result = _evaluate(log, Structure(order, lag, tuple(trial)), L0, fitting, cache)
+                tried += 1
                 if result.criterion < best.criterion:
                     best, states = result, trial
+    fitting.report("structure search (scheduling variables)", total, total)
     return sorted(cache.values(), key=lambda c: c.criterion)
